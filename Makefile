@@ -1,0 +1,40 @@
+# pgn: `make help` lists the targets. Every target installs into its own .venv first.
+SHELL := /bin/bash
+.DEFAULT_GOAL := help
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed-stamp
+SCALE ?= small
+
+.PHONY: help install test test-all bench reproduce lint clean
+
+help: ## show this list
+	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-10s %s\n", $$1, $$2}'
+
+$(STAMP): pyproject.toml
+	python3 -m venv $(VENV)
+	$(PY) -m pip install -q -e '.[dev]' 2>&1 | grep -v 'is ignored' || true
+	$(PY) -c "import pgn, torch, hydra, tensorboard, matplotlib"
+	touch $(STAMP)
+
+install: $(STAMP) ## create .venv and install pgn with its dev tools
+
+test: $(STAMP) ## fast test suite (under 10 minutes on 2 cores)
+	$(PY) -m pytest -q
+
+test-all: $(STAMP) ## every test, including those marked slow
+	$(PY) -m pytest -q -m "slow or not slow"
+
+bench: $(STAMP) ## run benches/ and rewrite BENCHMARKS.md
+	$(PY) -m benches.run
+
+reproduce: $(STAMP) ## the main job: figures and tables under runs/reproduce/ (SCALE=small|paper)
+	$(PY) -m pgn.reproduce --scale $(SCALE) --out runs/reproduce
+
+lint: $(STAMP) ## ruff
+	$(VENV)/bin/ruff check pgn tests benches
+	$(VENV)/bin/ruff format --check pgn tests benches
+
+clean: ## remove the venv, caches and runs/
+	rm -rf $(VENV) runs .pytest_cache .ruff_cache .hypothesis *.egg-info
+	find . -name __pycache__ -type d -prune -exec rm -rf {} +

@@ -1,0 +1,2 @@
+name: approximate_newton
+floor: 1.0e-8

@@ -1,0 +1,2 @@
+name: em
+floor: 1.0e-8

@@ -1,0 +1,2 @@
+name: natural
+floor: 1.0e-8

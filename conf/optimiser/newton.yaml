@@ -1,0 +1,2 @@
+name: newton
+floor: 1.0e-8

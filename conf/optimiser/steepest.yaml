@@ -1,0 +1,2 @@
+name: steepest
+floor: 1.0e-8

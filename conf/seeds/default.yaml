@@ -1,0 +1,3 @@
+master: 0
+n_experiments: 8
+repetition: 0

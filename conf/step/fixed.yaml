@@ -1,0 +1,2 @@
+name: fixed
+alpha: 1.0

@@ -1,0 +1,2 @@
+name: inverse_sqrt
+alpha: 1.0

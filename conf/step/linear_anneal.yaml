@@ -1,0 +1,2 @@
+name: linear_anneal
+alpha: 1.0

@@ -1,0 +1,141 @@
+"""Typed configuration: the structured configs Hydra validates, and their start-up checks.
+
+Groups (conf/): env/, optimiser/, step/, seeds/, experiment/. `env` is typed per environment:
+its `name` selects the dataclass it is validated against (ENVIRONMENTS), so a misspelt key or a
+wrong type fails at start-up with the key's name. `validate` then checks every value's range.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from omegaconf import MISSING, DictConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
+
+OPTIMISERS = ("steepest", "natural", "em", "approximate_newton", "diagonal_newton", "newton")
+STEPS = ("fixed", "inverse_sqrt", "linear_anneal", "step_set", "line_search")
+
+
+class ConfigError(ValueError):
+    """A configuration value is invalid; the message names the key and the value."""
+
+
+@dataclass
+class TabularEnvConfig:
+    name: str = "tabular"
+    n_states: int = 12  # S
+    n_actions: int = 4  # A
+    n_features: int = 6  # d, the Gibbs policy's parameters
+    gamma: float = 0.9  # discount, in [0, 1)
+    branching: int = 3  # successors per (s, a)
+    reward_density: float = 0.25  # fraction of (s, a) pairs that pay U[0, 1]
+    estimator: str = "exact"  # exact | forward
+    horizon: int = 60  # forward sampling: trajectory length (gamma^H truncation)
+    n_trajectories: int = 100  # forward sampling: trajectories per direction estimate
+    evaluation_trajectories: int = 200  # forward sampling: trajectories per step-set score
+    init_scale: float = 0.5  # w0 ~ N(0, init_scale^2 I)
+
+
+ENVIRONMENTS: dict[str, type] = {"tabular": TabularEnvConfig}
+
+
+@dataclass
+class OptimiserConfig:
+    name: str = "approximate_newton"  # one of OPTIMISERS
+    floor: float = 1e-8  # eigenvalue floor of the curvature safeguard, relative to the largest
+
+
+@dataclass
+class StepConfig:
+    name: str = "line_search"  # one of STEPS
+    alpha: float = 1.0  # fixed / inverse_sqrt / linear_anneal
+    candidates: list[float] = field(default_factory=lambda: [0.1, 0.5, 1.0, 2.0, 4.0])  # step_set
+    initial: float = 1.0  # line_search: first trial step
+    growth: float = 2.0  # line_search: next first trial = growth x previous step
+    c1: float = 1e-4  # line_search: Armijo constant
+
+
+@dataclass
+class SeedsConfig:
+    master: int = 0  # the one seed every random stream derives from
+    n_experiments: int = 8  # rows of the seed matrices (repetitions)
+    repetition: int = 0  # which row this run uses
+
+
+@dataclass
+class Config:
+    env: Any = MISSING
+    optimiser: OptimiserConfig = field(default_factory=OptimiserConfig)
+    step: StepConfig = field(default_factory=StepConfig)
+    seeds: SeedsConfig = field(default_factory=SeedsConfig)
+    name: str = "single"  # experiment name: the run directory's parent under runs/
+    iterations: int = 20  # training iterations
+    threads: int = 1  # torch intra-op threads (1: see paper-notes on this VM)
+    resume: bool = False  # continue the checkpoint in the run directory
+    progress: bool = True  # tqdm progress bar on stderr
+    tensorboard: bool = True  # write TensorBoard events to <run>/tb
+
+
+def _fail(key: str, value, requirement: str):
+    raise ConfigError(f"config: {key}={value!r} is invalid: {requirement}")
+
+
+def _check(cfg, key: str, ok: bool, requirement: str):
+    if not ok:
+        _fail(key, OmegaConf.select(cfg, key), requirement)
+
+
+def typed_env(cfg: DictConfig):
+    """cfg.env validated against the dataclass its `name` selects."""
+    name = OmegaConf.select(cfg, "env.name")
+    if name not in ENVIRONMENTS:
+        _fail("env.name", name, f"must be one of {sorted(ENVIRONMENTS)}")
+    try:
+        merged = OmegaConf.merge(OmegaConf.structured(ENVIRONMENTS[name]), cfg.env)
+    except OmegaConfBaseException as error:
+        raise ConfigError(f"config: env: {error.msg}") from None
+    return OmegaConf.to_object(merged)
+
+
+def validate(cfg: DictConfig):
+    """Check every value's range; returns the typed env config."""
+    env = typed_env(cfg)
+    _check(cfg, "optimiser.name", cfg.optimiser.name in OPTIMISERS, f"one of {OPTIMISERS}")
+    _check(cfg, "optimiser.floor", 0 < cfg.optimiser.floor < 1, "must lie in (0, 1)")
+    _check(cfg, "step.name", cfg.step.name in STEPS, f"one of {STEPS}")
+    _check(cfg, "step.alpha", cfg.step.alpha > 0, "must be > 0")
+    _check(cfg, "step.candidates", len(cfg.step.candidates) > 0, "must be non-empty")
+    if any(not c > 0 for c in cfg.step.candidates):
+        _fail("step.candidates", list(cfg.step.candidates), "every candidate must be > 0")
+    _check(cfg, "step.initial", cfg.step.initial > 0, "must be > 0")
+    _check(cfg, "step.growth", cfg.step.growth >= 1, "must be >= 1")
+    _check(cfg, "step.c1", 0 < cfg.step.c1 < 1, "must lie in (0, 1)")
+    _check(cfg, "seeds.master", cfg.seeds.master >= 0, "must be >= 0")
+    _check(cfg, "seeds.n_experiments", cfg.seeds.n_experiments >= 1, "must be >= 1")
+    _check(
+        cfg,
+        "seeds.repetition",
+        0 <= cfg.seeds.repetition < cfg.seeds.n_experiments,
+        f"must lie in [0, seeds.n_experiments={cfg.seeds.n_experiments})",
+    )
+    _check(cfg, "iterations", cfg.iterations >= 1, "must be >= 1")
+    _check(cfg, "threads", cfg.threads >= 1, "must be >= 1")
+    if env.name == "tabular":
+        _check(cfg, "env.n_states", env.n_states >= 2, "must be >= 2")
+        _check(cfg, "env.n_actions", env.n_actions >= 2, "must be >= 2")
+        _check(cfg, "env.n_features", env.n_features >= 1, "must be >= 1")
+        _check(cfg, "env.gamma", 0 <= env.gamma < 1, "must lie in [0, 1)")
+        _check(cfg, "env.branching", 1 <= env.branching <= env.n_states, "in [1, env.n_states]")
+        _check(cfg, "env.reward_density", 0 < env.reward_density <= 1, "must lie in (0, 1]")
+        _check(cfg, "env.estimator", env.estimator in ("exact", "forward"), "exact or forward")
+        _check(cfg, "env.horizon", env.horizon >= 1, "must be >= 1")
+        _check(cfg, "env.n_trajectories", env.n_trajectories >= 2, "must be >= 2")
+        _check(cfg, "env.evaluation_trajectories", env.evaluation_trajectories >= 2, ">= 2")
+        _check(cfg, "env.init_scale", env.init_scale >= 0, "must be >= 0")
+    if cfg.optimiser.name == "em" and cfg.step.name != "fixed":
+        _fail("step.name", cfg.step.name, "EM takes its M-step whole: use step=fixed (alpha 1)")
+    if cfg.step.name == "line_search" and env.name == "tabular" and env.estimator != "exact":
+        _fail("step.name", cfg.step.name, "a line search needs a deterministic objective "
+              "(env.estimator=exact); use step=step_set for sampled estimates")
+    return env

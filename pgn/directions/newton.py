@@ -1,0 +1,16 @@
+"""Newton's method: p = (-H)^-1 grad U with the full Hessian H = H1 + H2 (eq. (5)). H is
+indefinite in general (paper-notes 4.2): the safeguard flips negative curvature, so the direction
+stays an ascent direction, and the diagnostics count the flips."""
+
+from pgn.linalg import safeguarded_solve
+from pgn.statistics import Direction, Statistics
+
+
+def newton(stats: Statistics, floor: float = 1e-8) -> Direction:
+    if stats.hessian is None:
+        raise ValueError(
+            "newton: this estimator provides no Hessian (stats.hessian is None); "
+            "choose another optimiser or an estimator that estimates H"
+        )
+    p, diagnostics = safeguarded_solve(-stats.hessian, stats.gradient, floor)
+    return Direction(p, (stats.gradient @ p).item(), "newton", diagnostics)

@@ -1,0 +1,8 @@
+"""Steepest gradient ascent: p = grad U (eq. (4))."""
+
+from pgn.statistics import Direction, Statistics
+
+
+def steepest(stats: Statistics) -> Direction:
+    g = stats.gradient
+    return Direction(g.clone(), (g @ g).item(), "steepest")

@@ -1,0 +1,70 @@
+"""Safeguarded solves with curvature matrices (paper-notes 5.1-5.2, 10).
+
+Every preconditioner in pgn is used as x = A^-1 b with A expected symmetric positive definite:
+A = G (natural gradient), -H2 or -D2 (approximate Newton) or -H (Newton). Sampling noise, a learned
+variance, collinear features or the full Hessian break that. The safeguard, applied in the
+eigenbasis of the symmetrised A = V diag(lambda) V^T, is
+
+    lambda_i -> max(|lambda_i|, floor * max_j |lambda_j|)
+
+i.e. negative curvature is flipped, as in saddle-free Newton (Dauphin et al. 2014), and near-null
+directions are floored relative to the largest eigenvalue. For a well-conditioned positive
+definite A it changes nothing. An all-zero A leaves b unchanged (x = b) and says so. The
+diagnostics say how many eigenvalues were flipped or floored, so no silent regularisation.
+"""
+
+from __future__ import annotations
+
+import torch
+
+
+def _report(eig: torch.Tensor, flipped: int, floored: int, degenerate: bool) -> dict:
+    magnitude = eig.abs()
+    smallest = magnitude.min().item()
+    return {
+        "eig_min": eig.min().item(),
+        "eig_max": eig.max().item(),
+        "condition": (magnitude.max().item() / smallest) if smallest > 0 else float("inf"),
+        "flipped": flipped,
+        "floored": floored,
+        "degenerate": degenerate,
+        "safeguarded": bool(flipped or floored or degenerate),
+    }
+
+
+def safeguarded_solve(
+    matrix: torch.Tensor, rhs: torch.Tensor, floor: float
+) -> tuple[torch.Tensor, dict]:
+    """x = A^-1 b with the eigenvalue safeguard. A (d, d), b (d,) -> (x (d,), diagnostics)."""
+    if matrix.shape != (rhs.shape[0], rhs.shape[0]):
+        raise ValueError(f"safeguarded_solve: A {tuple(matrix.shape)} does not match b {rhs.shape}")
+    if not torch.isfinite(matrix).all() or not torch.isfinite(rhs).all():
+        raise ValueError("safeguarded_solve: the curvature matrix or the gradient is not finite")
+    eig, vec = torch.linalg.eigh(0.5 * (matrix + matrix.T))
+    scale = eig.abs().max()
+    if scale == 0:
+        return rhs.clone(), _report(eig, 0, 0, True)
+    magnitude = eig.abs()
+    lower = floor * scale
+    clipped = torch.clamp(magnitude, min=lower)
+    flipped = int((eig < 0).sum())
+    floored = int((magnitude < lower).sum())
+    return vec @ ((vec.T @ rhs) / clipped), _report(eig, flipped, floored, False)
+
+
+def safeguarded_divide(
+    diagonal: torch.Tensor, rhs: torch.Tensor, floor: float
+) -> tuple[torch.Tensor, dict]:
+    """x = diag(a)^-1 b with the same safeguard on the entries of a. a, b (d,) -> (x, diagnostics)."""
+    if diagonal.shape != rhs.shape:
+        raise ValueError(f"safeguarded_divide: a {diagonal.shape} does not match b {rhs.shape}")
+    if not torch.isfinite(diagonal).all() or not torch.isfinite(rhs).all():
+        raise ValueError("safeguarded_divide: the curvature diagonal or the gradient is not finite")
+    scale = diagonal.abs().max()
+    if scale == 0:
+        return rhs.clone(), _report(diagonal, 0, 0, True)
+    magnitude = diagonal.abs()
+    lower = floor * scale
+    flipped = int((diagonal < 0).sum())
+    floored = int((magnitude < lower).sum())
+    return rhs / torch.clamp(magnitude, min=lower), _report(diagonal, flipped, floored, False)

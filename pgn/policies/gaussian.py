@@ -1,0 +1,109 @@
+"""Linear-Gaussian policy a ~ N(K s + m, sigma^2 I) (the arm experiment's policy, supplement 6.7).
+
+Parameters, flattened: [K (n_a x n_s, row-major), m (n_a), rho], with rho = log sigma: one
+shared noise parameter, 22 parameters for n_s = 6, n_a = 3. The log standard deviation keeps every
+parameter vector valid (sigma > 0 always) and log pi concave in rho alone; jointly in (K, m, rho)
+it is not concave, so H2 may be indefinite away from the data and directions safeguard it.
+
+An observation is s (n_s,), an action a (n_a,); batched (N, n_s) and (N, n_a).
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+
+from pgn.policies.policy import Policy
+
+
+class LinearGaussianPolicy(Policy):
+    def __init__(self, n_states: int, n_actions: int):
+        if n_states < 1 or n_actions < 1:
+            raise ValueError(
+                f"LinearGaussianPolicy needs n_states, n_actions >= 1, got {n_states}, {n_actions}"
+            )
+        self.n_states, self.n_actions = n_states, n_actions
+        self.n_params = n_actions * n_states + n_actions + 1
+
+    def unflatten(self, params):
+        """params (d,) -> K (n_a, n_s), m (n_a,), rho ()."""
+        na, ns = self.n_actions, self.n_states
+        return params[: na * ns].reshape(na, ns), params[na * ns : na * ns + na], params[-1]
+
+    def flatten(self, gain, offset, rho) -> torch.Tensor:
+        return torch.cat([gain.reshape(-1), offset.reshape(-1), rho.reshape(1)])
+
+    def log_prob(self, params, obs, action):
+        gain, offset, rho = self.unflatten(params)
+        residual = action - gain @ obs - offset  # (n_a,)
+        n = self.n_actions
+        return (
+            -0.5 * (residual @ residual) * torch.exp(-2 * rho)
+            - n * rho
+            - 0.5 * n * math.log(2 * math.pi)
+        )
+
+    def mean(self, params, obs):
+        gain, offset, _ = self.unflatten(params)
+        return obs @ gain.T + offset  # (N, n_a)
+
+    def sample(self, params, obs, generator):
+        mean = self.mean(params, obs)
+        noise = torch.randn(mean.shape, generator=generator, dtype=mean.dtype)
+        return mean + torch.exp(params[-1]) * noise
+
+    def _augmented(self, obs):
+        return torch.cat([obs, torch.ones_like(obs[:, :1])], dim=1)  # (N, n_s + 1)
+
+    def scores(self, params, obs, actions):
+        residual = actions - self.mean(params, obs)  # (N, n_a)
+        precision = torch.exp(-2 * params[-1])
+        linear = (residual[:, :, None] * self._augmented(obs)[:, None, :]) * precision
+        na, ns = self.n_actions, self.n_states
+        d_gain = linear[:, :, :ns].reshape(-1, na * ns)
+        d_offset = linear[:, :, ns]
+        d_rho = (residual**2).sum(1) * precision - na
+        return torch.cat([d_gain, d_offset, d_rho[:, None]], dim=1)
+
+    def _mean_block(self, obs, precision):
+        """-d^2/d(K, m)^2 ordered as the flat parameters: (N, n_a (n_s+1), n_a (n_s+1))."""
+        na, ns = self.n_actions, self.n_states
+        z = self._augmented(obs)
+        eye = torch.eye(na, dtype=obs.dtype)
+        # (N, i, j, k, l) = delta_ik z_j z_l: row-major K then m, so reorder columns to (K | m)
+        block = torch.einsum("ik,nj,nl->nijkl", eye, z, z) * precision
+        order = [i * (ns + 1) + j for i in range(na) for j in range(ns)] + [
+            i * (ns + 1) + ns for i in range(na)
+        ]
+        flat = block.reshape(-1, na * (ns + 1), na * (ns + 1))
+        return flat[:, order][:, :, order]
+
+    def hessians(self, params, obs, actions):
+        n = obs.shape[0]
+        residual = actions - self.mean(params, obs)
+        precision = torch.exp(-2 * params[-1])
+        out = torch.zeros(n, self.n_params, self.n_params, dtype=obs.dtype)
+        out[:, :-1, :-1] = -self._mean_block(obs, precision)
+        cross = -2 * self.scores(params, obs, actions)[:, :-1]
+        out[:, :-1, -1] = cross
+        out[:, -1, :-1] = cross
+        out[:, -1, -1] = -2 * (residual**2).sum(1) * precision
+        return out
+
+    def fisher(self, params, obs):
+        n = obs.shape[0]
+        out = torch.zeros(n, self.n_params, self.n_params, dtype=obs.dtype)
+        out[:, :-1, :-1] = self._mean_block(obs, torch.exp(-2 * params[-1]))
+        out[:, -1, -1] = 2.0 * self.n_actions
+        return out
+
+    def m_step(self, obs, actions, weights):
+        """Weighted least squares for (K, m), then sigma^2 = weighted mean squared residual."""
+        z = self._augmented(obs)  # (N, n_s + 1)
+        gram = torch.einsum("n,ni,nj->ij", weights, z, z)
+        moment = torch.einsum("n,ni,na->ia", weights, z, actions)
+        coef = torch.linalg.solve(gram, moment)  # (n_s + 1, n_a)
+        residual = actions - z @ coef
+        variance = (weights * (residual**2).sum(1)).sum() / (self.n_actions * weights.sum())
+        return self.flatten(coef[:-1].T, coef[-1], 0.5 * torch.log(variance))

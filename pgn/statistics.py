@@ -1,0 +1,62 @@
+"""The two records that flow down the data path: `Statistics` (estimator -> direction) and
+`Direction` (direction -> step).
+
+All tensors are float64. `d` is the number of policy parameters.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import torch
+
+if TYPE_CHECKING:
+    from pgn.estimators.likelihood import WeightedLikelihood
+
+
+@dataclass(frozen=True)
+class Statistics:
+    """What an estimator knows about U at the current parameters w_k.
+
+    The six quantities (Furmston & Barber 2012; eq. numbers of the NIPS paper):
+        objective  ()      U(w), eq. (1)
+        gradient   (d,)    grad U = E_{p_gamma Q}[grad log pi], eq. (4)
+        h2         (d, d)  H2 = E_{p_gamma Q}[grad grad^T log pi], eq. (9)
+        d2         (d,)    diag(H2)
+        fisher     (d, d)  G = E_{p_gamma}[grad log pi grad^T log pi] (Kakade 2002)
+        hessian    (d, d)  the full Hessian H = H1 + H2, eq. (5), or None where unknown
+    Metadata:
+        stderr     the standard error of each sampled quantity (same shapes), None when exact
+        samples    state-action samples drawn to build this record (0 when exact)
+        likelihood the EM objective Q(w, w_k) of eq. (10)-(11), None where the estimator
+                   keeps no samples (streamed estimators)
+        info       estimator diagnostics (floats), logged by the trainer
+    """
+
+    objective: torch.Tensor
+    gradient: torch.Tensor
+    h2: torch.Tensor
+    d2: torch.Tensor
+    fisher: torch.Tensor
+    hessian: torch.Tensor | None = None
+    stderr: Statistics | None = None
+    samples: int = 0
+    likelihood: WeightedLikelihood | None = field(default=None, repr=False)
+    info: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Direction:
+    """A search direction and its diagnostics.
+
+    vector     (d,)  the direction p; the update is w + alpha p
+    slope      ()    grad U . p, positive for an ascent direction
+    name             the optimiser that produced it
+    diagnostics      curvature eigenvalue range, condition number, safeguard counts, ...
+    """
+
+    vector: torch.Tensor
+    slope: float
+    name: str
+    diagnostics: dict[str, Any] = field(default_factory=dict)

@@ -1,0 +1,28 @@
+"""The step-rule interface.
+
+A step rule picks alpha for the update w + alpha p. It is called as
+    rule(params, direction, evaluate, iteration=k, previous=alpha_{k-1}) -> Step
+with k = 1, 2, ... and `evaluate(params, seed) -> float` the objective (seed None for a
+deterministic objective, otherwise the seed of common random numbers). Rules hold no state;
+whatever carries over between iterations (`previous`) lives in the trainer's checkpoint.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import torch
+
+Evaluate = Callable[[torch.Tensor, "int | None"], float]
+
+
+@dataclass(frozen=True)
+class Step:
+    """size: alpha applied to direction.vector; objective: the score at the new point if the
+    rule evaluated it (else None); evaluations: objective calls made; info: diagnostics."""
+
+    size: float
+    objective: float | None = None
+    evaluations: int = 0
+    info: dict = field(default_factory=dict)

@@ -1,0 +1,54 @@
+"""Random tabular MDPs with a Gibbs policy, optimised on exact or forward-sampled statistics."""
+
+from __future__ import annotations
+
+import torch
+
+from pgn.envs.tabular import gibbs_observer, random_mdp
+from pgn.estimators.exact_tabular import solve_chain, tabular
+from pgn.estimators.forward import ForwardSampling
+from pgn.policies.gibbs import GibbsPolicy
+from pgn.seeds import generator
+from pgn.tasks.task import Task
+
+
+def tabular_task(env, problem_seed: int, init_seed: int) -> Task:
+    mdp, features = random_mdp(
+        env.n_states,
+        env.n_actions,
+        env.n_features,
+        env.gamma,
+        generator(problem_seed),
+        branching=env.branching,
+        reward_density=env.reward_density,
+    )
+    policy = GibbsPolicy(env.n_features)
+    observe = gibbs_observer(features, mdp.legal)
+    all_states = observe(torch.arange(mdp.n_states))
+    initial = env.init_scale * torch.randn(
+        env.n_features, generator=generator(init_seed), dtype=torch.float64
+    )
+
+    def exact(params: torch.Tensor) -> float:
+        pi = policy.probabilities(params, all_states)
+        return solve_chain(mdp.P, mdp.R, mdp.p1, mdp.gamma, pi)[0].item()
+
+    if env.estimator == "exact":
+        return Task(
+            initial=initial,
+            estimate=lambda params, seed: tabular(mdp, features, params),
+            evaluate=lambda params, seed: exact(params),
+            exact=exact,
+            samples_per_evaluation=0,
+        )
+    sampler = ForwardSampling(mdp, observe, policy, env.horizon, env.n_trajectories, mdp.gamma)
+    scorer = ForwardSampling(
+        mdp, observe, policy, env.horizon, env.evaluation_trajectories, mdp.gamma
+    )
+    return Task(
+        initial=initial,
+        estimate=lambda params, seed: sampler(params, generator=generator(seed)),
+        evaluate=lambda params, seed: scorer.returns(params, generator(seed)).mean().item(),
+        exact=exact,
+        samples_per_evaluation=env.horizon * env.evaluation_trajectories,
+    )

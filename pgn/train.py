@@ -1,0 +1,251 @@
+"""The training loop: estimate -> direction -> step -> update -> log -> checkpoint.
+
+The only module with side effects. One run is one optimiser on one repetition (a row of the seed
+matrices); Hydra multirun sweeps optimisers and repetitions. Iteration k (1-based) estimates with
+seed direction[rep, k-1] and searches steps with seed step_search[rep, k-1], so every optimiser
+sees the same random numbers, and a resumed run repeats an uninterrupted one bit for bit.
+
+Run directory: provenance.json, config.yaml, checkpoint.pt (atomic, every iteration),
+history.jsonl (one line per iteration, appended after the checkpoint), summary.json, tb/.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import torch
+from omegaconf import DictConfig, OmegaConf
+from tqdm import tqdm
+
+from pgn import directions
+from pgn.checkpoint import load_checkpoint, save_checkpoint
+from pgn.config import ConfigError, validate
+from pgn.provenance import as_markdown, provenance
+from pgn.seeds import SeedPlan
+from pgn.steps import Backtracking, Fixed, InverseSqrt, LinearAnneal, StepSet
+from pgn.tasks import build_task
+
+_RUN_ONLY_KEYS = ("resume", "progress")  # may change between a run and its resumption
+
+
+def make_direction(optimiser):
+    if optimiser.name == "em":
+        return lambda stats, params: directions.em(stats, params)
+    function = getattr(directions, optimiser.name)
+    if optimiser.name == "steepest":
+        return lambda stats, params: function(stats)
+    return lambda stats, params: function(stats, optimiser.floor)
+
+
+def make_step(step, iterations: int):
+    return {
+        "fixed": lambda: Fixed(step.alpha),
+        "inverse_sqrt": lambda: InverseSqrt(step.alpha),
+        "linear_anneal": lambda: LinearAnneal(step.alpha, iterations),
+        "step_set": lambda: StepSet(tuple(step.candidates)),
+        "line_search": lambda: Backtracking(step.initial, step.growth, step.c1),
+    }[step.name]()
+
+
+def _identity(cfg: DictConfig) -> str:
+    plain = OmegaConf.to_container(cfg, resolve=True)
+    for key in _RUN_ONLY_KEYS:
+        plain.pop(key, None)
+    return json.dumps(plain, sort_keys=True)
+
+
+def _hparams(cfg: DictConfig, env) -> dict:
+    flat = {
+        "optimiser": cfg.optimiser.name,
+        "step": cfg.step.name,
+        "repetition": cfg.seeds.repetition,
+        "master_seed": cfg.seeds.master,
+        "iterations": cfg.iterations,
+    }
+    flat.update({f"env.{k}": v for k, v in vars(env).items() if isinstance(v, int | float | str)})
+    return flat
+
+
+class _Log:
+    """TensorBoard scalars against iteration, and the objective again against samples."""
+
+    def __init__(self, run_dir: Path, enabled: bool, purge_step: int | None):
+        self.writer = None
+        if enabled:
+            from torch.utils.tensorboard import SummaryWriter
+
+            self.writer = SummaryWriter(str(run_dir / "tb"), purge_step=purge_step)
+
+    def scalars(self, values: dict, iteration: int, samples: int) -> None:
+        if self.writer is None:
+            return
+        for tag, value in values.items():
+            if value is None:
+                continue
+            self.writer.add_scalar(tag, float(value), iteration)
+            if tag.startswith("objective/"):
+                self.writer.add_scalar(f"by_samples/{tag}", float(value), samples)
+
+    def header(self, record: dict, hparams: dict) -> None:
+        if self.writer is None:
+            return
+        from torch.utils.tensorboard.summary import hparams as hparams_summary
+
+        self.writer.add_text("provenance", as_markdown(record), 0)
+        self.writer.add_text("config", "```\n" + json.dumps(record["config"], indent=1) + "\n```")
+        experiment, start, _ = hparams_summary(hparams, {"final/objective": 0.0})
+        self.writer.file_writer.add_summary(experiment)
+        self.writer.file_writer.add_summary(start)
+
+    def close(self, final: dict | None, iteration: int) -> None:
+        if self.writer is None:
+            return
+        if final is not None:
+            from torch.utils.tensorboard.summary import hparams as hparams_summary
+
+            self.writer.add_scalar("final/objective", final["objective"], iteration)
+            end = hparams_summary({"optimiser": ""}, {"final/objective": 0.0})[2]
+            self.writer.file_writer.add_summary(end)
+        self.writer.close()
+
+
+def _record(stats, direction, step, exact_value, times, samples) -> dict:
+    diagnostics = {
+        f"direction/{k}": float(v)
+        for k, v in direction.diagnostics.items()
+        if isinstance(v, int | float | bool)
+    }
+    return {
+        "objective/estimate": stats.objective.item(),
+        "objective/estimate_stderr": stats.stderr.objective.item() if stats.stderr else None,
+        "objective/exact": exact_value,
+        "objective/after_step": step.objective,
+        "step/size": step.size,
+        "step/evaluations": step.evaluations,
+        "direction/norm": direction.vector.norm().item(),
+        "direction/slope": direction.slope,
+        "gradient/norm": stats.gradient.norm().item(),
+        **diagnostics,
+        **{f"estimator/{k}": float(v) for k, v in stats.info.items()},
+        **{f"time/{k}": v for k, v in times.items()},
+        "samples/total": samples,
+    }
+
+
+def train(cfg: DictConfig, run_dir: Path) -> dict:
+    """Run (or resume) one training run in `run_dir`; returns the summary."""
+    env = validate(cfg)
+    torch.set_num_threads(cfg.threads)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    checkpoint_path = run_dir / "checkpoint.pt"
+    identity = _identity(cfg)
+    if checkpoint_path.exists() and not cfg.resume:
+        raise ConfigError(
+            f"config: resume=False but {run_dir} already holds a checkpoint; pass resume=true to "
+            "continue it, or choose another hydra.run.dir"
+        )
+    plan = SeedPlan(cfg.seeds.master, cfg.seeds.n_experiments, cfg.iterations)
+    rep = cfg.seeds.repetition
+    direction_seeds, step_seeds = plan.matrix("direction")[rep], plan.matrix("step_search")[rep]
+    task = build_task(env, plan.per_experiment("problem")[rep], plan.per_experiment("init")[rep])
+    choose_direction = make_direction(cfg.optimiser)
+    step_rule = make_step(cfg.step, cfg.iterations)
+
+    resumed = checkpoint_path.exists()
+    if resumed:
+        state = load_checkpoint(checkpoint_path)
+        if state["identity"] != identity:
+            raise ConfigError(
+                f"config: the checkpoint in {run_dir} was written with another configuration; "
+                "resume with the same overrides, or choose another hydra.run.dir"
+            )
+    else:
+        initial_exact = task.exact(task.initial) if task.exact else None
+        state = {
+            "identity": identity,
+            "iteration": 0,
+            "params": task.initial.clone(),
+            "previous_step": None,
+            "samples": 0,
+            "history": [{"iteration": 0, "objective/exact": initial_exact, "samples/total": 0}],
+        }
+    history_path = run_dir / "history.jsonl"
+    history_path.write_text("".join(json.dumps(r) + "\n" for r in state["history"]))
+    record = provenance(OmegaConf.to_container(cfg, resolve=True))
+    if not resumed:
+        (run_dir / "provenance.json").write_text(json.dumps(record, indent=1))
+        (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+    log = _Log(run_dir, cfg.tensorboard, state["iteration"] + 1 if resumed else None)
+    if not resumed:
+        log.header(record, _hparams(cfg, env))
+        log.scalars({"objective/exact": state["history"][0]["objective/exact"]}, 0, 0)
+
+    params = state["params"]
+    bar = tqdm(
+        range(state["iteration"] + 1, cfg.iterations + 1),
+        initial=state["iteration"],
+        total=cfg.iterations,
+        desc=f"{cfg.optimiser.name} rep {rep}",
+        disable=not cfg.progress,
+        leave=False,
+    )
+    final = None
+    try:
+        for k in bar:
+            started = time.perf_counter()
+            stats = task.estimate(params, int(direction_seeds[k - 1]))
+            estimated = time.perf_counter()
+            direction = choose_direction(stats, params)
+            directed = time.perf_counter()
+            step = step_rule(
+                params,
+                direction,
+                task.evaluate,
+                iteration=k,
+                previous=state["previous_step"],
+                seed=int(step_seeds[k - 1]),
+            )
+            stepped = time.perf_counter()
+            params = params + step.size * direction.vector
+            before = state["samples"]
+            samples = before + stats.samples + step.evaluations * task.samples_per_evaluation
+            exact_value = task.exact(params) if task.exact else None
+            times = {
+                "estimate": estimated - started,
+                "direction": directed - estimated,
+                "step": stepped - directed,
+                "iteration": time.perf_counter() - started,
+            }
+            row = {"iteration": k, **_record(stats, direction, step, exact_value, times, samples)}
+            state.update(
+                iteration=k,
+                params=params,
+                previous_step=step.size if step.size > 0 else state["previous_step"],
+                samples=samples,
+                history=[*state["history"], row],
+            )
+            save_checkpoint(checkpoint_path, state)
+            with open(history_path, "a") as handle:
+                handle.write(json.dumps(row) + "\n")
+            # the estimate describes w_{k-1}, where it was made; everything else describes w_k
+            at_start = {t: v for t, v in row.items() if t.startswith("objective/estimate")}
+            rest = {t: v for t, v in row.items() if t not in at_start and t != "iteration"}
+            log.scalars(rest, k, samples)
+            log.scalars(at_start, k - 1, before)
+            shown = exact_value if exact_value is not None else stats.objective.item()
+            bar.set_postfix(objective=f"{shown:.4g}")
+        last = state["history"][-1]
+        final = {
+            "iterations": state["iteration"],
+            "objective": task.exact(params) if task.exact else last.get("objective/estimate"),
+            "params": params.tolist(),
+            "samples": state["samples"],
+            "seconds": sum(r.get("time/iteration", 0.0) for r in state["history"]),
+        }
+        (run_dir / "summary.json").write_text(json.dumps(final, indent=1))
+    finally:
+        bar.close()
+        log.close(final, state["iteration"])
+    return final
