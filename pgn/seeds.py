@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-STREAMS = ("direction", "step_search", "problem", "init", "evaluation")
+STREAMS = ("direction", "step_search", "problem", "init")
 _MASK = (1 << 63) - 1
 
 
@@ -41,9 +41,10 @@ class SeedPlan:
         return np.random.SeedSequence(self.master).spawn(len(STREAMS))[STREAMS.index(stream)]
 
     def matrix(self, stream: str) -> np.ndarray:
-        """(n_experiments, n_iterations) int64 seeds of a per-iteration stream."""
-        words = _words(self._child(stream), self.n_experiments * self.n_iterations)
-        return words.reshape(self.n_experiments, self.n_iterations)
+        """(n_experiments, n_iterations) int64 seeds of a per-iteration stream. Row i is its own
+        SeedSequence, so a longer run or more repetitions keep every seed already drawn."""
+        rows = self._child(stream).spawn(self.n_experiments)
+        return np.stack([_words(row, self.n_iterations) for row in rows])
 
     def per_experiment(self, stream: str) -> np.ndarray:
         """(n_experiments,) int64 seeds of a per-repetition stream."""

@@ -28,6 +28,7 @@ from pgn.steps import Backtracking, Fixed, InverseSqrt, LinearAnneal, StepSet
 from pgn.tasks import build_task
 
 _RUN_ONLY_KEYS = ("resume", "progress")  # may change between a run and its resumption
+_NOT_SCALARS = ("iteration", "seed/direction", "seed/step")  # history only, not TensorBoard
 
 
 def make_direction(optimiser):
@@ -218,7 +219,12 @@ def train(cfg: DictConfig, run_dir: Path) -> dict:
                 "step": stepped - directed,
                 "iteration": time.perf_counter() - started,
             }
-            row = {"iteration": k, **_record(stats, direction, step, exact_value, times, samples)}
+            row = {
+                "iteration": k,
+                "seed/direction": int(direction_seeds[k - 1]),
+                "seed/step": int(step_seeds[k - 1]),
+                **_record(stats, direction, step, exact_value, times, samples),
+            }
             state.update(
                 iteration=k,
                 params=params,
@@ -231,7 +237,7 @@ def train(cfg: DictConfig, run_dir: Path) -> dict:
                 handle.write(json.dumps(row) + "\n")
             # the estimate describes w_{k-1}, where it was made; everything else describes w_k
             at_start = {t: v for t, v in row.items() if t.startswith("objective/estimate")}
-            rest = {t: v for t, v in row.items() if t not in at_start and t != "iteration"}
+            rest = {t: v for t, v in row.items() if t not in at_start and t not in _NOT_SCALARS}
             log.scalars(rest, k, samples)
             log.scalars(at_start, k - 1, before)
             shown = exact_value if exact_value is not None else stats.objective.item()

@@ -42,27 +42,28 @@ class WeightedLikelihood:
         return hessian(self._total)(params)
 
     def maximise(
-        self, start: torch.Tensor, *, tolerance: float = 1e-12, max_iterations: int = 100
+        self, start: torch.Tensor, *, tolerance: float = 1e-18, max_iterations: int = 100
     ) -> tuple[torch.Tensor, dict]:
         """The M-step argmax_w Q(w, w_k): the policy's closed form where it has one, otherwise
-        damped Newton (concave for Gibbs) until the Newton decrement g.p/2 <= tolerance (1 + |Q|).
+        damped Newton (Q is concave for Gibbs) until the Newton decrement g.p/2 falls below
+        tolerance (1 + |Q|), or until no step improves Q in floating point.
         """
         closed = self.policy.m_step(self.obs, self.actions, self.weights)
         if closed is not None:
             return closed, {"em_iterations": 0, "em_converged": True}
         params, value = start.clone(), self(start)
-        for iteration in range(1, max_iterations + 1):
+        for iteration in range(max_iterations):
             g = self.gradient(params)
             p, _ = safeguarded_solve(-self.hessian(params), g, 1e-12)
             decrement = (g @ p).item()
-            if decrement / 2 <= tolerance * (1 + abs(value.item())):
-                return params, {"em_iterations": iteration - 1, "em_converged": True}
+            scale = 1 + abs(value.item())
+            if decrement / 2 <= tolerance * scale:
+                return params, {"em_iterations": iteration, "em_converged": True}
             step = 1.0
-            while True:
-                trial = params + step * p
-                trial_value = self(trial)
-                if trial_value >= value + 1e-4 * step * decrement or step < 1e-10:
-                    break
+            while (trial_value := self(params + step * p)) < value + 1e-4 * step * decrement:
                 step /= 2
-            params, value = trial, trial_value
+                if step < 1e-12:  # no improvement left in floating point
+                    converged = decrement / 2 <= 1e-12 * scale
+                    return params, {"em_iterations": iteration, "em_converged": converged}
+            params, value = params + step * p, trial_value
         return params, {"em_iterations": max_iterations, "em_converged": False}

@@ -1,0 +1,148 @@
+"""Invariances and identities of the search directions (supplement 6.4, 6.8)."""
+
+import pytest
+import torch
+
+from pgn import directions, exact
+from pgn.envs.tabular import TabularMDP
+from pgn.estimators import ForwardSampling
+from pgn.linalg import safeguarded_divide, safeguarded_solve
+from pgn.policies import PerturbationPolicy
+from pgn.seeds import generator
+from pgn.statistics import Statistics
+
+f64 = torch.float64
+
+
+def run(mdp, features, w, direction, steps=3, alpha=0.5):
+    """A few fixed-step iterations on exact statistics: the iterates (steps + 1, d)."""
+    path = [w]
+    for _ in range(steps):
+        stats = exact.tabular(mdp, features, w)
+        w = w + alpha * direction(stats).vector
+        path.append(w)
+    return torch.stack(path)
+
+
+def transformed(features, T):
+    """Features phi' = T^T phi, so that w . phi' = (T w) . phi: the reparameterisation v = T w."""
+    return features @ T
+
+
+def test_approximate_newton_is_affine_invariant(mdp_and_features, params):
+    mdp, features = mdp_and_features
+    T = torch.randn(4, 4, generator=generator(40), dtype=f64) + 2 * torch.eye(4, dtype=f64)
+    w0 = torch.linalg.solve(T, params)
+    in_v = run(mdp, features, params, directions.approximate_newton)
+    in_w = run(mdp, transformed(features, T), w0, directions.approximate_newton)
+    torch.testing.assert_close(in_w @ T.T, in_v, rtol=1e-9, atol=1e-10)
+
+
+def test_steepest_ascent_is_not_affine_invariant(mdp_and_features, params):
+    """The same comparison fails for steepest ascent: the invariance test can fail."""
+    mdp, features = mdp_and_features
+    T = torch.randn(4, 4, generator=generator(40), dtype=f64) + 2 * torch.eye(4, dtype=f64)
+    in_v = run(mdp, features, params, directions.steepest)
+    in_w = run(mdp, transformed(features, T), torch.linalg.solve(T, params), directions.steepest)
+    assert (in_w @ T.T - in_v).abs().max() > 1e-3
+
+
+def test_diagonal_newton_is_invariant_to_rescaling(mdp_and_features, params):
+    mdp, features = mdp_and_features
+    T = torch.diag(torch.tensor([0.1, 3.0, 7.0, 0.5], dtype=f64))
+    in_v = run(mdp, features, params, directions.diagonal_newton)
+    in_w = run(mdp, transformed(features, T), params / torch.diagonal(T), directions.diagonal_newton)
+    torch.testing.assert_close(in_w @ T.T, in_v, rtol=1e-9, atol=1e-10)
+    # but not to a general linear map
+    T = torch.randn(4, 4, generator=generator(41), dtype=f64) + 2 * torch.eye(4, dtype=f64)
+    in_w = run(mdp, transformed(features, T), torch.linalg.solve(T, params), directions.diagonal_newton)
+    assert (in_w @ T.T - in_v).abs().max() > 1e-3
+
+
+class LinearSystem:
+    """s' = A s + b a + noise, reward exp(-|s'|^2): a 2-D test bed with a quadratic log pi."""
+
+    A = torch.tensor([[1.0, 0.1], [0.0, 0.95]], dtype=f64)
+    b = torch.tensor([0.0, 0.1], dtype=f64)
+
+    def reset(self, n, g):
+        return torch.tensor([1.0, 0.5], dtype=f64) + 0.1 * torch.randn(n, 2, generator=g, dtype=f64)
+
+    def step(self, s, a, g):
+        following = s @ self.A.T + a[:, None] * self.b + 0.01 * torch.randn(s.shape, generator=g, dtype=f64)
+        return following, torch.exp(-(following**2).sum(1))
+
+
+def test_em_equals_approximate_newton_with_unit_step_for_a_quadratic_log_policy():
+    policy = PerturbationPolicy(2, 0.5)
+    sampler = ForwardSampling(LinearSystem(), lambda s: s, policy, 20, 64)
+    w = torch.tensor([-1.0, -2.0], dtype=f64)
+    stats = sampler(w, generator=generator(42))
+    em = directions.em(stats, w)
+    newton = directions.approximate_newton(stats, floor=1e-12)
+    torch.testing.assert_close(em.vector, newton.vector, rtol=1e-9, atol=1e-12)
+    assert em.slope > 0
+
+
+def test_em_for_gibbs_is_a_converged_m_step(mdp_and_features, params):
+    mdp, features = mdp_and_features
+    stats = exact.tabular(mdp, features, params)
+    step = directions.em(stats, params)
+    assert step.diagnostics["em_converged"]
+    assert stats.likelihood.gradient(params + step.vector).abs().max() < 1e-8
+    # the M-step never decreases U (EM's monotonicity), here by a clear margin
+    assert exact.tabular(mdp, features, params + step.vector).objective > stats.objective
+
+
+def statistics(gradient, curvature):
+    return Statistics(
+        objective=torch.tensor(0.0, dtype=f64),
+        gradient=gradient,
+        h2=curvature,
+        d2=torch.diagonal(curvature).clone(),
+        fisher=-curvature,
+        hessian=curvature,
+    )
+
+
+def test_indefinite_curvature_is_safeguarded_and_reported():
+    g = torch.tensor([1.0, 1.0, 0.5], dtype=f64)
+    indefinite = torch.diag(torch.tensor([-2.0, 1.0, -1e-14], dtype=f64))
+    for direction in (directions.approximate_newton, directions.newton, directions.diagonal_newton):
+        result = direction(statistics(g, indefinite))
+        assert torch.isfinite(result.vector).all() and result.slope > 0
+        assert result.diagnostics["safeguarded"]
+        assert result.diagnostics["flipped"] == 1 and result.diagnostics["floored"] == 1
+
+
+def test_well_conditioned_curvature_is_untouched():
+    A = torch.tensor([[3.0, 1.0], [1.0, 2.0]], dtype=f64)
+    b = torch.tensor([1.0, -1.0], dtype=f64)
+    x, report = safeguarded_solve(A, b, 1e-8)
+    torch.testing.assert_close(x, torch.linalg.solve(A, b), rtol=1e-12, atol=1e-14)
+    assert not report["safeguarded"] and report["condition"] == pytest.approx((5 + 5**0.5) / (5 - 5**0.5))
+    x, report = safeguarded_divide(torch.zeros(2, dtype=f64), b, 1e-8)
+    assert torch.equal(x, b) and report["degenerate"]
+
+
+def test_missing_inputs_are_named():
+    stats = statistics(torch.ones(2, dtype=f64), -torch.eye(2, dtype=f64))
+    with pytest.raises(ValueError, match="stats.likelihood is None"):
+        directions.em(stats, torch.zeros(2, dtype=f64))
+    no_hessian = Statistics(**{**stats.__dict__, "hessian": None})
+    with pytest.raises(ValueError, match="stats.hessian is None"):
+        directions.newton(no_hessian)
+    with pytest.raises(ValueError, match="not finite"):
+        safeguarded_solve(torch.full((2, 2), float("nan"), dtype=f64), torch.ones(2, dtype=f64), 1e-8)
+
+
+def test_natural_gradient_of_gibbs_weights_states_only_by_occupancy(mdp_and_features, params):
+    """-H2 = sum_s d(s) V(s) F_s and G = sum_s d(s) F_s (paper-notes 4.6a): with every reward
+    equal, V is constant, so the natural and approximate Newton directions are parallel."""
+    mdp, features = mdp_and_features
+    flat = TabularMDP(mdp.P, torch.ones_like(mdp.R), mdp.p1, mdp.gamma)
+    stats = exact.tabular(flat, features, params)
+    natural = directions.natural(stats).vector
+    newton = directions.approximate_newton(stats).vector
+    cosine = natural @ newton / (natural.norm() * newton.norm())
+    assert cosine.item() == pytest.approx(1.0, abs=1e-10)

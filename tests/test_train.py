@@ -1,0 +1,143 @@
+"""The trainer: determinism, kill-and-resume, shared seeds, config errors, TensorBoard output."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+import pgn.train
+from pgn.cli import CONFIG_DIR
+from pgn.config import ConfigError
+from pgn.train import train
+
+ROOT = Path(__file__).resolve().parent.parent
+PGN = [sys.executable, "-c", "from pgn.cli import main; main()"]
+
+
+def config(*overrides):
+    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
+        return compose("config", overrides=["progress=false", *overrides])
+
+
+def history(run_dir):
+    rows = [json.loads(line) for line in (run_dir / "history.jsonl").read_text().splitlines()]
+    return [{k: v for k, v in row.items() if not k.startswith("time/")} for row in rows]
+
+
+SAMPLED = ["env.estimator=forward", "step=step_set", "env.n_trajectories=20", "env.horizon=30"]
+
+
+@pytest.mark.parametrize("overrides", [["iterations=4"], ["iterations=4", *SAMPLED]], ids=["exact", "sampled"])
+def test_same_seed_gives_bitwise_identical_runs(tmp_path, overrides):
+    first = train(config(*overrides), tmp_path / "a")
+    second = train(config(*overrides), tmp_path / "b")
+    assert first["params"] == second["params"] and first["objective"] == second["objective"]
+    assert history(tmp_path / "a") == history(tmp_path / "b")
+    other = train(config(*overrides, "seeds.master=1"), tmp_path / "c")
+    assert other["params"] != first["params"]
+
+
+def test_killed_run_resumes_bitwise_identical(tmp_path, monkeypatch):
+    overrides = ["iterations=6", *SAMPLED]
+    reference = train(config(*overrides), tmp_path / "reference")
+
+    saved = pgn.train.save_checkpoint
+    calls = []
+
+    def dies_after_three(path, state):
+        saved(path, state)
+        calls.append(state["iteration"])
+        if len(calls) == 3:
+            raise KeyboardInterrupt("killed")
+
+    monkeypatch.setattr(pgn.train, "save_checkpoint", dies_after_three)
+    with pytest.raises(KeyboardInterrupt):
+        train(config(*overrides), tmp_path / "killed")
+    monkeypatch.setattr(pgn.train, "save_checkpoint", saved)
+    # killed between checkpoint 3 and its history line: the checkpoint is the truth on resume
+    assert len(history(tmp_path / "killed")) == 3
+    assert torch.load(tmp_path / "killed" / "checkpoint.pt")["iteration"] == 3
+    resumed = train(config(*overrides, "resume=true"), tmp_path / "killed")
+    assert resumed["params"] == reference["params"]
+    assert history(tmp_path / "killed") == history(tmp_path / "reference")
+
+
+def test_resume_refuses_a_different_config_and_fresh_runs_refuse_old_checkpoints(tmp_path):
+    train(config("iterations=2"), tmp_path)
+    with pytest.raises(ConfigError, match="resume=False but .* already holds a checkpoint"):
+        train(config("iterations=2"), tmp_path)
+    with pytest.raises(ConfigError, match="written with another configuration"):
+        train(config("iterations=2", "env.gamma=0.5", "resume=true"), tmp_path)
+
+
+def test_every_optimiser_sees_the_same_seed_matrix(tmp_path):
+    seeds = {}
+    for optimiser, step in [("steepest", "step_set"), ("em", "fixed"), ("newton", "step_set")]:
+        run = tmp_path / optimiser
+        train(config("iterations=3", *SAMPLED, f"optimiser={optimiser}", f"step={step}"), run)
+        seeds[optimiser] = [(r["seed/direction"], r["seed/step"]) for r in history(run)[1:]]
+    assert seeds["steepest"] == seeds["em"] == seeds["newton"]
+    assert len(set(seeds["em"])) == 3
+
+
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        ("env.gamma=1.5", r"env.gamma=1.5 is invalid: must lie in \[0, 1\)"),
+        ("optimiser.name=adam", "optimiser.name='adam' is invalid"),
+        ("+env.colour=3", "env: Key 'colour' not in 'TabularEnvConfig'"),
+        ("env.n_states=many", "env: Value 'many' of type 'str' could not be converted to Integer"),
+        ("seeds.repetition=9", r"seeds.repetition=9 is invalid: must lie in \[0, seeds.n_experiments=8\)"),
+        ("optimiser=em", "EM takes its M-step whole"),
+    ],
+)
+def test_bad_config_values_are_named(tmp_path, override, message):
+    with pytest.raises(ConfigError, match=message):
+        train(config(override), tmp_path)
+
+
+def test_cli_reports_a_bad_value_without_a_traceback(tmp_path):
+    done = subprocess.run(
+        [*PGN, "env.gamma=1.5", f"hydra.run.dir={tmp_path}"],
+        capture_output=True, text=True, cwd=ROOT, timeout=120,
+    )
+    assert done.returncode == 2
+    assert "pgn: config: env.gamma=1.5 is invalid" in done.stderr
+    assert "Traceback" not in done.stderr
+
+
+def test_tensorboard_events_and_provenance(tmp_path):
+    train(config("iterations=3"), tmp_path)
+    files = os.listdir(tmp_path / "tb")
+    assert len(files) == 1 and files[0].startswith("events.out.tfevents")  # one file, no sub-runs
+    events = EventAccumulator(str(tmp_path / "tb"), size_guidance={"scalars": 0})
+    events.Reload()
+    tags = set(events.Tags()["scalars"])
+    for tag in ("objective/exact", "objective/estimate", "step/size", "direction/norm",
+                "direction/condition", "time/iteration", "by_samples/objective/exact", "final/objective"):
+        assert tag in tags, tag
+    assert [e.step for e in events.Scalars("objective/exact")] == [0, 1, 2, 3]
+    assert "provenance" in "".join(events.Tags()["tensors"])
+    plugins = events.PluginTagToContent("hparams")
+    assert "_hparams_/experiment" in plugins and "_hparams_/session_start_info" in plugins
+    record = json.loads((tmp_path / "provenance.json").read_text())
+    assert record["config"]["optimiser"]["name"] == "approximate_newton"
+    assert record["packages"]["torch"].startswith("2.13") and "git_dirty" in record
+
+
+def test_multirun_sweep_with_the_joblib_launcher(tmp_path):
+    done = subprocess.run(
+        [*PGN, "-m", "optimiser=steepest,natural", "seeds.repetition=0,1", "iterations=2",
+         "progress=false", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2",
+         f"hydra.sweep.dir={tmp_path}"],
+        capture_output=True, text=True, cwd=ROOT, timeout=300,
+    )
+    assert done.returncode == 0, done.stderr
+    summaries = sorted(tmp_path.glob("*/*/rep*/summary.json"))
+    assert len(summaries) == 4
