@@ -6,6 +6,7 @@ defaults:
   - step: line_search
   - seeds: default
   - _self_
+  - experiment: null  # a preset of conf/experiment/, applied last
 
 name: single
 iterations: 20

@@ -1,9 +1,9 @@
 """The `pgn` command: a Hydra app around pgn.train.
 
-    pgn                                          one run with conf/config.yaml's defaults
-    pgn optimiser=natural step=line_search       choose config-group options
-    pgn -m optimiser=steepest,natural seeds.repetition=0,1 hydra/launcher=joblib
-    pgn hydra.run.dir=runs/x resume=true         continue a killed run
+pgn                                          one run with conf/config.yaml's defaults
+pgn optimiser=natural step=line_search       choose config-group options
+pgn -m optimiser=steepest,natural seeds.repetition=0,1 hydra/launcher=joblib
+pgn hydra.run.dir=runs/x resume=true         continue a killed run
 """
 
 from __future__ import annotations

@@ -136,6 +136,10 @@ def validate(cfg: DictConfig):
     if cfg.optimiser.name == "em" and cfg.step.name != "fixed":
         _fail("step.name", cfg.step.name, "EM takes its M-step whole: use step=fixed (alpha 1)")
     if cfg.step.name == "line_search" and env.name == "tabular" and env.estimator != "exact":
-        _fail("step.name", cfg.step.name, "a line search needs a deterministic objective "
-              "(env.estimator=exact); use step=step_set for sampled estimates")
+        _fail(
+            "step.name",
+            cfg.step.name,
+            "a line search needs a deterministic objective "
+            "(env.estimator=exact); use step=step_set for sampled estimates",
+        )
     return env

@@ -7,10 +7,11 @@ eigenbasis of the symmetrised A = V diag(lambda) V^T, is
 
     lambda_i -> max(|lambda_i|, floor * max_j |lambda_j|)
 
-i.e. negative curvature is flipped, as in saddle-free Newton (Dauphin et al. 2014), and near-null
-directions are floored relative to the largest eigenvalue. For a well-conditioned positive
-definite A it changes nothing. An all-zero A leaves b unchanged (x = b) and says so. The
-diagnostics say how many eigenvalues were flipped or floored, so no silent regularisation.
+i.e. negative curvature (below -floor * max |lambda|) is flipped, as in saddle-free Newton
+(Dauphin et al. 2014), and near-null directions are floored relative to the largest eigenvalue.
+For a well-conditioned positive definite A it changes nothing. An all-zero A leaves b unchanged
+(x = b) and says so. The diagnostics count the eigenvalues flipped or floored: no silent
+regularisation.
 """
 
 from __future__ import annotations
@@ -47,7 +48,7 @@ def safeguarded_solve(
     magnitude = eig.abs()
     lower = floor * scale
     clipped = torch.clamp(magnitude, min=lower)
-    flipped = int((eig < 0).sum())
+    flipped = int((eig < -lower).sum())  # below the floor, the sign is round-off: floored
     floored = int((magnitude < lower).sum())
     return vec @ ((vec.T @ rhs) / clipped), _report(eig, flipped, floored, False)
 
@@ -55,7 +56,7 @@ def safeguarded_solve(
 def safeguarded_divide(
     diagonal: torch.Tensor, rhs: torch.Tensor, floor: float
 ) -> tuple[torch.Tensor, dict]:
-    """x = diag(a)^-1 b with the same safeguard on the entries of a. a, b (d,) -> (x, diagnostics)."""
+    """x = diag(a)^-1 b, the same safeguard on the entries of a. a, b (d,) -> (x, diagnostics)."""
     if diagonal.shape != rhs.shape:
         raise ValueError(f"safeguarded_divide: a {diagonal.shape} does not match b {rhs.shape}")
     if not torch.isfinite(diagonal).all() or not torch.isfinite(rhs).all():
@@ -65,6 +66,6 @@ def safeguarded_divide(
         return rhs.clone(), _report(diagonal, 0, 0, True)
     magnitude = diagonal.abs()
     lower = floor * scale
-    flipped = int((diagonal < 0).sum())
+    flipped = int((diagonal < -lower).sum())
     floored = int((magnitude < lower).sum())
     return rhs / torch.clamp(magnitude, min=lower), _report(diagonal, flipped, floored, False)

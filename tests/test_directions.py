@@ -51,11 +51,15 @@ def test_diagonal_newton_is_invariant_to_rescaling(mdp_and_features, params):
     mdp, features = mdp_and_features
     T = torch.diag(torch.tensor([0.1, 3.0, 7.0, 0.5], dtype=f64))
     in_v = run(mdp, features, params, directions.diagonal_newton)
-    in_w = run(mdp, transformed(features, T), params / torch.diagonal(T), directions.diagonal_newton)
+    in_w = run(
+        mdp, transformed(features, T), params / torch.diagonal(T), directions.diagonal_newton
+    )
     torch.testing.assert_close(in_w @ T.T, in_v, rtol=1e-9, atol=1e-10)
     # but not to a general linear map
     T = torch.randn(4, 4, generator=generator(41), dtype=f64) + 2 * torch.eye(4, dtype=f64)
-    in_w = run(mdp, transformed(features, T), torch.linalg.solve(T, params), directions.diagonal_newton)
+    in_w = run(
+        mdp, transformed(features, T), torch.linalg.solve(T, params), directions.diagonal_newton
+    )
     assert (in_w @ T.T - in_v).abs().max() > 1e-3
 
 
@@ -69,7 +73,9 @@ class LinearSystem:
         return torch.tensor([1.0, 0.5], dtype=f64) + 0.1 * torch.randn(n, 2, generator=g, dtype=f64)
 
     def step(self, s, a, g):
-        following = s @ self.A.T + a[:, None] * self.b + 0.01 * torch.randn(s.shape, generator=g, dtype=f64)
+        following = (
+            s @ self.A.T + a[:, None] * self.b + 0.01 * torch.randn(s.shape, generator=g, dtype=f64)
+        )
         return following, torch.exp(-(following**2).sum(1))
 
 
@@ -120,7 +126,9 @@ def test_well_conditioned_curvature_is_untouched():
     b = torch.tensor([1.0, -1.0], dtype=f64)
     x, report = safeguarded_solve(A, b, 1e-8)
     torch.testing.assert_close(x, torch.linalg.solve(A, b), rtol=1e-12, atol=1e-14)
-    assert not report["safeguarded"] and report["condition"] == pytest.approx((5 + 5**0.5) / (5 - 5**0.5))
+    assert not report["safeguarded"] and report["condition"] == pytest.approx(
+        (5 + 5**0.5) / (5 - 5**0.5)
+    )
     x, report = safeguarded_divide(torch.zeros(2, dtype=f64), b, 1e-8)
     assert torch.equal(x, b) and report["degenerate"]
 
@@ -133,7 +141,9 @@ def test_missing_inputs_are_named():
     with pytest.raises(ValueError, match="stats.hessian is None"):
         directions.newton(no_hessian)
     with pytest.raises(ValueError, match="not finite"):
-        safeguarded_solve(torch.full((2, 2), float("nan"), dtype=f64), torch.ones(2, dtype=f64), 1e-8)
+        safeguarded_solve(
+            torch.full((2, 2), float("nan"), dtype=f64), torch.ones(2, dtype=f64), 1e-8
+        )
 
 
 def test_natural_gradient_of_gibbs_weights_states_only_by_occupancy(mdp_and_features, params):

@@ -33,7 +33,9 @@ def test_gradient_matches_finite_differences_and_autograd(mdp_and_features, para
     stats = exact.tabular(mdp, features, params)
     U = objective(mdp, features)
     torch.testing.assert_close(stats.gradient, grad(U)(params), rtol=1e-10, atol=1e-12)
-    torch.testing.assert_close(stats.gradient, central_difference(U, params, 1e-5), rtol=1e-7, atol=1e-9)
+    torch.testing.assert_close(
+        stats.gradient, central_difference(U, params, 1e-5), rtol=1e-7, atol=1e-9
+    )
     assert stats.objective.item() == pytest.approx(U(params).item(), rel=1e-14)
 
 
@@ -81,13 +83,17 @@ def test_h2_is_negative_semidefinite_and_fisher_positive(mdp_and_features):
 def test_em_objective_has_the_gradient_and_h2_at_w_k(mdp_and_features, params):
     mdp, features = mdp_and_features
     stats = exact.tabular(mdp, features, params)
-    torch.testing.assert_close(stats.likelihood.gradient(params), stats.gradient, rtol=1e-10, atol=1e-12)
+    torch.testing.assert_close(
+        stats.likelihood.gradient(params), stats.gradient, rtol=1e-10, atol=1e-12
+    )
     torch.testing.assert_close(stats.likelihood.hessian(params), stats.h2, rtol=1e-10, atol=1e-12)
 
 
 def test_bad_shapes_are_named(mdp_and_features, params):
     mdp, features = mdp_and_features
-    with pytest.raises(ValueError, match=r"features must have shape \(S, A, d\) with \(S, A\) = \(7, 3\)"):
+    with pytest.raises(
+        ValueError, match=r"features must have shape \(S, A, d\) with \(S, A\) = \(7, 3\)"
+    ):
         exact.tabular(mdp, features[:3], params)
     with pytest.raises(ValueError, match=r"w must have shape \(4,\), got \(5,\)"):
         exact.tabular(mdp, features, torch.zeros(5, dtype=f64))

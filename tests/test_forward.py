@@ -14,7 +14,9 @@ FIELDS = ("objective", "gradient", "h2", "d2", "fisher", "hessian")
 
 def sampler(mdp, features, n):
     # gamma^H = 0.8^120 ~ 2e-12: the truncation is far below the standard errors
-    return ForwardSampling(mdp, gibbs_observer(features, mdp.legal), GibbsPolicy(4), 120, n, mdp.gamma)
+    return ForwardSampling(
+        mdp, gibbs_observer(features, mdp.legal), GibbsPolicy(4), 120, n, mdp.gamma
+    )
 
 
 def test_estimates_agree_with_exact_values(mdp_and_features, params):
@@ -39,8 +41,12 @@ def test_a_wrong_target_is_detected(mdp_and_features, params):
 def test_em_objective_reuses_the_same_samples(mdp_and_features, params):
     mdp, features = mdp_and_features
     estimate = sampler(mdp, features, 200)(params, generator=generator(22))
-    torch.testing.assert_close(estimate.likelihood.gradient(params), estimate.gradient, rtol=1e-10, atol=1e-12)
-    torch.testing.assert_close(estimate.likelihood.hessian(params), estimate.h2, rtol=1e-10, atol=1e-12)
+    torch.testing.assert_close(
+        estimate.likelihood.gradient(params), estimate.gradient, rtol=1e-10, atol=1e-12
+    )
+    torch.testing.assert_close(
+        estimate.likelihood.hessian(params), estimate.h2, rtol=1e-10, atol=1e-12
+    )
 
 
 def test_same_generator_seed_gives_identical_estimates(mdp_and_features, params):

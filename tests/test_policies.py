@@ -44,11 +44,15 @@ def all_batches():
 def test_closed_form_scores_and_hessians_equal_torch_func(case):
     policy, params, obs, actions = case
     func_scores = derivatives.scores(policy.log_prob, params, obs, actions)
-    torch.testing.assert_close(policy.scores(params, obs, actions), func_scores, rtol=1e-10, atol=1e-12)
+    torch.testing.assert_close(
+        policy.scores(params, obs, actions), func_scores, rtol=1e-10, atol=1e-12
+    )
     reverse = derivatives.hessians(policy.log_prob, params, obs, actions)
     forward = derivatives.hessians_forward_over_reverse(policy.log_prob, params, obs, actions)
     torch.testing.assert_close(reverse, forward, rtol=1e-10, atol=1e-12)
-    torch.testing.assert_close(policy.hessians(params, obs, actions), reverse, rtol=1e-10, atol=1e-12)
+    torch.testing.assert_close(
+        policy.hessians(params, obs, actions), reverse, rtol=1e-10, atol=1e-12
+    )
     assert torch.isfinite(reverse).all()
 
 
@@ -71,10 +75,16 @@ def test_gibbs_scores_match_finite_differences():
     for i in range(params.shape[0]):
         e = torch.zeros_like(params)
         e[i] = eps
-        plus = torch.stack([policy.log_prob(params + e, (p, m), a) for p, m, a in zip(*obs, actions)])
-        minus = torch.stack([policy.log_prob(params - e, (p, m), a) for p, m, a in zip(*obs, actions)])
+        plus = torch.stack(
+            [policy.log_prob(params + e, (p, m), a) for p, m, a in zip(*obs, actions, strict=True)]
+        )
+        minus = torch.stack(
+            [policy.log_prob(params - e, (p, m), a) for p, m, a in zip(*obs, actions, strict=True)]
+        )
         fd = (plus - minus) / (2 * eps)
-        torch.testing.assert_close(policy.scores(params, obs, actions)[:, i], fd, rtol=1e-6, atol=1e-8)
+        torch.testing.assert_close(
+            policy.scores(params, obs, actions)[:, i], fd, rtol=1e-6, atol=1e-8
+        )
 
 
 def test_gibbs_fisher_is_the_expected_score_outer_product():
@@ -108,7 +118,9 @@ def test_gibbs_sampler_frequencies_match_probabilities():
     assert ((counts / n - p).abs() <= 4 * stderr + 1e-12).all()
 
 
-@pytest.mark.parametrize("make", [gaussian_batch, perturbation_batch], ids=["gaussian", "perturbation"])
+@pytest.mark.parametrize(
+    "make", [gaussian_batch, perturbation_batch], ids=["gaussian", "perturbation"]
+)
 def test_gaussian_fisher_matches_monte_carlo(make):
     """E_a[score score^T] at one state, from 200k actions, within 4 standard errors."""
     policy, params, obs, _ = make(n=1)
@@ -121,7 +133,9 @@ def test_gaussian_fisher_matches_monte_carlo(make):
     assert ((mean - policy.fisher(params, obs)[0]).abs() <= 4 * stderr + 1e-9).all()
 
 
-@pytest.mark.parametrize("make", [gaussian_batch, perturbation_batch], ids=["gaussian", "perturbation"])
+@pytest.mark.parametrize(
+    "make", [gaussian_batch, perturbation_batch], ids=["gaussian", "perturbation"]
+)
 def test_m_step_maximises_the_weighted_likelihood(make):
     policy, params, obs, actions = make(n=200)
     weights = torch.rand(200, generator=generator(8), dtype=f64)

@@ -6,8 +6,8 @@ from torch.func import grad
 from pgn import exact
 from pgn.envs.tabular import gibbs_observer
 from pgn.estimators import RecurrentState
-from pgn.seeds import generator
 from pgn.policies import GibbsPolicy
+from pgn.seeds import generator
 from tests.conftest import single_action_recurrent_mdp
 
 

@@ -50,10 +50,18 @@ def test_backtracking_satisfies_armijo_on_a_quadratic():
     step = rule(params, direction(gradient.tolist(), gradient.tolist()), evaluate, iteration=1)
     d = gradient
     assert step.size > 0 and step.info["halvings"] >= 1
-    assert evaluate(params + step.size * d) >= evaluate(params) + 1e-4 * step.size * (gradient @ d).item()
+    assert (
+        evaluate(params + step.size * d)
+        >= evaluate(params) + 1e-4 * step.size * (gradient @ d).item()
+    )
     # and the step before it (twice as long) did not
-    assert evaluate(params + 2 * step.size * d) < evaluate(params) + 2e-4 * step.size * (gradient @ d).item()
-    grown = rule(params, direction(d.tolist(), gradient.tolist()), evaluate, iteration=2, previous=0.01)
+    assert (
+        evaluate(params + 2 * step.size * d)
+        < evaluate(params) + 2e-4 * step.size * (gradient @ d).item()
+    )
+    grown = rule(
+        params, direction(d.tolist(), gradient.tolist()), evaluate, iteration=2, previous=0.01
+    )
     assert grown.size == pytest.approx(0.02)
 
 

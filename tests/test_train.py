@@ -33,7 +33,9 @@ def history(run_dir):
 SAMPLED = ["env.estimator=forward", "step=step_set", "env.n_trajectories=20", "env.horizon=30"]
 
 
-@pytest.mark.parametrize("overrides", [["iterations=4"], ["iterations=4", *SAMPLED]], ids=["exact", "sampled"])
+@pytest.mark.parametrize(
+    "overrides", [["iterations=4"], ["iterations=4", *SAMPLED]], ids=["exact", "sampled"]
+)
 def test_same_seed_gives_bitwise_identical_runs(tmp_path, overrides):
     first = train(config(*overrides), tmp_path / "a")
     second = train(config(*overrides), tmp_path / "b")
@@ -93,7 +95,10 @@ def test_every_optimiser_sees_the_same_seed_matrix(tmp_path):
         ("optimiser.name=adam", "optimiser.name='adam' is invalid"),
         ("+env.colour=3", "env: Key 'colour' not in 'TabularEnvConfig'"),
         ("env.n_states=many", "env: Value 'many' of type 'str' could not be converted to Integer"),
-        ("seeds.repetition=9", r"seeds.repetition=9 is invalid: must lie in \[0, seeds.n_experiments=8\)"),
+        (
+            "seeds.repetition=9",
+            r"seeds.repetition=9 is invalid: must lie in \[0, seeds.n_experiments=8\)",
+        ),
         ("optimiser=em", "EM takes its M-step whole"),
     ],
 )
@@ -105,7 +110,10 @@ def test_bad_config_values_are_named(tmp_path, override, message):
 def test_cli_reports_a_bad_value_without_a_traceback(tmp_path):
     done = subprocess.run(
         [*PGN, "env.gamma=1.5", f"hydra.run.dir={tmp_path}"],
-        capture_output=True, text=True, cwd=ROOT, timeout=120,
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=120,
     )
     assert done.returncode == 2
     assert "pgn: config: env.gamma=1.5 is invalid" in done.stderr
@@ -119,8 +127,16 @@ def test_tensorboard_events_and_provenance(tmp_path):
     events = EventAccumulator(str(tmp_path / "tb"), size_guidance={"scalars": 0})
     events.Reload()
     tags = set(events.Tags()["scalars"])
-    for tag in ("objective/exact", "objective/estimate", "step/size", "direction/norm",
-                "direction/condition", "time/iteration", "by_samples/objective/exact", "final/objective"):
+    for tag in (
+        "objective/exact",
+        "objective/estimate",
+        "step/size",
+        "direction/norm",
+        "direction/condition",
+        "time/iteration",
+        "by_samples/objective/exact",
+        "final/objective",
+    ):
         assert tag in tags, tag
     assert [e.step for e in events.Scalars("objective/exact")] == [0, 1, 2, 3]
     assert "provenance" in "".join(events.Tags()["tensors"])
@@ -133,10 +149,21 @@ def test_tensorboard_events_and_provenance(tmp_path):
 
 def test_multirun_sweep_with_the_joblib_launcher(tmp_path):
     done = subprocess.run(
-        [*PGN, "-m", "optimiser=steepest,natural", "seeds.repetition=0,1", "iterations=2",
-         "progress=false", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2",
-         f"hydra.sweep.dir={tmp_path}"],
-        capture_output=True, text=True, cwd=ROOT, timeout=300,
+        [
+            *PGN,
+            "-m",
+            "optimiser=steepest,natural",
+            "seeds.repetition=0,1",
+            "iterations=2",
+            "progress=false",
+            "hydra/launcher=joblib",
+            "hydra.launcher.n_jobs=2",
+            f"hydra.sweep.dir={tmp_path}",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=300,
     )
     assert done.returncode == 0, done.stderr
     summaries = sorted(tmp_path.glob("*/*/rep*/summary.json"))

@@ -76,7 +76,9 @@ class TabularMDP:
         if not legal.any(1).all():
             s = (~legal.any(1)).nonzero()[0].item()
             raise ValueError(f"TabularMDP: state {s} has no legal action")
-        for name, value in zip(("P", "R", "p1", "gamma", "legal"), (P, R, p1, float(gamma), legal)):
+        for name, value in zip(
+            ("P", "R", "p1", "gamma", "legal"), (P, R, p1, float(gamma), legal), strict=True
+        ):
             object.__setattr__(self, name, value)
 
     @property
@@ -94,13 +96,13 @@ class TabularMDP:
         ]
 
     def step(self, states, actions, generator):
-        """One transition for a batch: states, actions (N,) long -> (next (N,) long, reward (N,))."""
+        """One transition: states, actions (N,) long -> (next states (N,) long, rewards (N,))."""
         next_states = torch.multinomial(self.P[states, actions], 1, generator=generator)[:, 0]
         return next_states, self.R[states, actions]
 
 
 def gibbs_observer(features: torch.Tensor, legal: torch.Tensor):
-    """The GibbsPolicy observation of tabular states: states (N,) -> (phi (N, A, d), legal (N, A))."""
+    """GibbsPolicy observations of tabular states: states (N,) -> (phi (N, A, d), legal (N, A))."""
 
     def observe(states: torch.Tensor):
         return features[states], legal[states]

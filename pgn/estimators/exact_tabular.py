@@ -104,7 +104,9 @@ def average_reward(mdp: TabularMDP, features: torch.Tensor, w: torch.Tensor) -> 
     P_pi = torch.einsum("sa,sat->st", pi, mdp.P)
     S = mdp.n_states
     # mu (I - P_pi) = 0 with sum(mu) = 1: replace one equation by the normalisation
-    system = torch.cat([(torch.eye(S, dtype=P_pi.dtype) - P_pi).T[:-1], torch.ones(1, S, dtype=P_pi.dtype)], 0)
+    system = torch.cat(
+        [(torch.eye(S, dtype=P_pi.dtype) - P_pi).T[:-1], torch.ones(1, S, dtype=P_pi.dtype)], 0
+    )
     rhs = torch.zeros(S, dtype=P_pi.dtype)
     rhs[-1] = 1
     mu = torch.linalg.solve(system, rhs)

@@ -26,7 +26,7 @@ _CHUNK_ELEMENTS = 1 << 22  # bounds the (n, H, d, d) per-sample Hessian block of
 
 def _stack(items: list, dim: int):
     if isinstance(items[0], tuple):
-        return tuple(torch.stack(parts, dim) for parts in zip(*items))
+        return tuple(torch.stack(parts, dim) for parts in zip(*items, strict=True))
     return torch.stack(items, dim)
 
 

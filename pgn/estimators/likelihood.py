@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import torch
-from torch.func import grad, hessian
+from torch.func import grad, jacrev
 
 from pgn.linalg import safeguarded_solve
 from pgn.policies.derivatives import weighted_sum
@@ -39,7 +39,8 @@ class WeightedLikelihood:
         return grad(self._total)(params)
 
     def hessian(self, params: torch.Tensor) -> torch.Tensor:
-        return hessian(self._total)(params)
+        # reverse-over-reverse: 2.2x faster than torch.func.hessian here (BENCHMARKS.md)
+        return jacrev(jacrev(self._total))(params)
 
     def maximise(
         self, start: torch.Tensor, *, tolerance: float = 1e-18, max_iterations: int = 100

@@ -1,10 +1,10 @@
 """A Task: the problem one training run optimises, built from the typed env config.
 
-    initial        (d,) the starting parameters
-    estimate       (params, seed) -> Statistics, the direction's input
-    evaluate       (params, seed | None) -> float, for step rules (seed None: deterministic)
-    exact          params -> float, the exact objective where it is known, else None
-    samples_per_evaluation   state-action samples one `evaluate` call draws (0: deterministic)
+initial        (d,) the starting parameters
+estimate       (params, seed) -> Statistics, the direction's input
+evaluate       (params, seed | None) -> float, for step rules (seed None: deterministic)
+exact          params -> float, the exact objective where it is known, else None
+samples_per_evaluation   state-action samples one `evaluate` call draws (0: deterministic)
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from pgn.statistics import Statistics
 class Task:
     initial: torch.Tensor
     estimate: Callable[[torch.Tensor, int], Statistics]
-    evaluate: Callable[[torch.Tensor, "int | None"], float]
+    evaluate: Callable[[torch.Tensor, int | None], float]
     exact: Callable[[torch.Tensor], float] | None
     samples_per_evaluation: int
 

@@ -1,0 +1,53 @@
+"""pgn: parametric policy search in MDPs (Furmston & Barber, NIPS 2012).
+
+Data path: simulator -> estimator -> direction -> step -> trainer. See README.md.
+"""
+
+from pgn import exact
+from pgn.directions import (
+    approximate_newton,
+    diagonal_newton,
+    em,
+    natural,
+    newton,
+    steepest,
+)
+from pgn.envs import TabularMDP, gibbs_observer, random_mdp
+from pgn.estimators import ForwardSampling, RecurrentState, WeightedLikelihood
+from pgn.linalg import safeguarded_divide, safeguarded_solve
+from pgn.policies import GibbsPolicy, LinearGaussianPolicy, PerturbationPolicy, Policy
+from pgn.seeds import SeedPlan, generator
+from pgn.statistics import Direction, Statistics
+from pgn.steps import Backtracking, Fixed, InverseSqrt, LinearAnneal, Step, StepSet
+
+__all__ = [
+    "Backtracking",
+    "Direction",
+    "Fixed",
+    "ForwardSampling",
+    "GibbsPolicy",
+    "InverseSqrt",
+    "LinearAnneal",
+    "LinearGaussianPolicy",
+    "PerturbationPolicy",
+    "Policy",
+    "RecurrentState",
+    "SeedPlan",
+    "Statistics",
+    "Step",
+    "StepSet",
+    "TabularMDP",
+    "WeightedLikelihood",
+    "approximate_newton",
+    "diagonal_newton",
+    "em",
+    "exact",
+    "generator",
+    "gibbs_observer",
+    "natural",
+    "newton",
+    "random_mdp",
+    "safeguarded_divide",
+    "safeguarded_solve",
+    "steepest",
+]

@@ -1,0 +1,153 @@
+"""Aggregate a sweep's runs into a figure and a Markdown table.
+
+    python -m pgn.report SWEEP_DIR OUT_PREFIX [--title T]
+
+reads every <run>/history.jsonl with its config.yaml under SWEEP_DIR, and writes OUT_PREFIX.png
+and OUT_PREFIX.md. Runs are grouped by (estimator, optimiser) and paired by repetition (the
+problem instance). Each curve is normalised per instance as progress = (U_k - U_0) / (U_best -
+U_0), U_best the best exact objective any optimiser reached on that instance, so that instances
+of different scale average meaningfully: 0 is the start, 1 the best found.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+from omegaconf import OmegaConf
+
+from pgn.config import OPTIMISERS
+
+
+def load_runs(sweep: Path) -> list[dict]:
+    runs = []
+    for path in sorted(sweep.rglob("history.jsonl")):
+        config = OmegaConf.to_container(OmegaConf.load(path.parent / "config.yaml"))
+        rows = [json.loads(line) for line in path.read_text().splitlines()]
+        runs.append(
+            {
+                "optimiser": config["optimiser"]["name"],
+                "estimator": config["env"].get("estimator", config["env"]["name"]),
+                "repetition": config["seeds"]["repetition"],
+                "iterations": config["iterations"],
+                "exact": np.array([r["objective/exact"] for r in rows], dtype=float),
+                "seconds": np.array([r.get("time/iteration", 0.0) for r in rows], dtype=float),
+                "samples": np.array([r["samples/total"] for r in rows], dtype=float),
+                "safeguarded": sum(r.get("direction/safeguarded", 0.0) for r in rows),
+                "complete": len(rows) == config["iterations"] + 1,
+            }
+        )
+    return runs
+
+
+def _normalise(runs: list[dict]) -> None:
+    best = defaultdict(lambda: -np.inf)
+    for run in runs:
+        key = (run["estimator"], run["repetition"])
+        best[key] = max(best[key], np.nanmax(run["exact"]))
+    for run in runs:
+        top, start = best[(run["estimator"], run["repetition"])], run["exact"][0]
+        run["progress"] = (
+            (run["exact"] - start) / (top - start) if top > start else 0 * run["exact"]
+        )
+
+
+def _first_reach(progress: np.ndarray, level: float) -> float:
+    hits = np.nonzero(progress >= level)[0]
+    return float(hits[0]) if hits.size else np.nan
+
+
+def _reach(group: list[dict], level: float) -> str:
+    """'k/n, median m': how many instances reached progress >= level, and the median first
+    iteration at which those did."""
+    reached = [r for r in (_first_reach(g["progress"], level) for g in group) if not np.isnan(r)]
+    median = f", median {np.median(reached):.0f}" if reached else ""
+    return f"{len(reached)}/{len(group)}{median}"
+
+
+def _groups(runs):
+    grouped = defaultdict(list)
+    for run in runs:
+        grouped[(run["estimator"], run["optimiser"])].append(run)
+    order = {name: i for i, name in enumerate(OPTIMISERS)}
+    return dict(sorted(grouped.items(), key=lambda kv: (kv[0][0], order.get(kv[0][1], 99))))
+
+
+def table(runs: list[dict]) -> str:
+    lines = [
+        "| estimator | optimiser | final progress (mean ± sd) | final U (mean) "
+        "| reached 95%: instances, iteration | reached 99% | s / iteration "
+        "| safeguarded iterations (mean) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for (estimator, optimiser), group in _groups(runs).items():
+        final = np.array([g["progress"][-1] for g in group])
+        u = np.array([g["exact"][-1] for g in group])
+        seconds = np.mean([g["seconds"][1:].mean() for g in group])
+        guarded = np.mean([g["safeguarded"] for g in group])
+        lines.append(
+            f"| {estimator} | {optimiser} | {final.mean():.3f} ± {final.std():.3f} "
+            f"| {u.mean():.4f} "
+            f"| {_reach(group, 0.95)} | {_reach(group, 0.99)} | {seconds:.4f} | {guarded:.1f} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def figure(runs: list[dict], path: Path, title: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    estimators = sorted({r["estimator"] for r in runs})
+    fig, axes = plt.subplots(1, len(estimators), figsize=(6 * len(estimators), 4.2), squeeze=False)
+    for axis, estimator in zip(axes[0], estimators, strict=True):
+        for (est, optimiser), group in _groups(runs).items():
+            if est != estimator:
+                continue
+            length = min(len(g["progress"]) for g in group)
+            curves = np.stack([g["progress"][:length] for g in group])
+            mean, low, high = curves.mean(0), *np.percentile(curves, [25, 75], axis=0)
+            steps = np.arange(length)
+            (line,) = axis.plot(steps, mean, label=optimiser)
+            axis.fill_between(steps, low, high, color=line.get_color(), alpha=0.15)
+        axis.set_title(f"{estimator} statistics")
+        axis.set_xlabel("iteration")
+        axis.set_ylabel("(U - U0) / (U_best - U0): mean, interquartile band")
+        axis.grid(alpha=0.3)
+        axis.legend(fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def report(sweep: Path, prefix: Path, title: str) -> str:
+    runs = load_runs(sweep)
+    if not runs:
+        raise SystemExit(f"pgn.report: no runs (history.jsonl) under {sweep}")
+    incomplete = [r for r in runs if not r["complete"]]
+    if incomplete:
+        raise SystemExit(f"pgn.report: {len(incomplete)} runs under {sweep} are unfinished")
+    _normalise(runs)
+    prefix.parent.mkdir(parents=True, exist_ok=True)
+    figure(runs, prefix.with_suffix(".png"), title)
+    text = table(runs)
+    prefix.with_suffix(".md").write_text(f"# {title}\n\n{text}")
+    return text
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("sweep", type=Path)
+    parser.add_argument("prefix", type=Path)
+    parser.add_argument("--title", default="pgn")
+    args = parser.parse_args()
+    print(report(args.sweep, args.prefix, args.title))
+
+
+if __name__ == "__main__":
+    main()
