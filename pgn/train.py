@@ -70,10 +70,11 @@ def _hparams(cfg: DictConfig, env) -> dict:
 
 
 class _Log:
-    """TensorBoard scalars against iteration, and the objective again against samples."""
+    """TensorBoard scalars against iteration, and the objective again against samples, with the
+    hparams and provenance in the run's own event file (no sub-runs)."""
 
-    def __init__(self, run_dir: Path, enabled: bool, purge_step: int | None):
-        self.writer = None
+    def __init__(self, run_dir: Path, enabled: bool, purge_step: int | None, hparams: dict):
+        self.writer, self.hparams = None, hparams
         if enabled:
             from torch.utils.tensorboard import SummaryWriter
 
@@ -89,14 +90,17 @@ class _Log:
             if tag.startswith("objective/"):
                 self.writer.add_scalar(f"by_samples/{tag}", float(value), samples)
 
-    def header(self, record: dict, hparams: dict) -> None:
+    def _hparams(self):
+        from torch.utils.tensorboard.summary import hparams
+
+        return hparams(self.hparams, {"final/objective": 0.0})
+
+    def header(self, record: dict) -> None:
         if self.writer is None:
             return
-        from torch.utils.tensorboard.summary import hparams as hparams_summary
-
         self.writer.add_text("provenance", as_markdown(record), 0)
         self.writer.add_text("config", "```\n" + json.dumps(record["config"], indent=1) + "\n```")
-        experiment, start, _ = hparams_summary(hparams, {"final/objective": 0.0})
+        experiment, start, _ = self._hparams()
         self.writer.file_writer.add_summary(experiment)
         self.writer.file_writer.add_summary(start)
 
@@ -104,11 +108,8 @@ class _Log:
         if self.writer is None:
             return
         if final is not None:
-            from torch.utils.tensorboard.summary import hparams as hparams_summary
-
             self.writer.add_scalar("final/objective", final["objective"], iteration)
-            end = hparams_summary({"optimiser": ""}, {"final/objective": 0.0})[2]
-            self.writer.file_writer.add_summary(end)
+            self.writer.file_writer.add_summary(self._hparams()[2])
         self.writer.close()
 
 
@@ -178,9 +179,10 @@ def train(cfg: DictConfig, run_dir: Path) -> dict:
     if not resumed:
         (run_dir / "provenance.json").write_text(json.dumps(record, indent=1))
         (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
-    log = _Log(run_dir, cfg.tensorboard, state["iteration"] + 1 if resumed else None)
+    purge = state["iteration"] + 1 if resumed else None
+    log = _Log(run_dir, cfg.tensorboard, purge, _hparams(cfg, env))
     if not resumed:
-        log.header(record, _hparams(cfg, env))
+        log.header(record)
         log.scalars({"objective/exact": state["history"][0]["objective/exact"]}, 0, 0)
 
     params = state["params"]

@@ -168,3 +168,37 @@ def test_multirun_sweep_with_the_joblib_launcher(tmp_path):
     assert done.returncode == 0, done.stderr
     summaries = sorted(tmp_path.glob("*/*/rep*/summary.json"))
     assert len(summaries) == 4
+
+
+@pytest.mark.slow
+def test_sigkilled_cli_run_resumes_to_the_uninterrupted_result(tmp_path):
+    """A real SIGKILL of the `pgn` process mid-run, then resume=true from the command line."""
+    import signal
+    import time
+
+    args = ["iterations=30", "progress=false", *SAMPLED, "env.n_trajectories=200"]
+    reference = subprocess.run(
+        [*PGN, *args, f"hydra.run.dir={tmp_path / 'reference'}"], cwd=ROOT, timeout=600
+    )
+    assert reference.returncode == 0
+    run_dir = tmp_path / "killed"
+    lines = run_dir / "history.jsonl"
+    process = subprocess.Popen([*PGN, *args, f"hydra.run.dir={run_dir}"], cwd=ROOT)
+    try:
+        deadline = time.monotonic() + 300
+        while time.monotonic() < deadline and process.poll() is None:
+            if lines.exists() and lines.read_text().count("\n") >= 6:
+                break
+            time.sleep(0.02)
+    finally:
+        process.send_signal(signal.SIGKILL)
+        process.wait()
+    assert not (run_dir / "summary.json").exists()
+    resumed = subprocess.run(
+        [*PGN, *args, "resume=true", f"hydra.run.dir={run_dir}"], cwd=ROOT, timeout=600
+    )
+    assert resumed.returncode == 0
+    done = json.loads((run_dir / "summary.json").read_text())
+    expected = json.loads((tmp_path / "reference" / "summary.json").read_text())
+    assert done["params"] == expected["params"]
+    assert history(run_dir) == history(tmp_path / "reference")

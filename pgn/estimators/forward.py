@@ -30,10 +30,10 @@ def _stack(items: list, dim: int):
     return torch.stack(items, dim)
 
 
-def _rows(obs, rows: slice, horizon: int):
+def _rows(obs, rows: slice):
     """Trajectories `rows` of (N, H, ...) observations, flattened to (n H, ...)."""
     if isinstance(obs, tuple):
-        return tuple(_rows(part, rows, horizon) for part in obs)
+        return tuple(_rows(part, rows) for part in obs)
     return obs[rows].reshape(-1, *obs.shape[2:])
 
 
@@ -94,7 +94,7 @@ class ForwardSampling:
         chunk = max(1, _CHUNK_ELEMENTS // (H * d * d))
         for start in range(0, N, chunk):
             rows = slice(start, min(N, start + chunk))
-            o, a = _rows(obs, rows, H), actions[rows].reshape(-1, *actions.shape[2:])
+            o, a = _rows(obs, rows), actions[rows].reshape(-1, *actions.shape[2:])
             n = a.shape[0] // H
             score = self.policy.scores(params, o, a).reshape(n, H, d)
             hess = self.policy.hessians(params, o, a).reshape(n, H, d, d)
@@ -113,7 +113,7 @@ class ForwardSampling:
             means[key], errors[key] = mean_and_stderr(value)
         likelihood = WeightedLikelihood(
             self.policy,
-            _rows(obs, slice(None), H),
+            _rows(obs, slice(None)),
             actions.reshape(-1, *actions.shape[2:]),
             to_go.reshape(-1) / N,
         )

@@ -1,9 +1,9 @@
 """The step-rule interface.
 
 A step rule picks alpha for the update w + alpha p. It is called as
-    rule(params, direction, evaluate, iteration=k, previous=alpha_{k-1}) -> Step
-with k = 1, 2, ... and `evaluate(params, seed) -> float` the objective (seed None for a
-deterministic objective, otherwise the seed of common random numbers). Rules hold no state;
+    rule(params, direction, evaluate, iteration=k, previous=alpha_{k-1}, seed=s) -> Step
+with k = 1, 2, ..., `evaluate(params, seed) -> float` the objective, and s the iteration's
+step-search seed (common random numbers; a deterministic objective ignores it). Rules hold no state;
 whatever carries over between iterations (`previous`) lives in the trainer's checkpoint.
 """
 
