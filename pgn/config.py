@@ -37,7 +37,22 @@ class TabularEnvConfig:
     init_scale: float = 0.5  # w0 ~ N(0, init_scale^2 I)
 
 
-ENVIRONMENTS: dict[str, type] = {"tabular": TabularEnvConfig}
+@dataclass
+class TetrisEnvConfig:
+    name: str = "tetris"
+    width: int = 10  # board columns
+    height: int = 20  # board rows
+    features: str = "bertsekas"  # bertsekas (2W + 1) | dellacherie (6)
+    direction_games: int = 1000  # complete games per direction estimate (Algorithm 1)
+    evaluation_games: int = 1000  # games per step size of the step-size set
+    final_games: int = 1000  # fresh games that evaluate the final policy (Gibbs and greedy)
+    initial: list[float] = field(default_factory=list)  # w0; empty: -1 on holes, 0 elsewhere
+    max_placements: int = 0  # cap on a game's placements (0: none; a capped game is biased)
+    threads: int = 1  # numba threads playing the games
+
+
+ENVIRONMENTS: dict[str, type] = {"tabular": TabularEnvConfig, "tetris": TetrisEnvConfig}
+STOCHASTIC_ONLY = ("steepest", "natural", "diagonal_newton", "approximate_newton")
 
 
 @dataclass
@@ -133,6 +148,38 @@ def validate(cfg: DictConfig):
         _check(cfg, "env.n_trajectories", env.n_trajectories >= 2, "must be >= 2")
         _check(cfg, "env.evaluation_trajectories", env.evaluation_trajectories >= 2, ">= 2")
         _check(cfg, "env.init_scale", env.init_scale >= 0, "must be >= 0")
+    if env.name == "tetris":
+        _check(cfg, "env.width", 4 <= env.width <= 30, "must lie in [4, 30]")
+        _check(cfg, "env.height", 4 <= env.height <= 58, "must lie in [4, 58]")
+        _check(
+            cfg,
+            "env.features",
+            env.features in ("bertsekas", "dellacherie"),
+            "bertsekas or dellacherie",
+        )
+        for key in ("direction_games", "evaluation_games", "final_games"):
+            _check(cfg, f"env.{key}", getattr(env, key) >= 2, "must be >= 2")
+        _check(cfg, "env.max_placements", env.max_placements >= 0, "must be >= 0")
+        _check(cfg, "env.threads", env.threads >= 1, "must be >= 1")
+        expected = 2 * env.width + 1 if env.features == "bertsekas" else 6
+        _check(
+            cfg,
+            "env.initial",
+            len(env.initial) in (0, expected),
+            f"needs {expected} weights for {env.features} features (or none)",
+        )
+        _check(
+            cfg,
+            "optimiser.name",
+            cfg.optimiser.name in STOCHASTIC_ONLY,
+            f"Tetris's streamed estimator supports {STOCHASTIC_ONLY} (no EM samples, no H)",
+        )
+        _check(
+            cfg,
+            "step.name",
+            cfg.step.name != "line_search",
+            "the Tetris objective is sampled: use step=step_set",
+        )
     if cfg.optimiser.name == "em" and cfg.step.name != "fixed":
         _fail("step.name", cfg.step.name, "EM takes its M-step whole: use step=fixed (alpha 1)")
     if cfg.step.name == "line_search" and env.name == "tabular" and env.estimator != "exact":

@@ -3,7 +3,8 @@
 The master seed spawns named children in a fixed order, so adding a stream never changes the
 others: `direction` and `step_search` give n_experiments x n_iterations seed matrices (row =
 repetition, column = iteration), shared by every optimiser because the optimiser is not an input;
-`problem` and `init` give one seed per repetition (the problem instance and the initial
+`problem`, `init` and `evaluation` (the final policy's fresh games) give one seed per
+repetition (the problem instance and the initial
 parameters). A seed becomes a torch.Generator; no global RNG state is read or written.
 """
 
@@ -14,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-STREAMS = ("direction", "step_search", "problem", "init")
+STREAMS = ("direction", "step_search", "problem", "init", "evaluation")
 _MASK = (1 << 63) - 1
 
 

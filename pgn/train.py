@@ -109,6 +109,8 @@ class _Log:
             return
         if final is not None:
             self.writer.add_scalar("final/objective", final["objective"], iteration)
+            for key, value in final["evaluation"].items():
+                self.writer.add_scalar(f"final/{key}", value, iteration)
             self.writer.file_writer.add_summary(self._hparams()[2])
         self.writer.close()
 
@@ -126,6 +128,7 @@ def _record(stats, direction, step, exact_value, times, samples) -> dict:
         "objective/after_step": step.objective,
         "step/size": step.size,
         "step/evaluations": step.evaluations,
+        **{f"step/{k}": float(v) for k, v in step.info.items()},
         "direction/norm": direction.vector.norm().item(),
         "direction/slope": direction.slope,
         "gradient/norm": stats.gradient.norm().item(),
@@ -213,7 +216,7 @@ def train(cfg: DictConfig, run_dir: Path) -> dict:
             stepped = time.perf_counter()
             params = params + step.size * direction.vector
             before = state["samples"]
-            samples = before + stats.samples + step.evaluations * task.samples_per_evaluation
+            samples = before + stats.samples + step.samples
             exact_value = task.exact(params) if task.exact else None
             times = {
                 "estimate": estimated - started,
@@ -245,9 +248,15 @@ def train(cfg: DictConfig, run_dir: Path) -> dict:
             shown = exact_value if exact_value is not None else stats.objective.item()
             bar.set_postfix(objective=f"{shown:.4g}")
         last = state["history"][-1]
+        evaluated = {}
+        if task.final is not None:
+            evaluated = task.final(params, int(plan.per_experiment("evaluation")[rep]))
         final = {
             "iterations": state["iteration"],
-            "objective": task.exact(params) if task.exact else last.get("objective/estimate"),
+            "objective": task.exact(params)
+            if task.exact
+            else evaluated.get("objective", last.get("objective/estimate")),
+            "evaluation": evaluated,
             "params": params.tolist(),
             "samples": state["samples"],
             "seconds": sum(r.get("time/iteration", 0.0) for r in state["history"]),

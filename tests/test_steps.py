@@ -4,7 +4,7 @@ import pytest
 import torch
 
 from pgn.statistics import Direction
-from pgn.steps import Backtracking, Fixed, InverseSqrt, LinearAnneal, StepSet
+from pgn.steps import Backtracking, Evaluation, Fixed, InverseSqrt, LinearAnneal, StepSet
 
 f64 = torch.float64
 
@@ -28,7 +28,7 @@ def test_step_set_uses_one_seed_and_a_unit_direction():
 
     def evaluate(params, seed):
         calls.append((params.clone(), seed))
-        return -((params - 3.0) ** 2).sum().item()
+        return Evaluation(-((params - 3.0) ** 2).sum().item(), 10)
 
     rule = StepSet((0.5, 1.0, 2.0, 4.0))
     d = direction([0.0, 10.0], [0.0, 1.0])
@@ -36,13 +36,17 @@ def test_step_set_uses_one_seed_and_a_unit_direction():
     assert {seed for _, seed in calls} == {77} and len(calls) == 4
     torch.testing.assert_close(calls[1][0], torch.tensor([0.0, 1.0], dtype=f64))
     assert step.info["unit_step"] == 2.0 and step.size == pytest.approx(0.2)
+    assert step.samples == 40
     with pytest.raises(ValueError, match="line-search seed"):
         rule(torch.zeros(2, dtype=f64), d, evaluate, iteration=1, seed=None)
 
 
 def test_backtracking_satisfies_armijo_on_a_quadratic():
     def evaluate(params, seed=None):
-        return -(params**2).sum().item() * 5
+        return Evaluation(-(params**2).sum().item() * 5)
+
+    def value(params):
+        return evaluate(params).score
 
     params = torch.tensor([1.0, -2.0], dtype=f64)
     gradient = -10 * params
@@ -50,15 +54,10 @@ def test_backtracking_satisfies_armijo_on_a_quadratic():
     step = rule(params, direction(gradient.tolist(), gradient.tolist()), evaluate, iteration=1)
     d = gradient
     assert step.size > 0 and step.info["halvings"] >= 1
-    assert (
-        evaluate(params + step.size * d)
-        >= evaluate(params) + 1e-4 * step.size * (gradient @ d).item()
-    )
+    slope = (gradient @ d).item()
+    assert value(params + step.size * d) >= value(params) + 1e-4 * step.size * slope
     # and the step before it (twice as long) did not
-    assert (
-        evaluate(params + 2 * step.size * d)
-        < evaluate(params) + 2e-4 * step.size * (gradient @ d).item()
-    )
+    assert value(params + 2 * step.size * d) < value(params) + 2e-4 * step.size * slope
     grown = rule(
         params, direction(d.tolist(), gradient.tolist()), evaluate, iteration=2, previous=0.01
     )
@@ -67,7 +66,7 @@ def test_backtracking_satisfies_armijo_on_a_quadratic():
 
 def test_backtracking_refuses_a_descent_direction():
     step = Backtracking()(torch.zeros(1, dtype=f64), direction([1.0], [-1.0]), None, iteration=1)
-    assert step.size == 0.0 and step.info["ascent"] is False
+    assert step.size == 0.0 and step.info["ascent"] == 0.0
 
 
 def test_bad_step_arguments_are_named():

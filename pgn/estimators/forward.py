@@ -67,6 +67,11 @@ class ForwardSampling:
         if not 0 < self.gamma <= 1:
             raise ValueError(f"ForwardSampling: gamma must lie in (0, 1], got {self.gamma}")
 
+    @property
+    def samples(self) -> int:
+        """State-action samples one call draws: N H."""
+        return self.n_trajectories * self.horizon
+
     def rollout(self, params: torch.Tensor, generator: torch.Generator):
         """Returns obs (N, H, ...), actions (N, H, ...), rewards (N, H)."""
         states = self.env.reset(self.n_trajectories, generator)

@@ -1,9 +1,9 @@
 """Step rules: fixed, schedules, a step-size set with common random numbers, a line search."""
 
-from pgn.steps.base import Step
+from pgn.steps.base import Evaluation, Step
 from pgn.steps.fixed import Fixed
 from pgn.steps.line_search import Backtracking
 from pgn.steps.schedules import InverseSqrt, LinearAnneal
 from pgn.steps.step_set import StepSet
 
-__all__ = ["Backtracking", "Fixed", "InverseSqrt", "LinearAnneal", "Step", "StepSet"]
+__all__ = ["Backtracking", "Evaluation", "Fixed", "InverseSqrt", "LinearAnneal", "Step", "StepSet"]

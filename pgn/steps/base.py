@@ -2,8 +2,9 @@
 
 A step rule picks alpha for the update w + alpha p. It is called as
     rule(params, direction, evaluate, iteration=k, previous=alpha_{k-1}, seed=s) -> Step
-with k = 1, 2, ..., `evaluate(params, seed) -> float` the objective, and s the iteration's
-step-search seed (common random numbers; a deterministic objective ignores it). Rules hold no state;
+with k = 1, 2, ..., `evaluate(params, seed) -> Evaluation` the objective and the samples it drew,
+and s the iteration's step-search seed (common random numbers; a deterministic objective
+ignores it). Rules hold no state;
 whatever carries over between iterations (`previous`) lives in the trainer's checkpoint.
 """
 
@@ -11,18 +12,29 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import torch
 
-Evaluate = Callable[[torch.Tensor, "int | None"], float]
+
+class Evaluation(NamedTuple):
+    """An objective value and the state-action samples drawn to get it (0 when exact)."""
+
+    score: float
+    samples: int = 0
+
+
+Evaluate = Callable[[torch.Tensor, "int | None"], Evaluation]
 
 
 @dataclass(frozen=True)
 class Step:
     """size: alpha applied to direction.vector; objective: the score at the new point if the
-    rule evaluated it (else None); evaluations: objective calls made; info: diagnostics."""
+    rule evaluated it (else None); evaluations: objective calls made; samples: samples those
+    calls drew; info: diagnostics (floats)."""
 
     size: float
     objective: float | None = None
     evaluations: int = 0
+    samples: int = 0
     info: dict = field(default_factory=dict)

@@ -30,12 +30,16 @@ class Backtracking:
 
     def __call__(self, params, direction, evaluate, *, iteration, previous=None, seed=None):
         if direction.slope <= 0:
-            return Step(0.0, None, 0, {"ascent": False})
+            return Step(0.0, info={"ascent": 0.0})
         start = evaluate(params, seed)
+        samples = start.samples
         alpha = self.initial if not previous else min(self.growth * previous, self.max_step)
         for halving in range(self.max_halvings + 1):
             value = evaluate(params + alpha * direction.vector, seed)
-            if value >= start + self.c1 * alpha * direction.slope:
-                return Step(alpha, value, halving + 2, {"halvings": halving})
+            samples += value.samples
+            if value.score >= start.score + self.c1 * alpha * direction.slope:
+                return Step(alpha, value.score, halving + 2, samples, {"halvings": halving})
             alpha /= 2
-        return Step(0.0, start, self.max_halvings + 2, {"halvings": self.max_halvings})
+        return Step(
+            0.0, start.score, self.max_halvings + 2, samples, {"halvings": self.max_halvings}
+        )

@@ -24,13 +24,14 @@ class StepSet:
             raise ValueError("StepSet: needs the iteration's line-search seed (got None)")
         norm = direction.vector.norm().item()
         if norm == 0:
-            return Step(0.0, None, 0, {"unit_step": 0.0})
+            return Step(0.0, info={"unit_step": 0.0})
         unit = direction.vector / norm
-        scores = [evaluate(params + alpha * unit, seed) for alpha in self.candidates]
-        best = max(range(len(scores)), key=scores.__getitem__)
+        results = [evaluate(params + alpha * unit, seed) for alpha in self.candidates]
+        best = max(range(len(results)), key=lambda i: results[i].score)
         return Step(
             self.candidates[best] / norm,
-            scores[best],
-            len(scores),
+            results[best].score,
+            len(results),
+            sum(r.samples for r in results),
             {"unit_step": self.candidates[best]},
         )

@@ -9,6 +9,7 @@ from pgn.estimators.exact_tabular import solve_chain, tabular
 from pgn.estimators.forward import ForwardSampling
 from pgn.policies.gibbs import GibbsPolicy
 from pgn.seeds import generator
+from pgn.steps.base import Evaluation
 from pgn.tasks.task import Task
 
 
@@ -37,9 +38,8 @@ def tabular_task(env, problem_seed: int, init_seed: int) -> Task:
         return Task(
             initial=initial,
             estimate=lambda params, seed: tabular(mdp, features, params),
-            evaluate=lambda params, seed: exact(params),
+            evaluate=lambda params, seed: Evaluation(exact(params)),
             exact=exact,
-            samples_per_evaluation=0,
         )
     sampler = ForwardSampling(mdp, observe, policy, env.horizon, env.n_trajectories, mdp.gamma)
     scorer = ForwardSampling(
@@ -48,7 +48,8 @@ def tabular_task(env, problem_seed: int, init_seed: int) -> Task:
     return Task(
         initial=initial,
         estimate=lambda params, seed: sampler(params, generator=generator(seed)),
-        evaluate=lambda params, seed: scorer.returns(params, generator(seed)).mean().item(),
+        evaluate=lambda params, seed: Evaluation(
+            scorer.returns(params, generator(seed)).mean().item(), scorer.samples
+        ),
         exact=exact,
-        samples_per_evaluation=env.horizon * env.evaluation_trajectories,
     )

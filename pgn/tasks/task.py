@@ -1,10 +1,11 @@
 """A Task: the problem one training run optimises, built from the typed env config.
 
-initial        (d,) the starting parameters
-estimate       (params, seed) -> Statistics, the direction's input
-evaluate       (params, seed | None) -> float, for step rules (seed None: deterministic)
-exact          params -> float, the exact objective where it is known, else None
-samples_per_evaluation   state-action samples one `evaluate` call draws (0: deterministic)
+initial    (d,) the starting parameters
+estimate   (params, seed) -> Statistics, the direction's input
+evaluate   (params, seed | None) -> Evaluation, for step rules (seed None: deterministic)
+exact      params -> float, the exact objective where it is known, else None
+final      (params, seed) -> {name: float, "objective": ...}: the final policy evaluated on
+           fresh seeds (the evaluation stream, never a training seed), or None
 """
 
 from __future__ import annotations
@@ -15,15 +16,16 @@ from dataclasses import dataclass
 import torch
 
 from pgn.statistics import Statistics
+from pgn.steps.base import Evaluation
 
 
 @dataclass(frozen=True)
 class Task:
     initial: torch.Tensor
     estimate: Callable[[torch.Tensor, int], Statistics]
-    evaluate: Callable[[torch.Tensor, int | None], float]
+    evaluate: Callable[[torch.Tensor, "int | None"], Evaluation]
     exact: Callable[[torch.Tensor], float] | None
-    samples_per_evaluation: int
+    final: Callable[[torch.Tensor, int], dict] | None = None
 
 
 def build_task(env_config, problem_seed: int, init_seed: int) -> Task:
@@ -31,4 +33,8 @@ def build_task(env_config, problem_seed: int, init_seed: int) -> Task:
         from pgn.tasks.tabular import tabular_task
 
         return tabular_task(env_config, problem_seed, init_seed)
+    if env_config.name == "tetris":
+        from pgn.tasks.tetris import tetris_task
+
+        return tetris_task(env_config)
     raise ValueError(f"no task for env.name={env_config.name!r}")

@@ -63,9 +63,7 @@ def _dellacherie(after: np.ndarray, landing: float, eroded: int) -> list[float]:
     row_transitions = sum(
         _transitions(np.concatenate([[True], after[r], [True]])) for r in range(H)
     )
-    column_transitions = sum(
-        _transitions(np.concatenate([[True], after[:, c]])) for c in range(W)
-    )
+    column_transitions = sum(_transitions(np.concatenate([[True], after[:, c]])) for c in range(W))
     covered = np.maximum.accumulate(after[::-1], axis=0)[::-1]
     holes = int((covered & ~after).sum())
     padded = np.pad(after, ((0, 0), (1, 1)), constant_values=True)

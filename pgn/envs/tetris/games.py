@@ -61,7 +61,9 @@ def play(
     if mode not in MODES:
         raise ValueError(f"tetris: mode must be one of {sorted(MODES)}, got {mode!r}")
     if feature_set not in FEATURE_SETS:
-        raise ValueError(f"tetris: feature_set must be one of {sorted(FEATURE_SETS)}, got {feature_set!r}")
+        raise ValueError(
+            f"tetris: feature_set must be one of {sorted(FEATURE_SETS)}, got {feature_set!r}"
+        )
     if not 4 <= height <= 58:
         raise ValueError(f"tetris: board height must lie in [4, 58], got {height}")
     weights = np.ascontiguousarray(np.asarray(weights, dtype=np.float64))
@@ -76,7 +78,13 @@ def play(
     seeds = np.ascontiguousarray(seeds, dtype=np.uint64)
     numba.set_num_threads(threads)
     result = kernel.play_games(
-        seeds, weights, height, width, FEATURE_SETS[feature_set], _table(width), MODES[mode],
+        seeds,
+        weights,
+        height,
+        width,
+        FEATURE_SETS[feature_set],
+        _table(width),
+        MODES[mode],
         max_placements,
     )
     return Games(*result)

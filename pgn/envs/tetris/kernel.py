@@ -113,8 +113,22 @@ def _dellacherie(rows, height, width, landing, eroded, out):
 
 @njit(cache=True)
 def evaluate_afterstates(
-    rows, heights, cells, piece, height, width, feature_set, table, weights, scratch, hbuf,
-    phi, scores, legal, lines, landing,
+    rows,
+    heights,
+    cells,
+    piece,
+    height,
+    width,
+    feature_set,
+    table,
+    weights,
+    scratch,
+    hbuf,
+    phi,
+    scores,
+    legal,
+    lines,
+    landing,
 ):
     """Features, score, line count and legality of every slot of `piece`; returns slot count."""
     start, count, column, pwidth, pheight, masks, bottom, top = table
@@ -343,8 +357,22 @@ def _play_one(
             return total_lines, placements, evaluated, True
         piece = _piece(pieces_state)
         n = evaluate_afterstates(
-            rows, heights, cells, piece, height, width, feature_set, table, weights, scratch,
-            hbuf, phi, scores, legal, lines, landing,
+            rows,
+            heights,
+            cells,
+            piece,
+            height,
+            width,
+            feature_set,
+            table,
+            weights,
+            scratch,
+            hbuf,
+            phi,
+            scores,
+            legal,
+            lines,
+            landing,
         )
         evaluated += n
         chosen = -1
@@ -442,13 +470,28 @@ def play_games(seeds, weights, height, width, feature_set, table, mode, max_plac
     for g in prange(G):
         row = g * tracing
         lines, placements, evaluated, capped = _play_one(
-            seeds[g], weights, height, width, feature_set, table, mode, max_placements,
-            grad[row], h2[row], fisher[row],
+            seeds[g],
+            weights,
+            height,
+            width,
+            feature_set,
+            table,
+            mode,
+            max_placements,
+            grad[row],
+            h2[row],
+            fisher[row],
         )
         out_lines[g] = lines
         out_placements[g] = placements
         out_evaluated[g] = evaluated
         out_capped[g] = capped
-    return out_lines, out_placements, out_evaluated, out_capped, grad[: G * tracing], h2[
-        : G * tracing
-    ], fisher[: G * tracing]
+    return (
+        out_lines,
+        out_placements,
+        out_evaluated,
+        out_capped,
+        grad[: G * tracing],
+        h2[: G * tracing],
+        fisher[: G * tracing],
+    )

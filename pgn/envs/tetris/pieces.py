@@ -81,9 +81,7 @@ def placement_table(width: int) -> PlacementTable:
                 masks = [0, 0, 0, 0]
                 for r, c in cells:
                     masks[r] |= 1 << (column + c)
-                for key, value in zip(
-                    rows, (column, w, h, masks, bottom, top), strict=True
-                ):
+                for key, value in zip(rows, (column, w, h, masks, bottom, top), strict=True):
                     rows[key].append(value)
         count.append(len(rows["column"]) - start[-1])
     arrays = {k: np.array(v, dtype=np.int64) for k, v in rows.items()}

@@ -1,0 +1,26 @@
+# @package _global_
+# The paper's Tetris protocol (supplement 6.6): per iteration a direction from 1000 games
+# (Algorithm 1, s* = the empty board), normalised to unit length, then 1000 games for each step
+# size of the set, all with one line-search seed shared by step sizes and optimisers; the best
+# mean lines per game wins. Iterations and repetitions are not stated in the paper (our choice).
+#   pgn -m experiment=tetris_paper \
+#       optimiser=steepest,natural,diagonal_newton,approximate_newton hydra/launcher=joblib
+defaults:
+  - override /env: tetris
+  - override /step: step_set
+name: tetris_paper
+iterations: 30
+env:
+  direction_games: 1000
+  evaluation_games: 1000
+  final_games: 10000
+step:
+  candidates: [0.1, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0, 128.0]
+seeds:
+  n_experiments: 5
+hydra:
+  sweep:
+    subdir: ${optimiser.name}/rep${seeds.repetition}
+  sweeper:
+    params:
+      seeds.repetition: range(0,${seeds.n_experiments})

@@ -1,0 +1,41 @@
+"""Algorithm 1 on Tetris (supplement 6.5-6.6): the kernel plays N complete games, each a cycle from
+s* = the empty board, streaming the traces (memory O(d^2) per game, whatever its length); this
+turns the per-game accumulators into Statistics.
+
+Per game: Delta1 = sum_t R_t Phi1_t, Delta2 = sum_t R_t Phi2_t, and Kakade's Fisher sum_t
+Cov_pi(phi | s_t). Their means over games estimate, up to the positive factor the paper allows,
+the gradient and H2 of the expected lines per game without the policy's parameters at the empty
+board (pgn.estimators.recurrent explains the target); standard errors are over games.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from pgn.envs.tetris.games import Games
+from pgn.estimators.forward import mean_and_stderr
+from pgn.statistics import Statistics
+
+
+def games_statistics(games: Games) -> Statistics:
+    per_game = {
+        "objective": torch.from_numpy(games.lines.astype(np.float64)),
+        "gradient": torch.from_numpy(games.grad),
+        "h2": torch.from_numpy(games.h2),
+        "fisher": torch.from_numpy(games.fisher),
+    }
+    per_game["d2"] = torch.diagonal(per_game["h2"], dim1=1, dim2=2)
+    means, errors = {}, {}
+    for key, value in per_game.items():
+        means[key], errors[key] = mean_and_stderr(value)
+    return Statistics(
+        **means,
+        stderr=Statistics(**errors),
+        samples=int(games.placements.sum()),
+        info={
+            "games": float(len(games.lines)),
+            "placements_per_game": float(games.placements.mean()),
+            "capped_games": float(games.capped.sum()),
+        },
+    )
