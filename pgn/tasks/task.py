@@ -23,7 +23,7 @@ from pgn.steps.base import Evaluation
 class Task:
     initial: torch.Tensor
     estimate: Callable[[torch.Tensor, int], Statistics]
-    evaluate: Callable[[torch.Tensor, "int | None"], Evaluation]
+    evaluate: Callable[[torch.Tensor, int | None], Evaluation]
     exact: Callable[[torch.Tensor], float] | None
     final: Callable[[torch.Tensor, int], dict] | None = None
 

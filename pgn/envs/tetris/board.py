@@ -36,7 +36,7 @@ def rows_to_grid(rows, width: int) -> torch.Tensor:
 
 
 def column_heights(grids: np.ndarray) -> np.ndarray:
-    """(..., H, W) bool -> (..., W): one past the highest filled cell of each column (0 if empty)."""
+    """(..., H, W) bool -> (..., W): one past each column's highest filled cell (0 if empty)."""
     levels = np.arange(1, grids.shape[-2] + 1)[:, None]
     return (grids * levels).max(-2)
 

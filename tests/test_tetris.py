@@ -1,0 +1,159 @@
+"""Tetris: hand-built boards, properties of afterstates, the kernel against the plain reference
+game, invariance to batch and threads, and Algorithm 1's traces against torch.func."""
+
+import numpy as np
+import pytest
+import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from pgn.envs.tetris import (
+    afterstates,
+    bertsekas_features,
+    dellacherie_features,
+    game_seeds,
+    grid_to_rows,
+    play,
+    rows_to_grid,
+)
+from pgn.policies import GibbsPolicy
+from tests.tetris_reference import play_reference
+
+WEAK = np.zeros(21)
+WEAK[19], WEAK[20] = -1.0, -1.0  # max height and holes: games of a few dozen placements
+I, O, T = 0, 1, 2
+
+
+def board(*rows_from_bottom: str) -> torch.Tensor:
+    """A (1, 20, 10) grid from strings like '##..#.....' (bottom row first)."""
+    grid = torch.zeros(1, 20, 10, dtype=torch.bool)
+    for r, text in enumerate(rows_from_bottom):
+        grid[0, r] = torch.tensor([c == "#" for c in text])
+    return grid
+
+
+def test_hand_built_board_features():
+    grid = board("##.#######", "#..#......", "##.#...#..", ".......#..")
+    f = bertsekas_features(grid)[0].tolist()
+    assert f[:10] == [3, 3, 0, 3, 1, 1, 1, 4, 1, 1]
+    assert f[10:19] == [0, 3, 3, 2, 0, 0, 3, 3, 0]
+    assert f[19] == 4
+    assert f[20] == 2  # row 1 of column 1 under an overhang, and of column 7 under its stack
+    d = dellacherie_features(grid, torch.tensor([O]))[0, 0].tolist()
+    assert d[0] == 3 + 1.5  # the O on columns 0-1 lands on row 3: rows 4-5 1-based, mid 4.5
+    assert d[1] == 0 and d[4] == 2
+
+
+def test_full_width_clear_and_round_trip():
+    grid = board("#########.", "#########.", "#########.", "#########.")
+    after, lines, legal = afterstates(grid, torch.tensor([I]))
+    vertical_last = 7 + 9  # 7 horizontal slots, then the vertical I at column 9
+    assert lines[0, vertical_last] == 4 and legal[0, vertical_last]
+    assert not after[0, vertical_last].any()
+    assert bertsekas_features(after[0, vertical_last : vertical_last + 1])[0].sum() == 0
+    d = dellacherie_features(grid, torch.tensor([I]))[0, vertical_last]
+    assert d[1] == 16  # 4 lines x 4 piece cells eroded
+    torch.testing.assert_close(rows_to_grid(grid_to_rows(grid), 10), grid)
+
+
+def test_illegal_when_sticking_out_above_the_top():
+    grid = torch.zeros(1, 20, 10, dtype=torch.bool)
+    grid[0, :19, 0] = True  # column 0 is 19 high
+    _, _, legal = afterstates(grid, torch.tensor([I]))
+    assert not legal[0, 7]  # vertical I on column 0 would reach row 22
+    assert legal[0, 0]  # a horizontal I over columns 0-3 lands on row 19, the top row
+    assert legal[0, 1]  # and over columns 1-4 on the floor
+
+
+grids = st.lists(st.integers(0, (1 << 10) - 1), min_size=20, max_size=20).map(
+    lambda rows: rows_to_grid(np.array([rows]), 10)
+)
+
+
+@settings(max_examples=60, deadline=None)
+@given(grid=grids, piece=st.integers(0, 6))
+def test_afterstate_properties(grid, piece):
+    """cells after = cells before + 4 - width x lines; heights stay on the board; every legal
+    placement is inside it."""
+    after, lines, legal = afterstates(grid, torch.tensor([piece]))
+    before = int(grid.sum())
+    for k in torch.nonzero(legal[0]).flatten().tolist():
+        assert int(after[0, k].sum()) == before + 4 - 10 * int(lines[0, k])
+        assert bertsekas_features(after[0, k : k + 1])[0, :10].max() <= 20
+    assert int(legal[0].sum()) <= 34
+
+
+def matches_reference(mode: str, n_games: int, seed: int):
+    seeds = game_seeds(seed, n_games)
+    kernel = play(WEAK, seeds, mode=mode)
+    for g in range(n_games):
+        lines, placements = play_reference(WEAK, [int(s) for s in seeds[g]], mode)
+        assert (kernel.lines[g], kernel.placements[g]) == (lines, placements), f"game {g}"
+    assert kernel.lines.sum() > 0
+
+
+@pytest.mark.parametrize("mode, n_games", [("greedy", 12), ("gibbs", 40)])
+def test_kernel_matches_the_plain_reference_game_for_game(mode, n_games):
+    matches_reference(mode, n_games, seed=7)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("mode", ["greedy", "gibbs"])
+def test_kernel_matches_the_reference_on_200_games(mode):
+    matches_reference(mode, 200, seed=8)
+
+
+def test_outcomes_do_not_depend_on_batch_size_position_or_threads():
+    seeds = game_seeds(11, 200)
+    full = play(WEAK, seeds, mode="traces", threads=1)
+    part = play(WEAK, seeds[50:80], mode="traces", threads=2)
+    assert np.array_equal(full.lines[50:80], part.lines)
+    assert np.array_equal(full.placements[50:80], part.placements)
+    assert np.array_equal(full.h2[50:80], part.h2) and np.array_equal(full.grad[50:80], part.grad)
+    assert np.array_equal(full.fisher[50:80], part.fisher)
+
+
+def test_traces_equal_algorithm_1_with_torch_func_derivatives():
+    """Kernel's per-game Delta1, Delta2 and Fisher (deferred Gram matrices) against Algorithm 1
+    written out with GibbsPolicy's torch.func score and Hessian on the recorded states."""
+    seeds = game_seeds(13, 6)
+    kernel = play(WEAK, seeds, mode="traces")
+    policy = GibbsPolicy(21)
+    w = torch.tensor(WEAK)
+    for g in range(6):
+        record = []
+        play_reference(WEAK, [int(s) for s in seeds[g]], "gibbs", record=record)
+        phi1, phi2 = torch.zeros(21, dtype=torch.float64), torch.zeros(21, 21, dtype=torch.float64)
+        delta1, delta2 = torch.zeros_like(phi1), torch.zeros_like(phi2)
+        fisher = torch.zeros_like(phi2)
+        for phi, legal, chosen, reward, empty in record:
+            obs = (torch.tensor(phi), torch.tensor(legal))
+            action = torch.tensor(chosen)
+            score = torch.func.grad(policy.log_prob)(w, obs, action)
+            hess = torch.func.hessian(policy.log_prob)(w, obs, action)
+            phi1 = torch.zeros_like(phi1) if empty else phi1 + score
+            phi2 = torch.zeros_like(phi2) if empty else phi2 + hess
+            delta1 += reward * phi1
+            delta2 += reward * phi2
+            fisher -= hess
+        assert len(record) == kernel.placements[g]
+        torch.testing.assert_close(torch.tensor(kernel.grad[g]), delta1, rtol=1e-9, atol=1e-9)
+        torch.testing.assert_close(torch.tensor(kernel.h2[g]), delta2, rtol=1e-9, atol=1e-8)
+        torch.testing.assert_close(torch.tensor(kernel.fisher[g]), fisher, rtol=1e-9, atol=1e-8)
+
+
+def test_estimates_are_definite():
+    games = play(WEAK, game_seeds(17, 300), mode="traces")
+    h2, fisher = games.h2.mean(0), games.fisher.mean(0)
+    assert np.linalg.eigvalsh(h2).max() <= 1e-9 * np.abs(h2).max()
+    assert np.linalg.eigvalsh(fisher).min() >= -1e-9 * np.abs(fisher).max()
+    assert (np.diagonal(h2) <= 0).all()
+
+
+def test_bad_arguments_are_named():
+    with pytest.raises(ValueError, match=r"bertsekas features on width 10 need 21 weights"):
+        play(np.zeros(5), game_seeds(0, 2))
+    with pytest.raises(ValueError, match="mode must be one of"):
+        play(WEAK, game_seeds(0, 2), mode="random")
+    with pytest.raises(ValueError, match=r"pieces must be \(B,\) = \(1,\) in 0..6"):
+        afterstates(torch.zeros(1, 20, 10, dtype=torch.bool), torch.tensor([9]))
