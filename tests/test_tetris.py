@@ -21,7 +21,7 @@ from tests.tetris_reference import play_reference
 
 WEAK = np.zeros(21)
 WEAK[19], WEAK[20] = -1.0, -1.0  # max height and holes: games of a few dozen placements
-I, O, T = 0, 1, 2
+PIECE_I, PIECE_O = 0, 1
 
 
 def board(*rows_from_bottom: str) -> torch.Tensor:
@@ -39,19 +39,19 @@ def test_hand_built_board_features():
     assert f[10:19] == [0, 3, 3, 2, 0, 0, 3, 3, 0]
     assert f[19] == 4
     assert f[20] == 2  # row 1 of column 1 under an overhang, and of column 7 under its stack
-    d = dellacherie_features(grid, torch.tensor([O]))[0, 0].tolist()
+    d = dellacherie_features(grid, torch.tensor([PIECE_O]))[0, 0].tolist()
     assert d[0] == 3 + 1.5  # the O on columns 0-1 lands on row 3: rows 4-5 1-based, mid 4.5
     assert d[1] == 0 and d[4] == 2
 
 
 def test_full_width_clear_and_round_trip():
     grid = board("#########.", "#########.", "#########.", "#########.")
-    after, lines, legal = afterstates(grid, torch.tensor([I]))
+    after, lines, legal = afterstates(grid, torch.tensor([PIECE_I]))
     vertical_last = 7 + 9  # 7 horizontal slots, then the vertical I at column 9
     assert lines[0, vertical_last] == 4 and legal[0, vertical_last]
     assert not after[0, vertical_last].any()
     assert bertsekas_features(after[0, vertical_last : vertical_last + 1])[0].sum() == 0
-    d = dellacherie_features(grid, torch.tensor([I]))[0, vertical_last]
+    d = dellacherie_features(grid, torch.tensor([PIECE_I]))[0, vertical_last]
     assert d[1] == 16  # 4 lines x 4 piece cells eroded
     torch.testing.assert_close(rows_to_grid(grid_to_rows(grid), 10), grid)
 
@@ -59,7 +59,7 @@ def test_full_width_clear_and_round_trip():
 def test_illegal_when_sticking_out_above_the_top():
     grid = torch.zeros(1, 20, 10, dtype=torch.bool)
     grid[0, :19, 0] = True  # column 0 is 19 high
-    _, _, legal = afterstates(grid, torch.tensor([I]))
+    _, _, legal = afterstates(grid, torch.tensor([PIECE_I]))
     assert not legal[0, 7]  # vertical I on column 0 would reach row 22
     assert legal[0, 0]  # a horizontal I over columns 0-3 lands on row 19, the top row
     assert legal[0, 1]  # and over columns 1-4 on the floor
