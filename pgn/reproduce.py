@@ -16,13 +16,15 @@ import sys
 import time
 from pathlib import Path
 
+from pgn import report_tetris
 from pgn.report import report
 
 ALL_BUT_EM = "steepest,natural,approximate_newton,diagonal_newton,newton"
 SCALES = {
-    "small": {"repetitions": 8, "iterations": 25},
-    "paper": {"repetitions": 32, "iterations": 60},
+    "small": {"repetitions": 8, "iterations": 25, "tetris": "tetris_small"},
+    "paper": {"repetitions": 32, "iterations": 60, "tetris": "tetris_paper"},
 }
+TETRIS_OPTIMISERS = "steepest,natural,diagonal_newton,approximate_newton"
 
 
 def tabular_sweeps(scale: dict, sweeps: Path) -> list[list[str]]:
@@ -41,6 +43,18 @@ def tabular_sweeps(scale: dict, sweeps: Path) -> list[list[str]]:
         [*common, "env.estimator=exact", "step=fixed", "optimiser=em"],
         [*common, "env.estimator=forward", "step=step_set", f"optimiser={ALL_BUT_EM}"],
         [*common, "env.estimator=forward", "step=fixed", "optimiser=em"],
+    ]
+
+
+def tetris_sweep(scale: dict, sweeps: Path) -> list[str]:
+    return [
+        f"experiment={scale['tetris']}",
+        f"optimiser={TETRIS_OPTIMISERS}",
+        "progress=false",
+        "resume=true",
+        "hydra/launcher=joblib",
+        "hydra.launcher.n_jobs=2",
+        f"hydra.sweep.dir={sweeps / 'tetris'}",
     ]
 
 
@@ -65,6 +79,12 @@ def main() -> None:
         f"Random tabular MDPs ({scale['repetitions']} instances, {scale['iterations']} iterations)"
     )
     print(report(sweeps / "tabular", args.out / "tabular", title))
+    run_sweep(tetris_sweep(scale, sweeps))
+    print(
+        report_tetris.report(
+            sweeps / "tetris", args.out / "tetris", f"Tetris 10 x 20, {scale['tetris']}"
+        )
+    )
     print(
         f"pgn.reproduce: {args.scale} scale done in {time.perf_counter() - started:.0f} s; "
         f"outputs in {args.out}"

@@ -1,0 +1,84 @@
+"""Tetris simulator throughput (issue 3): placements/s and afterstate evaluations/s for Gibbs
+play, Gibbs play with Algorithm 1's traces, and greedy play; the second core; and the wall time
+of one full paper iteration (1000 direction games + 10 x 1000 line-search games)."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from benches.common import interleaved
+from pgn.envs.tetris import game_seeds, play
+
+# (|dh| -1, max height -1, holes -4): about 100 lines per game under Gibbs play
+MEDIOCRE = np.array([0.0] * 10 + [-1.0] * 9 + [-1.0, -4.0])
+# learned by `pgn experiment=tetris_small optimiser=natural seeds.repetition=1` (12 iterations)
+LEARNED = np.array(
+    [0.988, -2.716, -2.371, -2.268, 0.037, -3.399, -2.581, -0.991, -3.975, 0.18, -4.544, -4.051,
+     -2.965, -2.606, -2.321, -2.683, -3.513, -1.438, -2.13, -1.392, -15.546]
+)  # fmt: skip
+MDPTETRIS = 174_000  # placements/s of the C reference, measured on this machine kind
+
+
+def _rates(weights, games: int, threads: int, repeats: int = 5) -> dict[str, tuple]:
+    seeds = game_seeds(1, games)
+    results = {}
+
+    def case(mode):
+        def run():
+            results[mode] = play(weights, seeds, mode=mode, threads=threads)
+
+        return run
+
+    seconds = interleaved({m: case(m) for m in ("gibbs", "traces", "greedy")}, repeats)
+    return {
+        m: (
+            results[m].placements.sum() / s,
+            results[m].evaluated.sum() / s,
+            results[m].lines.mean(),
+        )
+        for m, s in seconds.items()
+    }
+
+
+def _iteration(weights, threads: int) -> tuple[float, float]:
+    """Seconds of one paper iteration at these weights, and its placements."""
+    start = time.perf_counter()
+    placements = play(weights, game_seeds(2, 1000), mode="traces", threads=threads).placements.sum()
+    for _ in range(10):  # one policy stands in for the ten step sizes
+        placements += play(
+            weights, game_seeds(3, 1000), mode="gibbs", threads=threads
+        ).placements.sum()
+    return time.perf_counter() - start, float(placements)
+
+
+def run() -> list[str]:
+    play(MEDIOCRE, game_seeds(0, 4), mode="traces")  # compile or load the cache
+    one = _rates(MEDIOCRE, 400, threads=1)
+    two = _rates(MEDIOCRE, 400, threads=2)
+    rows = [
+        "| play (BT features, 10 x 20, mediocre weights) | lines/game | placements/s, 1 thread "
+        "| afterstates/s, 1 thread | x MDPTetris (174k) | placements/s, 2 threads "
+        "| 2-thread speed-up |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for mode in ("gibbs", "traces", "greedy"):
+        p1, e1, lines = one[mode]
+        p2 = two[mode][0]
+        rows.append(
+            f"| {mode} | {lines:.1f} | {p1:,.0f} | {e1:,.0f} | {p1 / MDPTETRIS:.2f} | {p2:,.0f} "
+            f"| {p2 / p1:.2f} |"
+        )
+    rows += [
+        "",
+        "| one paper iteration (1,000 trace games + 10 x 1,000 Gibbs games) | Gibbs lines/game "
+        "| placements | seconds, 1 thread | seconds, 2 threads |",
+        "|---|---|---|---|---|",
+    ]
+    for name, weights in (("mediocre weights", MEDIOCRE), ("learned weights", LEARNED)):
+        lines = play(weights, game_seeds(4, 200), mode="gibbs").lines.mean()
+        s1, placements = _iteration(weights, 1)
+        s2, _ = _iteration(weights, 2)
+        rows.append(f"| {name} | {lines:,.0f} | {placements:,.0f} | {s1:.1f} | {s2:.1f} |")
+    return rows

@@ -1,0 +1,126 @@
+"""Aggregate a Tetris sweep: mean lines per game against iteration, and a table beside
+published scores with the same (Bertsekas-Tsitsiklis) features on 10 x 20.
+
+    python -m pgn.report_tetris SWEEP_DIR OUT_PREFIX [--title T]
+
+The curve at iteration k is the mean lines per game of the direction games played at w_k (the
+estimate Algorithm 1 made there); the final point is the final policy on fresh games (the
+evaluation seed stream, never a training seed). Mean and standard error over repetitions.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+from omegaconf import OmegaConf
+
+from pgn.config import OPTIMISERS
+
+PUBLISHED = (
+    ("lambda-policy iteration (Scherrer 2013, Bertsekas-Ioffe protocol)", "about 4,000"),
+    ("natural policy gradient (Kakade 2002, as tabulated by Szita & Lorincz 2006)", "about 6,800"),
+)
+
+
+def load(sweep: Path) -> dict[str, list[dict]]:
+    runs = defaultdict(list)
+    for path in sorted(sweep.rglob("summary.json")):
+        config = OmegaConf.to_container(OmegaConf.load(path.parent / "config.yaml"))
+        rows = [json.loads(x) for x in (path.parent / "history.jsonl").read_text().splitlines()]
+        summary = json.loads(path.read_text())
+        curve = [r["objective/estimate"] for r in rows[1:]] + [summary["objective"]]
+        runs[config["optimiser"]["name"]].append(
+            {
+                "curve": np.array(curve, dtype=float),
+                "summary": summary,
+                "seconds": np.array([r["time/iteration"] for r in rows[1:]]),
+                "placements": np.array([r["samples/total"] for r in rows[1:]], dtype=float),
+            }
+        )
+    order = {name: i for i, name in enumerate(OPTIMISERS)}
+    return dict(sorted(runs.items(), key=lambda kv: order.get(kv[0], 99)))
+
+
+def _mean_se(values) -> tuple[float, float]:
+    values = np.asarray(values, dtype=float)
+    se = values.std(ddof=1) / len(values) ** 0.5 if len(values) > 1 else float("nan")
+    return float(values.mean()), float(se)
+
+
+def table(runs: dict[str, list[dict]]) -> str:
+    lines = [
+        "| optimiser | repetitions | final Gibbs lines/game (fresh games) "
+        "| final greedy lines/game | best iteration's lines/game | s / iteration "
+        "| placements / iteration |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for name, group in runs.items():
+        gibbs = _mean_se([g["summary"]["evaluation"]["gibbs_lines_per_game"] for g in group])
+        greedy = _mean_se([g["summary"]["evaluation"]["greedy_lines_per_game"] for g in group])
+        best = _mean_se([g["curve"].max() for g in group])
+        seconds = np.mean([g["seconds"].mean() for g in group])
+        placements = np.mean([np.diff(g["placements"], prepend=0).mean() for g in group])
+        lines.append(
+            f"| {name} | {len(group)} | {gibbs[0]:.1f} ± {gibbs[1]:.1f} | {greedy[0]:.1f} ± "
+            f"{greedy[1]:.1f} | {best[0]:.1f} ± {best[1]:.1f} | {seconds:.2f} | {placements:,.0f} |"
+        )
+    lines += [
+        "",
+        "Published scores with Bertsekas-Tsitsiklis features on 10 x 20 (lines per game):",
+        "",
+    ]
+    lines += [f"- {method}: {score}" for method, score in PUBLISHED]
+    return "\n".join(lines) + "\n"
+
+
+def figure(runs: dict[str, list[dict]], path: Path, title: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axis = plt.subplots(figsize=(7, 4.2))
+    for name, group in runs.items():
+        length = min(len(g["curve"]) for g in group)
+        curves = np.stack([g["curve"][:length] for g in group])
+        mean = curves.mean(0)
+        se = curves.std(0, ddof=1) / len(group) ** 0.5 if len(group) > 1 else 0 * mean
+        steps = np.arange(length)
+        (line,) = axis.plot(steps, mean, label=name)
+        axis.fill_between(steps, mean - se, mean + se, color=line.get_color(), alpha=0.2)
+    axis.set_xlabel("iteration")
+    axis.set_ylabel("lines per game (mean ± s.e. over repetitions)")
+    axis.set_title(title)
+    axis.grid(alpha=0.3)
+    axis.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def report(sweep: Path, prefix: Path, title: str) -> str:
+    runs = load(sweep)
+    if not runs:
+        raise SystemExit(f"pgn.report_tetris: no finished runs (summary.json) under {sweep}")
+    prefix.parent.mkdir(parents=True, exist_ok=True)
+    figure(runs, prefix.with_suffix(".png"), title)
+    text = table(runs)
+    prefix.with_suffix(".md").write_text(f"# {title}\n\n{text}")
+    return text
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("sweep", type=Path)
+    parser.add_argument("prefix", type=Path)
+    parser.add_argument("--title", default="Tetris")
+    args = parser.parse_args()
+    print(report(args.sweep, args.prefix, args.title))
+
+
+if __name__ == "__main__":
+    main()
