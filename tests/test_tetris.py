@@ -97,6 +97,37 @@ def test_kernel_matches_the_plain_reference_game_for_game(mode, n_games):
     matches_reference(mode, n_games, seed=7)
 
 
+def test_kernel_dellacherie_features_match_the_reference():
+    """Dellacherie's hand weights (landing -1, eroded +1, row and column transitions -1, holes -4,
+    wells -1), greedy: the kernel's board-rebuilding feature path against the numpy one."""
+    weights = np.array([-1.0, 1.0, -1.0, -1.0, -4.0, -1.0])
+    seeds = game_seeds(9, 3)
+    kernel = play(weights, seeds, mode="greedy", feature_set="dellacherie", max_placements=150)
+    for g in range(3):
+        lines, placements = reference_capped(weights, seeds[g], 150)
+        assert (kernel.lines[g], kernel.placements[g]) == (lines, placements), f"game {g}"
+    assert kernel.lines.sum() > 20
+
+
+def reference_capped(weights, seeds, cap):
+    """The reference game cut after `cap` placements (the kernel's max_placements)."""
+
+    class Capped(list):
+        def append(self, item):
+            super().append(item)
+            if len(self) == cap:
+                raise StopIteration
+
+    steps = Capped()
+    try:
+        play_reference(
+            weights, [int(s) for s in seeds], "greedy", record=steps, features="dellacherie"
+        )
+    except StopIteration:
+        pass
+    return sum(step[3] for step in steps), len(steps)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("mode", ["greedy", "gibbs"])
 def test_kernel_matches_the_reference_on_200_games(mode):

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pgn.envs.tetris import afterstates, bertsekas_features, placement_table
+from pgn.envs.tetris import afterstates, bertsekas_features, dellacherie_features, placement_table
 
 MASK = (1 << 64) - 1
 
@@ -28,7 +28,9 @@ class SplitMix64:
         return (self.next() >> 11) * 2.0**-53
 
 
-def play_reference(weights, seeds, mode: str, width=10, height=20, record=None):
+def play_reference(
+    weights, seeds, mode: str, width=10, height=20, record=None, features="bertsekas"
+):
     """One game. Returns (lines, placements). With a list `record`, appends per step
     (phi (n, d), legal (n,), chosen, reward, board_was_empty)."""
     table = placement_table(width)
@@ -41,7 +43,10 @@ def play_reference(weights, seeds, mode: str, width=10, height=20, record=None):
         after, cleared, legal = (x[0, :n].numpy() for x in afterstates(grid[None], [piece]))
         if not legal.any():
             return lines, placements
-        phi = bertsekas_features(after).numpy()
+        if features == "bertsekas":
+            phi = bertsekas_features(after).numpy()
+        else:
+            phi = dellacherie_features(grid[None], [piece])[0, :n].numpy()
         scores = np.array([sum_in_order(weights, row) for row in phi])
         if mode == "greedy":
             chosen = max((k for k in range(n) if legal[k]), key=lambda k: (scores[k], -k))
