@@ -26,7 +26,9 @@ class NonlinearSystem:
 
     def reset(self, n: int, generator: torch.Generator) -> torch.Tensor:
         start = torch.tensor([0.0, 1.0], dtype=torch.float64)
-        return start + self.start_noise * torch.randn(n, 2, generator=generator, dtype=torch.float64)
+        return start + self.start_noise * torch.randn(
+            n, 2, generator=generator, dtype=torch.float64
+        )
 
     def reward(self, states: torch.Tensor) -> torch.Tensor:
         return (states.norm(dim=1) <= self.radius).to(torch.float64)

@@ -1,0 +1,194 @@
+"""Exact statistics of a linear-Gaussian policy on a linear-Gaussian system with an unnormalised
+Gaussian reward: the arm experiment's oracle (supplement 6.7), with no sampling.
+
+System: s_1 ~ N(0, S0); s_{t+1} = A s_t + B a_t + xi, xi ~ N(0, Sigma); a_t ~ N(K s_t + m,
+sigma^2 I); reward R(z) = exp(-1/2 (z - z*)^T P (z - z*)) on z = (s, a), t = 1..H.
+
+    U(w) = sum_t E[R(z_t)], with the Gaussian marginals z_t ~ N(mu_t, C_t) in closed form:
+    E[R(z_t)] = det(I + C_t P)^-1/2 exp(-1/2 d_t^T (C_t + P^-1)^-1 d_t), d_t = mu_t - z*.
+    gradient and hessian: autograd (torch.func) of that U.
+
+H2, the Fisher and the EM objective need E_{p(z_tau, z_t)}[R(z_t) f(z_tau)] for every pair
+tau <= t (paper-notes 1.2: Q_tau = sum_{t >= tau} E[R_t | z_tau]). z_t depends linearly on z_tau
+(z_{k+1} = F z_k + f + noise, F = [[A, B], [K A, K B]]), so Cov(z_t, z_tau) = F^(t-tau) C_tau, and
+multiplying the pair's joint Gaussian by the reward factor of z_t gives, in closed form, the weight
+E[R(z_t)] times a Gaussian over z_tau (a Kalman update with z* observed through noise P^-1). Every
+f needed (log pi, its gradient and Hessian) is quadratic in z for a linear-Gaussian policy, so the
+whole reward-weighted mixture is represented exactly by its total weight and first two moments,
+and those by 2 dim(z) sigma points: a WeightedLikelihood whose value is EM's Q(w, w_k) exactly,
+whose gradient and Hessian at w_k are grad U and H2, and whose maximiser is the exact M-step.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch.func import hessian
+
+from pgn.estimators.likelihood import WeightedLikelihood
+from pgn.policies.gaussian import LinearGaussianPolicy
+from pgn.statistics import Statistics
+
+
+@dataclass(frozen=True)
+class LinearGaussianProblem:
+    """A (n_s, n_s), B (n_s, n_a), initial (n_s, n_s), noise (n_s, n_s) covariances; target
+    z* (n_s + n_a,), precision P (n_z, n_z) of the reward; horizon H."""
+
+    A: torch.Tensor
+    B: torch.Tensor
+    initial: torch.Tensor
+    noise: torch.Tensor
+    target: torch.Tensor
+    precision: torch.Tensor
+    horizon: int
+
+    @property
+    def n_states(self) -> int:
+        return self.A.shape[0]
+
+    @property
+    def n_actions(self) -> int:
+        return self.B.shape[1]
+
+
+def marginals(problem: LinearGaussianProblem, policy: LinearGaussianPolicy, params):
+    """mu (H, n_z), C (H, n_z, n_z) of z_t = (s_t, a_t), and the closed loop F (n_z, n_z).
+
+    The recursion runs on the states alone, s_{t+1} ~ N((A + B K) s_t + B m, (A + B K) S_t
+    (A + B K)^T + sigma^2 B B^T + Sigma); the actions are then lifted for all t at once."""
+    gain, offset, rho = policy.unflatten(params)
+    ns, na = problem.n_states, problem.n_actions
+    variance = torch.exp(2 * rho)
+    loop = problem.A + problem.B @ gain  # (n_s, n_s)
+    drift = problem.B @ offset
+    spread = variance * problem.B @ problem.B.T + problem.noise
+    mean_s = torch.zeros(ns, dtype=params.dtype)
+    cov_s = problem.initial
+    state_means, state_covs = [], []
+    for _ in range(problem.horizon):
+        state_means.append(mean_s)
+        state_covs.append(cov_s)
+        mean_s = loop @ mean_s + drift
+        cov_s = loop @ cov_s @ loop.T + spread
+    lift = torch.cat([torch.eye(ns, dtype=params.dtype), gain], 0)  # (n_z, n_s)
+    action_noise = torch.zeros(ns + na, ns + na, dtype=params.dtype)
+    action_noise[ns:, ns:] = variance * torch.eye(na, dtype=params.dtype)
+    shift = torch.cat([torch.zeros(ns, dtype=params.dtype), offset])
+    means = torch.stack(state_means) @ lift.T + shift
+    covs = lift @ torch.stack(state_covs) @ lift.T + action_noise
+    return means, covs, lift @ torch.cat([problem.A, problem.B], 1)
+
+
+def expected_rewards(problem, means, covs) -> torch.Tensor:
+    """E[R(z_t)] for each t: (H,)."""
+    n = means.shape[1]
+    eye = torch.eye(n, dtype=means.dtype)
+    spread = covs + torch.linalg.inv(problem.precision)  # (H, n_z, n_z)
+    gap = means - problem.target
+    quad = (gap * torch.linalg.solve(spread, gap.unsqueeze(-1)).squeeze(-1)).sum(1)
+    return torch.linalg.det(eye + covs @ problem.precision) ** -0.5 * torch.exp(-0.5 * quad)
+
+
+def objective(problem, policy, params) -> torch.Tensor:
+    """U(w) = sum_t E[R(z_t)]: ()."""
+    means, covs, _ = marginals(problem, policy, params)
+    return expected_rewards(problem, means, covs).sum()
+
+
+def _sigma_points(weight, first, second):
+    """2n points and weights whose weighted sums of any quadratic f equal the mixture's:
+    total weight (), first moment (n,), second moment (n, n) -> (points (2n, n), weights (2n,))."""
+    mean = first / weight
+    cov = second / weight - torch.outer(mean, mean)
+    eig, vec = torch.linalg.eigh(0.5 * (cov + cov.T))
+    root = vec * torch.sqrt(torch.clamp(eig, min=0) * mean.shape[0])  # columns sqrt(n) L_i
+    points = torch.cat([mean + root.T, mean - root.T])
+    return points, torch.full((points.shape[0],), weight / points.shape[0], dtype=mean.dtype)
+
+
+def reward_weighted_moments(problem, means, covs, closed_loop):
+    """sum over pairs tau <= t of E[R(z_t)] and its moments of z_tau: ((), (n_z,), (n_z, n_z)),
+    by the O(H) backward recursion: with u_t = (C_t + P^-1)^-1 (z* - mu_t), G_t = (C_t +
+    P^-1)^-1 and w_t = E[R(z_t)], the sums over t >= tau (k = t - tau) of w_t, w_t F'^k u_t and
+    w_t F'^k (u_t u_t' - G_t) F^k obey W_tau = w_tau + W_{tau+1}, b_tau = w_tau u_tau +
+    F' b_{tau+1}, D_tau = w_tau (u_tau u_tau' - G_tau) + F' D_{tau+1} F: a smoother's backward
+    pass. Pair (tau, t) contributes mean mu_tau + C_tau F'^k u_t and covariance C_tau -
+    C_tau F'^k G_t F^k C_tau."""
+    H, n = means.shape
+    rewards = expected_rewards(problem, means, covs)
+    gains = torch.linalg.inv(covs + torch.linalg.inv(problem.precision))  # (H, n, n)
+    innovation = (gains @ (problem.target - means).unsqueeze(-1)).squeeze(-1)  # (H, n)
+    F = closed_loop
+    total = torch.zeros((), dtype=means.dtype)
+    b = torch.zeros(n, dtype=means.dtype)
+    D = torch.zeros(n, n, dtype=means.dtype)  # sum_t w_t F'^k (u_t u_t' - G_t) F^k
+    weight = torch.zeros((), dtype=means.dtype)
+    first = torch.zeros(n, dtype=means.dtype)
+    second = torch.zeros(n, n, dtype=means.dtype)
+    for tau in range(H - 1, -1, -1):
+        w, u, C, mu = rewards[tau], innovation[tau], covs[tau], means[tau]
+        total = w + total
+        b = w * u + F.T @ b
+        D = w * (torch.outer(u, u) - gains[tau]) + F.T @ D @ F
+        shift = C @ b
+        weight = weight + total
+        first = first + total * mu + shift
+        second = second + total * (C + torch.outer(mu, mu)) + C @ D @ C
+        second = second + torch.outer(mu, shift) + torch.outer(shift, mu)
+    return weight, first, second
+
+
+def reward_weighted_moments_pairwise(problem, means, covs, closed_loop):
+    """The same sums as reward_weighted_moments, pair by pair, O(H^2): its test oracle."""
+    H, n = means.shape
+    rewards = expected_rewards(problem, means, covs)
+    spread_inv = torch.linalg.inv(covs + torch.linalg.inv(problem.precision))  # (H, n, n)
+    innovation = spread_inv @ (problem.target - means).unsqueeze(-1)  # (H, n, 1)
+    powers = [torch.eye(n, dtype=means.dtype)]
+    for _ in range(H - 1):
+        powers.append(closed_loop @ powers[-1])
+    powers = torch.stack(powers)  # (H, n, n): F^k
+    tau, t = torch.triu_indices(H, H)  # every pair tau <= t
+    cross = powers[t - tau] @ covs[tau]  # Cov(z_t, z_tau): (pairs, n, n)
+    mean = means[tau] + (cross.transpose(1, 2) @ innovation[t]).squeeze(-1)
+    cov = covs[tau] - cross.transpose(1, 2) @ spread_inv[t] @ cross
+    w = rewards[t]
+    second = cov + mean.unsqueeze(-1) * mean.unsqueeze(-2)
+    return w.sum(), (w[:, None] * mean).sum(0), (w[:, None, None] * second).sum(0)
+
+
+def gaussian(problem: LinearGaussianProblem, params: torch.Tensor, *, with_hessian=True):
+    """Exact Statistics of U at params (d,), the policy LinearGaussianPolicy(n_s, n_a)."""
+    policy = LinearGaussianPolicy(problem.n_states, problem.n_actions)
+    policy.check_params(params)
+
+    def value(w):
+        means, covs, closed_loop = marginals(problem, policy, w)
+        return expected_rewards(problem, means, covs).sum(), (means, covs, closed_loop)
+
+    # torch.autograd: 2.7x faster than torch.func.grad through this recursion (BENCHMARKS.md)
+    leaf = params.detach().clone().requires_grad_(True)
+    U, (means, covs, closed_loop) = value(leaf)
+    (gradient,) = torch.autograd.grad(U, leaf)
+    U, means, covs, closed_loop = (x.detach() for x in (U, means, covs, closed_loop))
+    weight, first, second = reward_weighted_moments(problem, means, covs, closed_loop)
+    points, weights = _sigma_points(weight, first, second)
+    ns = problem.n_states
+    obs, actions = points[:, :ns], points[:, ns:]
+    h2 = torch.einsum("n,nij->ij", weights, policy.hessians(params, obs, actions))
+    state_mean = means[:, :ns].sum(0)
+    state_second = (covs[:, :ns, :ns] + means[:, :ns, None] * means[:, None, :ns]).sum(0)
+    horizon = torch.tensor(float(problem.horizon), dtype=params.dtype)
+    states, state_weights = _sigma_points(horizon, state_mean, state_second)
+    fisher = torch.einsum("n,nij->ij", state_weights, policy.fisher(params, states))
+    return Statistics(
+        objective=U,
+        gradient=gradient,
+        h2=h2,
+        d2=torch.diagonal(h2).clone(),
+        fisher=fisher,
+        hessian=hessian(lambda w: value(w)[0])(params) if with_hessian else None,
+        likelihood=WeightedLikelihood(policy, obs, actions, weights),
+    )
