@@ -51,7 +51,22 @@ class TetrisEnvConfig:
     threads: int = 1  # numba threads playing the games
 
 
-ENVIRONMENTS: dict[str, type] = {"tabular": TabularEnvConfig, "tetris": TetrisEnvConfig}
+@dataclass
+class ArmEnvConfig:
+    name: str = "arm"
+    links: int = 3  # N; the policy has N x 2N + N + 1 parameters (22 for N = 3)
+    dt: float = 0.1  # time step of the zero-order-hold discretisation
+    horizon: int = 100  # H
+    initial_variance: float = 0.05  # initial-state covariance entries ~ U[0, this]
+    transition_variance: float = 0.05  # transition-noise covariance entries ~ U[0, this]
+    reward_variance: float = 0.1  # the Gaussian reward's covariance, times I
+
+
+ENVIRONMENTS: dict[str, type] = {
+    "tabular": TabularEnvConfig,
+    "tetris": TetrisEnvConfig,
+    "arm": ArmEnvConfig,
+}
 STOCHASTIC_ONLY = ("steepest", "natural", "diagonal_newton", "approximate_newton")
 
 
@@ -180,6 +195,12 @@ def validate(cfg: DictConfig):
             cfg.step.name != "line_search",
             "the Tetris objective is sampled: use step=step_set",
         )
+    if env.name == "arm":
+        _check(cfg, "env.links", 1 <= env.links <= 10, "must lie in [1, 10]")
+        _check(cfg, "env.dt", env.dt > 0, "must be > 0")
+        _check(cfg, "env.horizon", env.horizon >= 1, "must be >= 1")
+        for key in ("initial_variance", "transition_variance", "reward_variance"):
+            _check(cfg, f"env.{key}", getattr(env, key) > 0, "must be > 0")
     if cfg.optimiser.name == "em" and cfg.step.name != "fixed":
         _fail("step.name", cfg.step.name, "EM takes its M-step whole: use step=fixed (alpha 1)")
     if cfg.step.name == "line_search" and env.name == "tabular" and env.estimator != "exact":

@@ -154,7 +154,12 @@ def train(cfg: DictConfig, run_dir: Path) -> dict:
     plan = SeedPlan(cfg.seeds.master, cfg.seeds.n_experiments, cfg.iterations)
     rep = cfg.seeds.repetition
     direction_seeds, step_seeds = plan.matrix("direction")[rep], plan.matrix("step_search")[rep]
-    task = build_task(env, plan.per_experiment("problem")[rep], plan.per_experiment("init")[rep])
+    task = build_task(
+        env,
+        plan.per_experiment("problem")[rep],
+        plan.per_experiment("init")[rep],
+        needs_hessian=cfg.optimiser.name == "newton",
+    )
     choose_direction = make_direction(cfg.optimiser)
     step_rule = make_step(cfg.step, cfg.iterations)
 

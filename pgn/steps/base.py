@@ -18,10 +18,12 @@ import torch
 
 
 class Evaluation(NamedTuple):
-    """An objective value and the state-action samples drawn to get it (0 when exact)."""
+    """An objective value, the state-action samples drawn to get it (0 when exact), and its
+    gradient (d,) where the task can give it (deterministic tasks; strong Wolfe needs it)."""
 
     score: float
     samples: int = 0
+    gradient: torch.Tensor | None = None
 
 
 Evaluate = Callable[[torch.Tensor, "int | None"], Evaluation]

@@ -28,11 +28,17 @@ class Task:
     final: Callable[[torch.Tensor, int], dict] | None = None
 
 
-def build_task(env_config, problem_seed: int, init_seed: int) -> Task:
+def build_task(env_config, problem_seed: int, init_seed: int, needs_hessian: bool) -> Task:
+    """The task for env_config.name; needs_hessian: whether the optimiser uses stats.hessian
+    (only Newton's method), which costs several gradients where it is not free."""
     if env_config.name == "tabular":
         from pgn.tasks.tabular import tabular_task
 
         return tabular_task(env_config, problem_seed, init_seed)
+    if env_config.name == "arm":
+        from pgn.tasks.arm import arm_task
+
+        return arm_task(env_config, problem_seed, init_seed, needs_hessian)
     if env_config.name == "tetris":
         from pgn.tasks.tetris import tetris_task
 

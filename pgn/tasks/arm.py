@@ -1,0 +1,77 @@
+"""The N-link arm experiment (supplement 6.7): random problem instances and initial policies, and
+the Task that optimises them on exact statistics."""
+
+from __future__ import annotations
+
+import math
+
+import torch
+
+from pgn.envs.arm import double_integrator
+from pgn.estimators.exact_gaussian import LinearGaussianProblem, gaussian, objective
+from pgn.policies.gaussian import LinearGaussianPolicy
+from pgn.seeds import generator
+from pgn.steps.base import Evaluation
+from pgn.tasks.task import Task
+
+f64 = torch.float64
+
+
+def random_problem(env, g: torch.Generator) -> LinearGaussianProblem:
+    """Initial and transition covariances diagonal with entries U[0, 0.05] (env.*_variance), the
+    reward an unnormalised Gaussian on (q, q', a) with covariance env.reward_variance I around
+    (q*, 0, 0), q*_i ~ U[pi/4, 3 pi/4]."""
+    N = env.links
+    A, B = double_integrator(N, env.dt)
+    uniform = lambda n, high: high * torch.rand(n, generator=g, dtype=f64)  # noqa: E731
+    initial = torch.diag(uniform(2 * N, env.initial_variance))
+    noise = torch.diag(uniform(2 * N, env.transition_variance))
+    angles = math.pi / 4 + uniform(N, math.pi / 2)
+    target = torch.cat([angles, torch.zeros(2 * N, dtype=f64)])
+    precision = torch.eye(3 * N, dtype=f64) / env.reward_variance
+    return LinearGaussianProblem(A, B, initial, noise, target, precision, env.horizon)
+
+
+def stable(kp: float, kd: float, dt: float) -> bool:
+    """Is the link's closed loop under a = kp q + kd q' (zero-order hold) stable?"""
+    loop = torch.tensor(
+        [[1 + 0.5 * dt**2 * kp, dt + 0.5 * dt**2 * kd], [dt * kp, 1 + dt * kd]], dtype=f64
+    )
+    return torch.linalg.eigvals(loop).abs().max().item() < 1
+
+
+def initial_policy(env, g: torch.Generator) -> torch.Tensor:
+    """Supplement 6.7: m ~ U[-2, 2]; the noise parameter ~ U[1, 2], read as the standard
+    deviation (rho = log sigma); K zero between links; each link's (position, velocity) gains
+    drawn from [-400, 40] x [-50, 10] until that link's closed loop is stable."""
+    N = env.links
+    policy = LinearGaussianPolicy(2 * N, N)
+    gain = torch.zeros(N, 2 * N, dtype=f64)
+    for i in range(N):
+        while True:
+            kp = -400 + 440 * torch.rand((), generator=g, dtype=f64).item()
+            kd = -50 + 60 * torch.rand((), generator=g, dtype=f64).item()
+            if stable(kp, kd, env.dt):
+                break
+        gain[i, i], gain[i, N + i] = kp, kd
+    offset = -2 + 4 * torch.rand(N, generator=g, dtype=f64)
+    sigma = 1 + torch.rand((), generator=g, dtype=f64)
+    return policy.flatten(gain, offset, torch.log(sigma))
+
+
+def arm_task(env, problem_seed: int, init_seed: int, needs_hessian: bool) -> Task:
+    problem = random_problem(env, generator(problem_seed))
+    policy = LinearGaussianPolicy(2 * env.links, env.links)
+
+    def evaluate(params, seed):
+        leaf = params.detach().clone().requires_grad_(True)
+        value = objective(problem, policy, leaf)
+        (slope,) = torch.autograd.grad(value, leaf)
+        return Evaluation(value.item(), 0, slope)
+
+    return Task(
+        initial=initial_policy(env, generator(init_seed)),
+        estimate=lambda params, seed: gaussian(problem, params, with_hessian=needs_hessian),
+        evaluate=evaluate,
+        exact=lambda params: objective(problem, policy, params).item(),
+    )

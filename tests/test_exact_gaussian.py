@@ -1,0 +1,112 @@
+"""The arm's exact Gaussian oracle against Monte Carlo, finite differences, its own pairwise
+definition and the sampling estimator."""
+
+import pytest
+import torch
+from torch.func import grad
+
+from pgn.config import ArmEnvConfig
+from pgn.envs.linear_gaussian import LinearGaussianEnv
+from pgn.estimators import ForwardSampling
+from pgn.estimators.exact_gaussian import (
+    gaussian,
+    marginals,
+    objective,
+    reward_weighted_moments,
+    reward_weighted_moments_pairwise,
+)
+from pgn.policies import LinearGaussianPolicy
+from pgn.seeds import generator
+from pgn.tasks.arm import initial_policy, random_problem
+
+f64 = torch.float64
+POLICY = LinearGaussianPolicy(6, 3)
+
+
+def instance(seed=0, horizon=100, near=True):
+    """A random arm problem, and a policy that reaches its target (so U is not ~0) or the
+    supplement's random initial policy."""
+    env = ArmEnvConfig(horizon=horizon)
+    problem = random_problem(env, generator(seed))
+    if not near:
+        return problem, initial_policy(env, generator(seed + 1))
+    gain = torch.zeros(3, 6, dtype=f64)
+    for i in range(3):
+        gain[i, i], gain[i, 3 + i] = -4.0, -3.0
+    offset = 4.0 * problem.target[:3]  # steady state q = q*
+    return problem, POLICY.flatten(gain, offset, torch.tensor(-0.5, dtype=f64))
+
+
+def test_objective_matches_monte_carlo():
+    problem, w = instance(horizon=40)
+    env = LinearGaussianEnv(problem)
+    sampler = ForwardSampling(env, lambda s: s, POLICY, 40, 20000)
+    returns = sampler.returns(w, generator(3))
+    error = returns.std() / len(returns) ** 0.5
+    assert abs(returns.mean() - objective(problem, POLICY, w)) < 4 * error
+    assert objective(problem, POLICY, w) > 0.01  # not a vanishing U (random policies: ~1e-11)
+
+
+def test_gradient_matches_finite_differences_and_the_em_machinery():
+    problem, w = instance(horizon=30)
+    stats = gaussian(problem, w)
+    U = lambda v: objective(problem, POLICY, v)  # noqa: E731
+    eps = 1e-6
+    fd = torch.stack(
+        [(U(w + eps * e) - U(w - eps * e)) / (2 * eps) for e in torch.eye(22, dtype=f64)]
+    )
+    torch.testing.assert_close(stats.gradient, fd, rtol=1e-6, atol=1e-8)
+    torch.testing.assert_close(stats.likelihood.gradient(w), stats.gradient, rtol=1e-10, atol=1e-13)
+    torch.testing.assert_close(stats.likelihood.hessian(w), stats.h2, rtol=1e-10, atol=1e-12)
+
+
+def test_full_hessian_matches_finite_differences_of_the_gradient():
+    problem, w = instance(horizon=20)
+    stats = gaussian(problem, w)
+    g = grad(lambda v: objective(problem, POLICY, v))
+    eps = 1e-5
+    fd = torch.stack(
+        [(g(w + eps * e) - g(w - eps * e)) / (2 * eps) for e in torch.eye(22, dtype=f64)]
+    )
+    torch.testing.assert_close(stats.hessian, fd, rtol=1e-5, atol=1e-7)
+
+
+def test_backward_recursion_equals_the_pairwise_sums():
+    problem, w = instance(horizon=25)
+    parts = marginals(problem, POLICY, w)
+    fast = reward_weighted_moments(problem, *parts)
+    slow = reward_weighted_moments_pairwise(problem, *parts)
+    for a, b in zip(fast, slow, strict=True):
+        torch.testing.assert_close(a, b, rtol=1e-11, atol=1e-14)
+
+
+def test_sampled_estimates_lie_within_four_standard_errors():
+    problem, w = instance(horizon=15)
+    truth = gaussian(problem, w, with_hessian=True)
+    sampler = ForwardSampling(LinearGaussianEnv(problem), lambda s: s, POLICY, 15, 20000)
+    estimate = sampler(w, generator=generator(5))
+    for name in ("objective", "gradient", "h2", "fisher", "hessian"):
+        error = getattr(estimate.stderr, name)
+        z = (getattr(estimate, name) - getattr(truth, name)) / torch.where(error > 0, error, 1)
+        assert z.abs().max() < 4, f"{name}: max |z| = {z.abs().max():.2f}"
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_em_m_step_never_decreases_the_objective(seed):
+    problem, w = instance(seed=seed, horizon=50, near=seed % 2 == 0)
+    for _ in range(3):
+        stats = gaussian(problem, w, with_hessian=False)
+        target, _ = stats.likelihood.maximise(w)
+        assert objective(problem, POLICY, target) >= stats.objective * (1 - 1e-12)
+        w = target
+
+
+def test_initial_policies_are_stable_per_link():
+    env = ArmEnvConfig()
+    w = initial_policy(env, generator(9))
+    gain, offset, rho = POLICY.unflatten(w)
+    assert (gain[:, :3] - torch.diag(torch.diagonal(gain[:, :3]))).abs().max() == 0
+    assert (gain[:, 3:] - torch.diag(torch.diagonal(gain[:, 3:]))).abs().max() == 0
+    assert 1 <= torch.exp(rho) <= 2 and offset.abs().max() <= 2
+    for i in range(3):
+        assert -400 <= gain[i, i] <= 40 and -50 <= gain[i, 3 + i] <= 10
