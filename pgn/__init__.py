@@ -18,16 +18,17 @@ from pgn.linalg import safeguarded_divide, safeguarded_solve
 from pgn.policies import GibbsPolicy, LinearGaussianPolicy, PerturbationPolicy, Policy
 from pgn.seeds import SeedPlan, generator
 from pgn.statistics import Direction, Statistics
-from pgn.steps import Backtracking, Fixed, InverseSqrt, LinearAnneal, Step, StepSet
+from pgn.steps import Evaluation, Fixed, InverseSqrt, LinearAnneal, LineSearch, Step, StepSet
 
 __all__ = [
-    "Backtracking",
     "Direction",
+    "Evaluation",
     "Fixed",
     "ForwardSampling",
     "GibbsPolicy",
     "InverseSqrt",
     "LinearAnneal",
+    "LineSearch",
     "LinearGaussianPolicy",
     "PerturbationPolicy",
     "Policy",

@@ -13,6 +13,8 @@ from typing import Any
 from omegaconf import MISSING, DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
+from pgn.steps.line_search import INITIALISATIONS, METHODS
+
 OPTIMISERS = ("steepest", "natural", "em", "approximate_newton", "diagonal_newton", "newton")
 STEPS = ("fixed", "inverse_sqrt", "linear_anneal", "step_set", "line_search")
 
@@ -81,9 +83,11 @@ class StepConfig:
     name: str = "line_search"  # one of STEPS
     alpha: float = 1.0  # fixed / inverse_sqrt / linear_anneal
     candidates: list[float] = field(default_factory=lambda: [0.1, 0.5, 1.0, 2.0, 4.0])  # step_set
-    initial: float = 1.0  # line_search: first trial step
-    growth: float = 2.0  # line_search: next first trial = growth x previous step
+    method: str = "halving"  # line_search: halving | interpolation | wolfe
+    initialisation: str = "double"  # line_search: first trial = double | quadratic
+    initial: float = 1.0  # line_search: first trial step of the first iteration
     c1: float = 1e-4  # line_search: Armijo constant
+    c2: float = 0.9  # line_search: curvature constant (wolfe)
 
 
 @dataclass
@@ -139,8 +143,15 @@ def validate(cfg: DictConfig):
     if any(not c > 0 for c in cfg.step.candidates):
         _fail("step.candidates", list(cfg.step.candidates), "every candidate must be > 0")
     _check(cfg, "step.initial", cfg.step.initial > 0, "must be > 0")
-    _check(cfg, "step.growth", cfg.step.growth >= 1, "must be >= 1")
-    _check(cfg, "step.c1", 0 < cfg.step.c1 < 1, "must lie in (0, 1)")
+    _check(cfg, "step.method", cfg.step.method in METHODS, f"one of {METHODS}")
+    _check(
+        cfg,
+        "step.initialisation",
+        cfg.step.initialisation in INITIALISATIONS,
+        f"one of {INITIALISATIONS}",
+    )
+    _check(cfg, "step.c1", 0 < cfg.step.c1 < cfg.step.c2, "must lie in (0, step.c2)")
+    _check(cfg, "step.c2", cfg.step.c2 < 1, "must lie in (step.c1, 1)")
     _check(cfg, "seeds.master", cfg.seeds.master >= 0, "must be >= 0")
     _check(cfg, "seeds.n_experiments", cfg.seeds.n_experiments >= 1, "must be >= 1")
     _check(

@@ -24,7 +24,7 @@ from pgn.checkpoint import load_checkpoint, save_checkpoint
 from pgn.config import ConfigError, validate
 from pgn.provenance import as_markdown, provenance
 from pgn.seeds import SeedPlan
-from pgn.steps import Backtracking, Fixed, InverseSqrt, LinearAnneal, StepSet
+from pgn.steps import Fixed, InverseSqrt, LinearAnneal, LineSearch, StepSet
 from pgn.tasks import build_task
 
 _RUN_ONLY_KEYS = ("resume", "progress")  # may change between a run and its resumption
@@ -46,7 +46,9 @@ def make_step(step, iterations: int):
         "inverse_sqrt": lambda: InverseSqrt(step.alpha),
         "linear_anneal": lambda: LinearAnneal(step.alpha, iterations),
         "step_set": lambda: StepSet(tuple(step.candidates)),
-        "line_search": lambda: Backtracking(step.initial, step.growth, step.c1),
+        "line_search": lambda: LineSearch(
+            step.method, step.initialisation, step.initial, step.c1, step.c2
+        ),
     }[step.name]()
 
 
@@ -177,7 +179,7 @@ def train(cfg: DictConfig, run_dir: Path) -> dict:
             "identity": identity,
             "iteration": 0,
             "params": task.initial.clone(),
-            "previous_step": None,
+            "previous_step": None,  # {"size", "start"} of the last step taken
             "samples": 0,
             "history": [{"iteration": 0, "objective/exact": initial_exact, "samples/total": 0}],
         }
@@ -238,7 +240,9 @@ def train(cfg: DictConfig, run_dir: Path) -> dict:
             state.update(
                 iteration=k,
                 params=params,
-                previous_step=step.size if step.size > 0 else state["previous_step"],
+                previous_step={"size": step.size, "start": step.info.get("start")}
+                if step.size > 0
+                else state["previous_step"],
                 samples=samples,
                 history=[*state["history"], row],
             )

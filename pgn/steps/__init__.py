@@ -2,8 +2,8 @@
 
 from pgn.steps.base import Evaluation, Step
 from pgn.steps.fixed import Fixed
-from pgn.steps.line_search import Backtracking
+from pgn.steps.line_search import LineSearch
 from pgn.steps.schedules import InverseSqrt, LinearAnneal
 from pgn.steps.step_set import StepSet
 
-__all__ = ["Backtracking", "Evaluation", "Fixed", "InverseSqrt", "LinearAnneal", "Step", "StepSet"]
+__all__ = ["Evaluation", "LineSearch", "Fixed", "InverseSqrt", "LinearAnneal", "Step", "StepSet"]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import torch
+from torch.func import grad_and_value
 
 from pgn.envs.tabular import gibbs_observer, random_mdp
 from pgn.estimators.exact_tabular import solve_chain, tabular
@@ -30,15 +31,22 @@ def tabular_task(env, problem_seed: int, init_seed: int) -> Task:
         env.n_features, generator=generator(init_seed), dtype=torch.float64
     )
 
-    def exact(params: torch.Tensor) -> float:
+    def objective(params: torch.Tensor) -> torch.Tensor:
         pi = policy.probabilities(params, all_states)
-        return solve_chain(mdp.P, mdp.R, mdp.p1, mdp.gamma, pi)[0].item()
+        return solve_chain(mdp.P, mdp.R, mdp.p1, mdp.gamma, pi)[0]
+
+    def exact(params: torch.Tensor) -> float:
+        return objective(params).item()
+
+    def evaluate_exact(params, seed):
+        gradient, value = grad_and_value(objective)(params)
+        return Evaluation(value.item(), 0, gradient)
 
     if env.estimator == "exact":
         return Task(
             initial=initial,
             estimate=lambda params, seed: tabular(mdp, features, params),
-            evaluate=lambda params, seed: Evaluation(exact(params)),
+            evaluate=evaluate_exact,
             exact=exact,
         )
     sampler = ForwardSampling(mdp, observe, policy, env.horizon, env.n_trajectories, mdp.gamma)
