@@ -64,10 +64,26 @@ class ArmEnvConfig:
     reward_variance: float = 0.1  # the Gaussian reward's covariance, times I
 
 
+@dataclass
+class NonlinearEnvConfig:
+    name: str = "nonlinear"
+    horizon: int = 80  # H
+    n_trajectories: int = 50  # forward-sampled trajectories per direction estimate
+    evaluation_trajectories: int = 200  # per evaluate() call (step sets; unused by schedules)
+    final_trajectories: int = 2000  # fresh trajectories that evaluate the final policy
+    sigma_eps: float = 2.0  # std of the perturbation eps (not in the paper; EM steps scale with it)
+    noise: float = 0.02  # std of kappa
+    start_noise: float = 0.001  # std of the start state's noise around (0, 1)
+    radius: float = 0.1  # reward 1 inside this ball around the origin
+    w_low: list[float] = field(default_factory=lambda: [0.0, -8.0])  # w0 ~ U[w_low, w_high]
+    w_high: list[float] = field(default_factory=lambda: [60.0, 0.0])
+
+
 ENVIRONMENTS: dict[str, type] = {
     "tabular": TabularEnvConfig,
     "tetris": TetrisEnvConfig,
     "arm": ArmEnvConfig,
+    "nonlinear": NonlinearEnvConfig,
 }
 STOCHASTIC_ONLY = ("steepest", "natural", "diagonal_newton", "approximate_newton")
 
@@ -212,6 +228,20 @@ def validate(cfg: DictConfig):
         _check(cfg, "env.horizon", env.horizon >= 1, "must be >= 1")
         for key in ("initial_variance", "transition_variance", "reward_variance"):
             _check(cfg, f"env.{key}", getattr(env, key) > 0, "must be > 0")
+    if env.name == "nonlinear":
+        _check(cfg, "env.horizon", env.horizon >= 1, "must be >= 1")
+        for key in ("n_trajectories", "evaluation_trajectories", "final_trajectories"):
+            _check(cfg, f"env.{key}", getattr(env, key) >= 2, "must be >= 2")
+        for key in ("sigma_eps", "noise", "radius"):
+            _check(cfg, f"env.{key}", getattr(env, key) > 0, "must be > 0")
+        _check(cfg, "env.start_noise", env.start_noise >= 0, "must be >= 0")
+        _check(cfg, "env.w_low", len(env.w_low) == 2 and len(env.w_high) == 2, "2 values each")
+        _check(
+            cfg,
+            "step.name",
+            cfg.step.name != "line_search",
+            "the nonlinear objective is sampled: use a schedule or step=step_set",
+        )
     if cfg.optimiser.name == "em" and cfg.step.name != "fixed":
         _fail("step.name", cfg.step.name, "EM takes its M-step whole: use step=fixed (alpha 1)")
     if cfg.step.name == "line_search" and env.name == "tabular" and env.estimator != "exact":

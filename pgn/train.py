@@ -28,7 +28,7 @@ from pgn.steps import Fixed, InverseSqrt, LinearAnneal, LineSearch, StepSet
 from pgn.tasks import build_task
 
 _RUN_ONLY_KEYS = ("resume", "progress")  # may change between a run and its resumption
-_NOT_SCALARS = ("iteration", "seed/direction", "seed/step")  # history only, not TensorBoard
+_NOT_SCALARS = ("iteration", "seed/direction", "seed/step", "params")  # history only
 
 
 def make_direction(optimiser):
@@ -181,7 +181,14 @@ def train(cfg: DictConfig, run_dir: Path) -> dict:
             "params": task.initial.clone(),
             "previous_step": None,  # {"size", "start"} of the last step taken
             "samples": 0,
-            "history": [{"iteration": 0, "objective/exact": initial_exact, "samples/total": 0}],
+            "history": [
+                {
+                    "iteration": 0,
+                    "objective/exact": initial_exact,
+                    "samples/total": 0,
+                    "params": task.initial.tolist(),
+                }
+            ],
         }
     history_path = run_dir / "history.jsonl"
     history_path.write_text("".join(json.dumps(r) + "\n" for r in state["history"]))
@@ -235,6 +242,7 @@ def train(cfg: DictConfig, run_dir: Path) -> dict:
                 "iteration": k,
                 "seed/direction": int(direction_seeds[k - 1]),
                 "seed/step": int(step_seeds[k - 1]),
+                "params": params.tolist(),
                 **_record(stats, direction, step, exact_value, times, samples),
             }
             state.update(

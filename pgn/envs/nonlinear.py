@@ -9,6 +9,11 @@ both equations (and as the public ReLe library implements the task). Start: (0, 
 N(0, 0.001^2) noise on each component. Reward: 1 when |s| <= 0.1, else 0, on the current state
 before the transition. The supplement does not state the reward; this is the ReLe library's
 implementation of the cited task. States are (N, 2) float64, actions (N,).
+
+The policy observes (position, velocity) = (s2, s1): s1 integrates the control and s2 integrates
+-0.1 s1, so s2 is the position. With a = w . (s2, s1) the objective is non-trivial on the whole of
+the supplement's region w in [0, 60] x [-8, 0], with optima near (8, -3) as in ReLe; with
+a = w . (s1, s2) it is zero almost everywhere there (we measured both).
 """
 
 from __future__ import annotations
@@ -29,6 +34,10 @@ class NonlinearSystem:
         return start + self.start_noise * torch.randn(
             n, 2, generator=generator, dtype=torch.float64
         )
+
+    def observe(self, states: torch.Tensor) -> torch.Tensor:
+        """The policy's observation (position, velocity) = (s2, s1): (N, 2)."""
+        return states.flip(1)
 
     def reward(self, states: torch.Tensor) -> torch.Tensor:
         return (states.norm(dim=1) <= self.radius).to(torch.float64)

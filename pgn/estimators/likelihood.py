@@ -49,6 +49,8 @@ class WeightedLikelihood:
         damped Newton (Q is concave for Gibbs) until the Newton decrement g.p/2 falls below
         tolerance (1 + |Q|), or until no step improves Q in floating point.
         """
+        if not self.weights.sum() > 0:  # no reward was seen: Q(w, w_k) is flat, keep w_k
+            return start.clone(), {"em_iterations": 0, "em_converged": False}
         closed = self.policy.m_step(self.obs, self.actions, self.weights)
         if closed is not None:
             return closed, {"em_iterations": 0, "em_converged": True}

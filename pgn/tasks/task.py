@@ -39,6 +39,10 @@ def build_task(env_config, problem_seed: int, init_seed: int, needs_hessian: boo
         from pgn.tasks.arm import arm_task
 
         return arm_task(env_config, problem_seed, init_seed, needs_hessian)
+    if env_config.name == "nonlinear":
+        from pgn.tasks.nonlinear import nonlinear_task
+
+        return nonlinear_task(env_config, init_seed)
     if env_config.name == "tetris":
         from pgn.tasks.tetris import tetris_task
 
