@@ -23,16 +23,25 @@ from pgn.config import OPTIMISERS
 
 
 def load_runs(sweep: Path) -> list[dict]:
+    """Every run under `sweep`: config, per-iteration curves, summary (None if unfinished)."""
     runs = []
     for path in sorted(sweep.rglob("history.jsonl")):
         config = OmegaConf.to_container(OmegaConf.load(path.parent / "config.yaml"))
         rows = [json.loads(line) for line in path.read_text().splitlines()]
+        summary = path.parent / "summary.json"
+
         runs.append(
             {
+                "path": str(path.parent),
                 "optimiser": config["optimiser"]["name"],
                 "estimator": config["env"].get("estimator", config["env"]["name"]),
+                "step": config["step"]["name"],
+                "alpha": config["step"]["alpha"],
                 "repetition": config["seeds"]["repetition"],
                 "iterations": config["iterations"],
+                "summary": json.loads(summary.read_text()) if summary.exists() else None,
+                "params": [r.get("params") for r in rows],
+                "estimate": _curve(rows, "objective/estimate"),
                 "exact": np.array([r["objective/exact"] for r in rows], dtype=float),
                 "seconds": np.array([r.get("time/iteration", 0.0) for r in rows], dtype=float),
                 "samples": np.array([r["samples/total"] for r in rows], dtype=float),
@@ -43,7 +52,11 @@ def load_runs(sweep: Path) -> list[dict]:
     return runs
 
 
-def _normalise(runs: list[dict]) -> None:
+def _curve(rows: list[dict], key: str) -> np.ndarray:
+    return np.array([r.get(key, np.nan) for r in rows], dtype=float)
+
+
+def normalise_progress(runs: list[dict]) -> None:
     best = defaultdict(lambda: -np.inf)
     for run in runs:
         key = (run["estimator"], run["repetition"])
@@ -55,7 +68,7 @@ def _normalise(runs: list[dict]) -> None:
         )
 
 
-def _first_reach(progress: np.ndarray, level: float) -> float:
+def first_reach(progress: np.ndarray, level: float) -> float:
     hits = np.nonzero(progress >= level)[0]
     return float(hits[0]) if hits.size else np.nan
 
@@ -63,12 +76,12 @@ def _first_reach(progress: np.ndarray, level: float) -> float:
 def _reach(group: list[dict], level: float) -> str:
     """'k/n, median m': how many instances reached progress >= level, and the median first
     iteration at which those did."""
-    reached = [r for r in (_first_reach(g["progress"], level) for g in group) if not np.isnan(r)]
+    reached = [r for r in (first_reach(g["progress"], level) for g in group) if not np.isnan(r)]
     median = f", median {np.median(reached):.0f}" if reached else ""
     return f"{len(reached)}/{len(group)}{median}"
 
 
-def _groups(runs):
+def groups(runs):
     grouped = defaultdict(list)
     for run in runs:
         grouped[(run["estimator"], run["optimiser"])].append(run)
@@ -83,7 +96,7 @@ def table(runs: list[dict]) -> str:
         "| safeguarded iterations (mean) |",
         "|---|---|---|---|---|---|---|---|",
     ]
-    for (estimator, optimiser), group in _groups(runs).items():
+    for (estimator, optimiser), group in groups(runs).items():
         final = np.array([g["progress"][-1] for g in group])
         u = np.array([g["exact"][-1] for g in group])
         seconds = np.mean([g["seconds"][1:].mean() for g in group])
@@ -105,7 +118,7 @@ def figure(runs: list[dict], path: Path, title: str) -> None:
     estimators = sorted({r["estimator"] for r in runs})
     fig, axes = plt.subplots(1, len(estimators), figsize=(6 * len(estimators), 4.2), squeeze=False)
     for axis, estimator in zip(axes[0], estimators, strict=True):
-        for (est, optimiser), group in _groups(runs).items():
+        for (est, optimiser), group in groups(runs).items():
             if est != estimator:
                 continue
             length = min(len(g["progress"]) for g in group)
@@ -132,7 +145,7 @@ def report(sweep: Path, prefix: Path, title: str) -> str:
     incomplete = [r for r in runs if not r["complete"]]
     if incomplete:
         raise SystemExit(f"pgn.report: {len(incomplete)} runs under {sweep} are unfinished")
-    _normalise(runs)
+    normalise_progress(runs)
     prefix.parent.mkdir(parents=True, exist_ok=True)
     figure(runs, prefix.with_suffix(".png"), title)
     text = table(runs)

@@ -16,14 +16,17 @@ import sys
 import time
 from pathlib import Path
 
-from pgn import report_tetris
+from pgn import report_arm, report_nonlinear, report_tetris
 from pgn.report import report
 
 ALL_BUT_EM = "steepest,natural,approximate_newton,diagonal_newton,newton"
 SCALES = {
-    "small": {"repetitions": 8, "iterations": 25, "tetris": "tetris_small"},
-    "paper": {"repetitions": 32, "iterations": 60, "tetris": "tetris_paper"},
+    "small": {"repetitions": 8, "iterations": 25, "preset": "small"},
+    "paper": {"repetitions": 32, "iterations": 60, "preset": "paper"},
 }
+ARM_GRADIENT = "steepest,natural,approximate_newton,diagonal_newton,newton"
+NEWTON_SCALES = "1,6,12,18,24"  # supplement 6.8: approximate Newton, linear anneal
+GRADIENT_SCALES = "0.0001,0.001,0.01,0.1,1,2,4"  # supplement 6.8: steepest, natural, alpha/sqrt(k)
 TETRIS_OPTIMISERS = "steepest,natural,diagonal_newton,approximate_newton"
 
 
@@ -46,15 +49,50 @@ def tabular_sweeps(scale: dict, sweeps: Path) -> list[list[str]]:
     ]
 
 
-def tetris_sweep(scale: dict, sweeps: Path) -> list[str]:
+def _sweep(experiment: str, directory: Path, *overrides: str) -> list[str]:
     return [
-        f"experiment={scale['tetris']}",
-        f"optimiser={TETRIS_OPTIMISERS}",
+        f"experiment={experiment}",
+        *overrides,
         "progress=false",
         "resume=true",
         "hydra/launcher=joblib",
         "hydra.launcher.n_jobs=2",
-        f"hydra.sweep.dir={sweeps / 'tetris'}",
+        f"hydra.sweep.dir={directory}",
+    ]
+
+
+def tetris_sweeps(scale: dict, sweeps: Path) -> list[list[str]]:
+    return [
+        _sweep(f"tetris_{scale['preset']}", sweeps / "tetris", f"optimiser={TETRIS_OPTIMISERS}")
+    ]
+
+
+def arm_sweeps(scale: dict, sweeps: Path) -> list[list[str]]:
+    experiment = f"arm_{scale['preset']}"
+    return [
+        _sweep(experiment, sweeps / "arm", f"optimiser={ARM_GRADIENT}"),
+        _sweep(experiment, sweeps / "arm", "optimiser=em", "step=fixed"),
+    ]
+
+
+def nonlinear_sweeps(scale: dict, sweeps: Path) -> list[list[str]]:
+    experiment, where = f"nonlinear_{scale['preset']}", sweeps / "nonlinear"
+    return [
+        _sweep(
+            experiment,
+            where,
+            "optimiser=approximate_newton",
+            "step=linear_anneal",
+            f"step.alpha={NEWTON_SCALES}",
+        ),
+        _sweep(
+            experiment,
+            where,
+            "optimiser=steepest,natural",
+            "step=inverse_sqrt",
+            f"step.alpha={GRADIENT_SCALES}",
+        ),
+        _sweep(experiment, where, "optimiser=em", "step=fixed"),
     ]
 
 
@@ -79,12 +117,17 @@ def main() -> None:
         f"Random tabular MDPs ({scale['repetitions']} instances, {scale['iterations']} iterations)"
     )
     print(report(sweeps / "tabular", args.out / "tabular", title))
-    run_sweep(tetris_sweep(scale, sweeps))
-    print(
-        report_tetris.report(
-            sweeps / "tetris", args.out / "tetris", f"Tetris 10 x 20, {scale['tetris']}"
-        )
-    )
+    for overrides in tetris_sweeps(scale, sweeps):
+        run_sweep(overrides)
+    title = f"Tetris 10 x 20, tetris_{scale['preset']}"
+    print(report_tetris.report(sweeps / "tetris", args.out / "tetris", title))
+    for overrides in arm_sweeps(scale, sweeps):
+        run_sweep(overrides)
+    title = f"3-link arm, arm_{scale['preset']}: exact statistics"
+    print(report_arm.report(sweeps / "arm", args.out / "arm", title))
+    for overrides in nonlinear_sweeps(scale, sweeps):
+        run_sweep(overrides)
+    print(report_nonlinear.report(sweeps / "nonlinear", args.out / "nonlinear"))
     print(
         f"pgn.reproduce: {args.scale} scale done in {time.perf_counter() - started:.0f} s; "
         f"outputs in {args.out}"

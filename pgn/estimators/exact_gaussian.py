@@ -23,6 +23,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
 import torch
 from torch.func import hessian
 
@@ -53,31 +54,40 @@ class LinearGaussianProblem:
         return self.B.shape[1]
 
 
+def _powers(matrix: torch.Tensor, count: int) -> torch.Tensor:
+    """matrix^k for k = 0..count-1: (count, n, n), by doubling (log2(count) batched products)."""
+    powers = torch.eye(matrix.shape[0], dtype=matrix.dtype).unsqueeze(0)
+    step = matrix
+    while powers.shape[0] < count:
+        powers = torch.cat([powers, powers @ step])
+        step = step @ step
+    return powers[:count]
+
+
 def marginals(problem: LinearGaussianProblem, policy: LinearGaussianPolicy, params):
     """mu (H, n_z), C (H, n_z, n_z) of z_t = (s_t, a_t), and the closed loop F (n_z, n_z).
 
-    The recursion runs on the states alone, s_{t+1} ~ N((A + B K) s_t + B m, (A + B K) S_t
-    (A + B K)^T + sigma^2 B B^T + Sigma); the actions are then lifted for all t at once."""
+    On the states, s_{t+1} ~ N(L s_t + B m, L S_t L^T + Q) with L = A + B K and Q = sigma^2 B B^T +
+    Sigma, so with s_1 ~ N(0, S0): mu_t = sum_{k < t-1} L^k B m and S_t = L^(t-1) S0 L^(t-1)T +
+    sum_{k < t-1} L^k Q L^kT. Powers by doubling and cumulative sums keep the autograd graph to
+    a few dozen batched operations (a step-by-step loop made the backward pass 10 ms)."""
     gain, offset, rho = policy.unflatten(params)
     ns, na = problem.n_states, problem.n_actions
     variance = torch.exp(2 * rho)
-    loop = problem.A + problem.B @ gain  # (n_s, n_s)
-    drift = problem.B @ offset
-    spread = variance * problem.B @ problem.B.T + problem.noise
-    mean_s = torch.zeros(ns, dtype=params.dtype)
-    cov_s = problem.initial
-    state_means, state_covs = [], []
-    for _ in range(problem.horizon):
-        state_means.append(mean_s)
-        state_covs.append(cov_s)
-        mean_s = loop @ mean_s + drift
-        cov_s = loop @ cov_s @ loop.T + spread
+    loop = problem.A + problem.B @ gain  # L (n_s, n_s)
+    spread = variance * problem.B @ problem.B.T + problem.noise  # Q
+    powers = _powers(loop, problem.horizon)  # (H, n_s, n_s)
+    drift = powers @ (problem.B @ offset)  # (H, n_s): L^k B m
+    state_means = torch.cat([torch.zeros(1, ns, dtype=params.dtype), drift[:-1].cumsum(0)])
+    added = (powers @ spread @ powers.transpose(1, 2))[:-1].cumsum(0)  # sum_{k < t} L^k Q L^kT
+    state_covs = powers @ problem.initial @ powers.transpose(1, 2)
+    state_covs = state_covs + torch.cat([torch.zeros(1, ns, ns, dtype=params.dtype), added])
     lift = torch.cat([torch.eye(ns, dtype=params.dtype), gain], 0)  # (n_z, n_s)
     action_noise = torch.zeros(ns + na, ns + na, dtype=params.dtype)
     action_noise[ns:, ns:] = variance * torch.eye(na, dtype=params.dtype)
     shift = torch.cat([torch.zeros(ns, dtype=params.dtype), offset])
-    means = torch.stack(state_means) @ lift.T + shift
-    covs = lift @ torch.stack(state_covs) @ lift.T + action_noise
+    means = state_means @ lift.T + shift
+    covs = lift @ state_covs @ lift.T + action_noise
     return means, covs, lift @ torch.cat([problem.A, problem.B], 1)
 
 
@@ -116,28 +126,24 @@ def reward_weighted_moments(problem, means, covs, closed_loop):
     F' b_{tau+1}, D_tau = w_tau (u_tau u_tau' - G_tau) + F' D_{tau+1} F: a smoother's backward
     pass. Pair (tau, t) contributes mean mu_tau + C_tau F'^k u_t and covariance C_tau -
     C_tau F'^k G_t F^k C_tau."""
-    H, n = means.shape
     rewards = expected_rewards(problem, means, covs)
     gains = torch.linalg.inv(covs + torch.linalg.inv(problem.precision))  # (H, n, n)
     innovation = (gains @ (problem.target - means).unsqueeze(-1)).squeeze(-1)  # (H, n)
-    F = closed_loop
-    total = torch.zeros((), dtype=means.dtype)
-    b = torch.zeros(n, dtype=means.dtype)
-    D = torch.zeros(n, n, dtype=means.dtype)  # sum_t w_t F'^k (u_t u_t' - G_t) F^k
-    weight = torch.zeros((), dtype=means.dtype)
-    first = torch.zeros(n, dtype=means.dtype)
-    second = torch.zeros(n, n, dtype=means.dtype)
-    for tau in range(H - 1, -1, -1):
-        w, u, C, mu = rewards[tau], innovation[tau], covs[tau], means[tau]
-        total = w + total
-        b = w * u + F.T @ b
-        D = w * (torch.outer(u, u) - gains[tau]) + F.T @ D @ F
-        shift = C @ b
-        weight = weight + total
-        first = first + total * mu + shift
-        second = second + total * (C + torch.outer(mu, mu)) + C @ D @ C
-        second = second + torch.outer(mu, shift) + torch.outer(shift, mu)
-    return weight, first, second
+    # The pass is a chain of 9 x 9 products: numpy's per-call cost is a fraction of torch's.
+    F, w, u, G, C, mu = (x.numpy() for x in (closed_loop, rewards, innovation, gains, covs, means))
+    n = mu.shape[1]
+    total, b, D = 0.0, np.zeros(n), np.zeros((n, n))  # D: sum_t w_t F'^k (u_t u_t' - G_t) F^k
+    weight, first, second = 0.0, np.zeros(n), np.zeros((n, n))
+    for tau in range(mu.shape[0] - 1, -1, -1):
+        total += w[tau]
+        b = w[tau] * u[tau] + F.T @ b
+        D = w[tau] * (np.outer(u[tau], u[tau]) - G[tau]) + F.T @ D @ F
+        shift = C[tau] @ b
+        weight += total
+        first += total * mu[tau] + shift
+        second += total * (C[tau] + np.outer(mu[tau], mu[tau])) + C[tau] @ D @ C[tau]
+        second += np.outer(mu[tau], shift) + np.outer(shift, mu[tau])
+    return tuple(torch.as_tensor(x, dtype=means.dtype) for x in (weight, first, second))
 
 
 def reward_weighted_moments_pairwise(problem, means, covs, closed_loop):

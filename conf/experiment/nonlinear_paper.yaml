@@ -1,0 +1,21 @@
+# @package _global_
+# The nonlinear system (supplement 6.8) at the paper's scale: 50 trajectories of 80 steps per
+# iteration, w0 ~ U[0, 60] x [-8, 0] per repetition (shared by every optimiser). pgn.reproduce
+# sweeps the supplement's step-size grids:
+#   pgn -m experiment=nonlinear_paper optimiser=approximate_newton step=linear_anneal step.alpha=1,6,12,18,24
+#   pgn -m experiment=nonlinear_paper optimiser=steepest,natural step=inverse_sqrt \
+#       step.alpha=0.0001,0.001,0.01,0.1,1,2,4
+#   pgn -m experiment=nonlinear_paper optimiser=em step=fixed
+# The number of iterations and repetitions is not stated in the paper (our choice).
+defaults:
+  - override /env: nonlinear
+name: nonlinear_paper
+iterations: 100
+seeds:
+  n_experiments: 10
+hydra:
+  sweep:
+    subdir: ${optimiser.name}/${step.name}_${step.alpha}/rep${seeds.repetition}
+  sweeper:
+    params:
+      seeds.repetition: range(0,${seeds.n_experiments})

@@ -1,0 +1,141 @@
+"""Aggregate a nonlinear-system sweep (supplement 6.8): the best step-size scale per optimiser,
+U against iteration at that scale (mean and standard error over repetitions), and the landscape
+of U over w in [0, 60] x [-8, 0], estimated on a grid with common random numbers (one seed for
+every grid point), with each optimiser's path (repetition 0) drawn on it.
+
+    python -m pgn.report_nonlinear SWEEP_DIR OUT_PREFIX [--grid 25x17] [--trajectories 100]
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+import torch
+from omegaconf import OmegaConf
+
+from pgn.config import OPTIMISERS, NonlinearEnvConfig
+from pgn.report import load_runs
+from pgn.tasks.nonlinear import nonlinear_task, system
+
+
+def by_scale(runs):
+    """{optimiser: {alpha: [runs]}} in the canonical optimiser order."""
+    table = defaultdict(lambda: defaultdict(list))
+    for run in runs:
+        table[run["optimiser"]][run["alpha"] if run["step"] != "fixed" else 1.0].append(run)
+    order = {name: i for i, name in enumerate(OPTIMISERS)}
+    return dict(sorted(table.items(), key=lambda kv: order.get(kv[0], 99)))
+
+
+def _final(group) -> np.ndarray:
+    return np.array([g["summary"]["objective"] for g in group])
+
+
+def best_scales(runs) -> dict[str, float]:
+    return {
+        name: max(scales, key=lambda a: _final(scales[a]).mean())
+        for name, scales in by_scale(runs).items()
+    }
+
+
+def table(runs) -> str:
+    best = best_scales(runs)
+    lines = [
+        "| optimiser | step rule | alpha | repetitions | final U (mean ± s.e., fresh runs) |",
+        "|---|---|---|---|---|",
+    ]
+    for name, scales in by_scale(runs).items():
+        for alpha in sorted(scales):
+            final = _final(scales[alpha])
+            se = final.std(ddof=1) / len(final) ** 0.5 if len(final) > 1 else float("nan")
+            mark = " **best**" if alpha == best[name] else ""
+            lines.append(
+                f"| {name} | {scales[alpha][0]['step']} | {alpha:g}{mark} | {len(final)} "
+                f"| {final.mean():.2f} ± {se:.2f} |"
+            )
+    return "\n".join(lines) + "\n"
+
+
+def landscape(env: NonlinearEnvConfig, grid: tuple[int, int], trajectories: int, seed: int):
+    """U on a grid over [w_low, w_high]: (w1 (n1,), w2 (n2,), U (n2, n1)), one seed for all."""
+    plant, policy = system(env)
+    task_env = NonlinearEnvConfig(**{**vars(env), "final_trajectories": trajectories})
+    evaluate = nonlinear_task(task_env, 0).final
+    w1 = np.linspace(env.w_low[0], env.w_high[0], grid[0])
+    w2 = np.linspace(env.w_low[1], env.w_high[1], grid[1])
+    values = np.array(
+        [[evaluate(torch.tensor([a, b], dtype=torch.float64), seed)["objective"] for a in w1]
+         for b in w2]
+    )  # fmt: skip
+    return w1, w2, values
+
+
+def figures(runs, prefix: Path, grid, trajectories) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    best = best_scales(runs)
+    chosen = {name: by_scale(runs)[name][alpha] for name, alpha in best.items()}
+    fig, axis = plt.subplots(figsize=(7, 4.2))
+    for name, group in chosen.items():
+        length = min(len(g["estimate"]) for g in group)
+        curves = np.stack([g["estimate"][1:length] for g in group])
+        mean = curves.mean(0)
+        se = curves.std(0, ddof=1) / len(group) ** 0.5 if len(group) > 1 else 0 * mean
+        steps = np.arange(length - 1)
+        (line,) = axis.plot(steps, mean, label=f"{name} (alpha {best[name]:g})")
+        axis.fill_between(steps, mean - se, mean + se, color=line.get_color(), alpha=0.2)
+    axis.set_xlabel("iteration")
+    axis.set_ylabel("U (50-trajectory estimate): mean ± s.e.")
+    axis.grid(alpha=0.3)
+    axis.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(prefix.with_suffix(".png"), dpi=120)
+    plt.close(fig)
+
+    config = OmegaConf.load(Path(runs[0]["path"]) / "config.yaml")
+    env = NonlinearEnvConfig(**OmegaConf.to_container(config.env))
+    w1, w2, values = landscape(env, grid, trajectories, seed=12345)
+    fig, axis = plt.subplots(figsize=(7, 4.6))
+    image = axis.contourf(w1, w2, values, levels=20, cmap="viridis")
+    fig.colorbar(image, ax=axis, label="U (common random numbers)")
+    for name, group in chosen.items():
+        path = np.array([p for p in min(group, key=lambda g: g["repetition"])["params"]])
+        axis.plot(path[:, 0], path[:, 1], ".-", markersize=3, label=name)
+    axis.set_xlabel("w1 (position gain)")
+    axis.set_ylabel("w2 (velocity gain)")
+    axis.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(prefix.parent / (prefix.name + "_landscape.png"), dpi=120)
+    plt.close(fig)
+
+
+def report(sweep: Path, prefix: Path, grid=(25, 17), trajectories=100) -> str:
+    runs = [r for r in load_runs(sweep) if r["summary"] is not None]
+    if not runs:
+        raise SystemExit(f"pgn.report_nonlinear: no finished runs under {sweep}")
+    prefix.parent.mkdir(parents=True, exist_ok=True)
+    figures(runs, prefix, grid, trajectories)
+    text = table(runs)
+    prefix.with_suffix(".md").write_text(f"# Nonlinear system\n\n{text}")
+    return text
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("sweep", type=Path)
+    parser.add_argument("prefix", type=Path)
+    parser.add_argument("--grid", default="25x17")
+    parser.add_argument("--trajectories", type=int, default=100)
+    args = parser.parse_args()
+    grid = tuple(int(x) for x in args.grid.split("x"))
+    print(report(args.sweep, args.prefix, grid, args.trajectories))
+
+
+if __name__ == "__main__":
+    main()
