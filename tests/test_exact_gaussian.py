@@ -101,6 +101,18 @@ def test_em_m_step_never_decreases_the_objective(seed):
         w = target
 
 
+def test_an_unstable_closed_loop_gives_finite_statistics():
+    """Positive position gains make the loop explode (covariances beyond 1e16 over H = 100):
+    every statistic stays finite."""
+    problem, w = instance(horizon=100)
+    gain, offset, rho = POLICY.unflatten(w)
+    unstable = POLICY.flatten(gain.abs() * 10, offset, rho)
+    stats = gaussian(problem, unstable)
+    for name in ("objective", "gradient", "h2", "fisher", "hessian"):
+        assert torch.isfinite(getattr(stats, name)).all(), name
+    assert marginals(problem, POLICY, unstable)[1].abs().max() > 1e16
+
+
 def test_initial_policies_are_stable_per_link():
     env = ArmEnvConfig()
     w = initial_policy(env, generator(9))

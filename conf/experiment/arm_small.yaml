@@ -9,7 +9,7 @@ defaults:
   - override /env: arm
   - override /step: line_search
 name: arm_small
-iterations: 150
+iterations: 400
 step:
   method: interpolation
   initialisation: double

@@ -92,13 +92,23 @@ def marginals(problem: LinearGaussianProblem, policy: LinearGaussianPolicy, para
 
 
 def expected_rewards(problem, means, covs) -> torch.Tensor:
-    """E[R(z_t)] for each t: (H,)."""
-    n = means.shape[1]
-    eye = torch.eye(n, dtype=means.dtype)
-    spread = covs + torch.linalg.inv(problem.precision)  # (H, n_z, n_z)
-    gap = means - problem.target
-    quad = (gap * torch.linalg.solve(spread, gap.unsqueeze(-1)).squeeze(-1)).sum(1)
-    return torch.linalg.det(eye + covs @ problem.precision) ** -0.5 * torch.exp(-0.5 * quad)
+    """E[R(z_t)] for each t: (H,), in the symmetric form that stays finite when the covariances
+    blow up under an unstable closed loop: with P = L L^T and M_t = I + L^T C_t L (>= I),
+    E[R(z_t)] = det(M_t)^-1/2 exp(-1/2 |chol(M_t)^-1 L^T d_t|^2). Where the Cholesky factor
+    of M_t fails in floating point (covariances beyond ~1e16), E[R(z_t)] < det(M_t)^-1/2 is
+    below 1e-30 and is taken as 0 (with zero gradient)."""
+    root = torch.linalg.cholesky(problem.precision)  # L
+    inner = root.T @ covs @ root
+    M = torch.eye(means.shape[1], dtype=means.dtype) + 0.5 * (inner + inner.transpose(1, 2))
+    failed = torch.linalg.cholesky_ex(M.detach())[1] > 0  # (H,)
+    factor = torch.linalg.cholesky(
+        torch.where(failed[:, None, None], torch.eye(M.shape[1], dtype=M.dtype), M)
+    )
+    projected = (means - problem.target) @ root  # (H, n): L^T d_t
+    whitened = torch.linalg.solve_triangular(factor, projected.unsqueeze(-1), upper=False)
+    log_det = 2 * torch.log(torch.diagonal(factor, dim1=1, dim2=2)).sum(1)
+    values = torch.exp(-0.5 * log_det - 0.5 * (whitened.squeeze(-1) ** 2).sum(1))
+    return torch.where(failed, torch.zeros_like(values), values)
 
 
 def objective(problem, policy, params) -> torch.Tensor:
@@ -127,7 +137,7 @@ def reward_weighted_moments(problem, means, covs, closed_loop):
     pass. Pair (tau, t) contributes mean mu_tau + C_tau F'^k u_t and covariance C_tau -
     C_tau F'^k G_t F^k C_tau."""
     rewards = expected_rewards(problem, means, covs)
-    gains = torch.linalg.inv(covs + torch.linalg.inv(problem.precision))  # (H, n, n)
+    gains = torch.linalg.pinv(covs + torch.linalg.inv(problem.precision), hermitian=True)
     innovation = (gains @ (problem.target - means).unsqueeze(-1)).squeeze(-1)  # (H, n)
     # The pass is a chain of 9 x 9 products: numpy's per-call cost is a fraction of torch's.
     F, w, u, G, C, mu = (x.numpy() for x in (closed_loop, rewards, innovation, gains, covs, means))
@@ -150,7 +160,7 @@ def reward_weighted_moments_pairwise(problem, means, covs, closed_loop):
     """The same sums as reward_weighted_moments, pair by pair, O(H^2): its test oracle."""
     H, n = means.shape
     rewards = expected_rewards(problem, means, covs)
-    spread_inv = torch.linalg.inv(covs + torch.linalg.inv(problem.precision))  # (H, n, n)
+    spread_inv = torch.linalg.pinv(covs + torch.linalg.inv(problem.precision), hermitian=True)
     innovation = spread_inv @ (problem.target - means).unsqueeze(-1)  # (H, n, 1)
     powers = [torch.eye(n, dtype=means.dtype)]
     for _ in range(H - 1):
