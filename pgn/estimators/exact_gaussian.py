@@ -91,24 +91,37 @@ def marginals(problem: LinearGaussianProblem, policy: LinearGaussianPolicy, para
     return means, covs, lift @ torch.cat([problem.A, problem.B], 1)
 
 
+def _whitened(problem, covs):
+    """With P = L L^T, M_t = I + L^T C_t L (>= I) and its Cholesky factor: (L, factor (H, n, n),
+    failed (H,)). Where the factorisation fails in floating point (covariances beyond ~1e16 under
+    an unstable closed loop) the factor is replaced by I and `failed` says so."""
+    root = torch.linalg.cholesky(problem.precision)
+    inner = root.T @ covs @ root
+    M = torch.eye(covs.shape[1], dtype=covs.dtype) + 0.5 * (inner + inner.transpose(1, 2))
+    failed = torch.linalg.cholesky_ex(M.detach())[1] > 0
+    eye = torch.eye(covs.shape[1], dtype=covs.dtype)
+    return root, torch.linalg.cholesky(torch.where(failed[:, None, None], eye, M)), failed
+
+
 def expected_rewards(problem, means, covs) -> torch.Tensor:
     """E[R(z_t)] for each t: (H,), in the symmetric form that stays finite when the covariances
-    blow up under an unstable closed loop: with P = L L^T and M_t = I + L^T C_t L (>= I),
-    E[R(z_t)] = det(M_t)^-1/2 exp(-1/2 |chol(M_t)^-1 L^T d_t|^2). Where the Cholesky factor
-    of M_t fails in floating point (covariances beyond ~1e16), E[R(z_t)] < det(M_t)^-1/2 is
-    below 1e-30 and is taken as 0 (with zero gradient)."""
-    root = torch.linalg.cholesky(problem.precision)  # L
-    inner = root.T @ covs @ root
-    M = torch.eye(means.shape[1], dtype=means.dtype) + 0.5 * (inner + inner.transpose(1, 2))
-    failed = torch.linalg.cholesky_ex(M.detach())[1] > 0  # (H,)
-    factor = torch.linalg.cholesky(
-        torch.where(failed[:, None, None], torch.eye(M.shape[1], dtype=M.dtype), M)
-    )
+    blow up: E[R(z_t)] = det(M_t)^-1/2 exp(-1/2 |chol(M_t)^-1 L^T d_t|^2), d_t = mu_t - z*. Where
+    M_t cannot be factorised, E[R(z_t)] < det(M_t)^-1/2 is below 1e-30 and is taken as 0 (with
+    zero gradient)."""
+    root, factor, failed = _whitened(problem, covs)
     projected = (means - problem.target) @ root  # (H, n): L^T d_t
     whitened = torch.linalg.solve_triangular(factor, projected.unsqueeze(-1), upper=False)
     log_det = 2 * torch.log(torch.diagonal(factor, dim1=1, dim2=2)).sum(1)
     values = torch.exp(-0.5 * log_det - 0.5 * (whitened.squeeze(-1) ** 2).sum(1))
     return torch.where(failed, torch.zeros_like(values), values)
+
+
+def _gains(problem, covs) -> torch.Tensor:
+    """(C_t + P^-1)^-1 = L M_t^-1 L^T for each t: (H, n, n) (0 where M_t cannot be factorised,
+    as the reward weight is 0 there)."""
+    root, factor, failed = _whitened(problem, covs)
+    gains = root @ torch.cholesky_solve(root.T.expand(covs.shape[0], -1, -1), factor)
+    return torch.where(failed[:, None, None], torch.zeros_like(gains), gains)
 
 
 def objective(problem, policy, params) -> torch.Tensor:
@@ -120,6 +133,9 @@ def objective(problem, policy, params) -> torch.Tensor:
 def _sigma_points(weight, first, second):
     """2n points and weights whose weighted sums of any quadratic f equal the mixture's:
     total weight (), first moment (n,), second moment (n, n) -> (points (2n, n), weights (2n,))."""
+    n = first.shape[0]
+    if not weight > 0:  # no reward anywhere: an empty mixture
+        return torch.zeros(2 * n, n, dtype=first.dtype), torch.zeros(2 * n, dtype=first.dtype)
     mean = first / weight
     cov = second / weight - torch.outer(mean, mean)
     eig, vec = torch.linalg.eigh(0.5 * (cov + cov.T))
@@ -137,7 +153,7 @@ def reward_weighted_moments(problem, means, covs, closed_loop):
     pass. Pair (tau, t) contributes mean mu_tau + C_tau F'^k u_t and covariance C_tau -
     C_tau F'^k G_t F^k C_tau."""
     rewards = expected_rewards(problem, means, covs)
-    gains = torch.linalg.pinv(covs + torch.linalg.inv(problem.precision), hermitian=True)
+    gains = _gains(problem, covs)
     innovation = (gains @ (problem.target - means).unsqueeze(-1)).squeeze(-1)  # (H, n)
     # The pass is a chain of 9 x 9 products: numpy's per-call cost is a fraction of torch's.
     F, w, u, G, C, mu = (x.numpy() for x in (closed_loop, rewards, innovation, gains, covs, means))
@@ -160,7 +176,7 @@ def reward_weighted_moments_pairwise(problem, means, covs, closed_loop):
     """The same sums as reward_weighted_moments, pair by pair, O(H^2): its test oracle."""
     H, n = means.shape
     rewards = expected_rewards(problem, means, covs)
-    spread_inv = torch.linalg.pinv(covs + torch.linalg.inv(problem.precision), hermitian=True)
+    spread_inv = torch.linalg.inv(covs + torch.linalg.inv(problem.precision))
     innovation = spread_inv @ (problem.target - means).unsqueeze(-1)  # (H, n, 1)
     powers = [torch.eye(n, dtype=means.dtype)]
     for _ in range(H - 1):
