@@ -146,21 +146,26 @@ def report(sweep: Path, prefix: Path, title: str) -> str:
     if incomplete:
         raise SystemExit(f"pgn.report: {len(incomplete)} runs under {sweep} are unfinished")
     normalise_progress(runs)
+    return publish(prefix, title, lambda path: figure(runs, path, title), table(runs))
+
+
+def publish(prefix: Path, title: str, draw, text: str) -> str:
+    """Write PREFIX.png (by draw(path)) and PREFIX.md (title and text); returns the text."""
     prefix.parent.mkdir(parents=True, exist_ok=True)
-    figure(runs, prefix.with_suffix(".png"), title)
-    text = table(runs)
+    draw(prefix.with_suffix(".png"))
     prefix.with_suffix(".md").write_text(f"# {title}\n\n{text}")
     return text
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def command_line(report_function, doc: str, title: str) -> None:
+    """`python -m pgn.report_* SWEEP_DIR OUT_PREFIX [--title T]`."""
+    parser = argparse.ArgumentParser(description=doc.splitlines()[0])
     parser.add_argument("sweep", type=Path)
     parser.add_argument("prefix", type=Path)
-    parser.add_argument("--title", default="pgn")
+    parser.add_argument("--title", default=title)
     args = parser.parse_args()
-    print(report(args.sweep, args.prefix, args.title))
+    print(report_function(args.sweep, args.prefix, args.title))
 
 
 if __name__ == "__main__":
-    main()
+    command_line(report, __doc__, "pgn")

@@ -7,13 +7,12 @@ quartiles over instances), and a table of iterations and seconds to 99% of the b
 
 from __future__ import annotations
 
-import argparse
 from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
 
-from pgn.report import first_reach, groups, load_runs
+from pgn.report import command_line, first_reach, groups, load_runs, publish
 
 
 def normalise(runs: list[dict]) -> None:
@@ -78,21 +77,8 @@ def report(sweep: Path, prefix: Path, title: str) -> str:
     if not runs:
         raise SystemExit(f"pgn.report_arm: no finished runs under {sweep}")
     normalise(runs)
-    prefix.parent.mkdir(parents=True, exist_ok=True)
-    figure(runs, prefix.with_suffix(".png"), title)
-    text = table(runs)
-    prefix.with_suffix(".md").write_text(f"# {title}\n\n{text}")
-    return text
-
-
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("sweep", type=Path)
-    parser.add_argument("prefix", type=Path)
-    parser.add_argument("--title", default="N-link arm")
-    args = parser.parse_args()
-    print(report(args.sweep, args.prefix, args.title))
+    return publish(prefix, title, lambda path: figure(runs, path, title), table(runs))
 
 
 if __name__ == "__main__":
-    main()
+    command_line(report, __doc__, "N-link arm")

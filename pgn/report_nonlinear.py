@@ -17,7 +17,7 @@ import torch
 from omegaconf import OmegaConf
 
 from pgn.config import OPTIMISERS, NonlinearEnvConfig
-from pgn.report import load_runs
+from pgn.report import load_runs, publish
 from pgn.tasks.nonlinear import nonlinear_task, system
 
 
@@ -119,11 +119,12 @@ def report(sweep: Path, prefix: Path, grid=(25, 17), trajectories=100) -> str:
     runs = [r for r in load_runs(sweep) if r["summary"] is not None]
     if not runs:
         raise SystemExit(f"pgn.report_nonlinear: no finished runs under {sweep}")
-    prefix.parent.mkdir(parents=True, exist_ok=True)
-    figures(runs, prefix, grid, trajectories)
-    text = table(runs)
-    prefix.with_suffix(".md").write_text(f"# Nonlinear system\n\n{text}")
-    return text
+    return publish(
+        prefix,
+        "Nonlinear system",
+        lambda path: figures(runs, prefix, grid, trajectories),
+        table(runs),
+    )
 
 
 def main() -> None:

@@ -10,7 +10,6 @@ evaluation seed stream, never a training seed). Mean and standard error over rep
 
 from __future__ import annotations
 
-import argparse
 import json
 from collections import defaultdict
 from pathlib import Path
@@ -19,6 +18,7 @@ import numpy as np
 from omegaconf import OmegaConf
 
 from pgn.config import OPTIMISERS
+from pgn.report import command_line, publish
 
 PUBLISHED = (
     ("lambda-policy iteration (Scherrer 2013, Bertsekas-Ioffe protocol)", "about 4,000"),
@@ -106,21 +106,8 @@ def report(sweep: Path, prefix: Path, title: str) -> str:
     runs = load(sweep)
     if not runs:
         raise SystemExit(f"pgn.report_tetris: no finished runs (summary.json) under {sweep}")
-    prefix.parent.mkdir(parents=True, exist_ok=True)
-    figure(runs, prefix.with_suffix(".png"), title)
-    text = table(runs)
-    prefix.with_suffix(".md").write_text(f"# {title}\n\n{text}")
-    return text
-
-
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("sweep", type=Path)
-    parser.add_argument("prefix", type=Path)
-    parser.add_argument("--title", default="Tetris")
-    args = parser.parse_args()
-    print(report(args.sweep, args.prefix, args.title))
+    return publish(prefix, title, lambda path: figure(runs, path, title), table(runs))
 
 
 if __name__ == "__main__":
-    main()
+    command_line(report, __doc__, "Tetris")

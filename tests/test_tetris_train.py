@@ -4,10 +4,9 @@ import json
 
 import pytest
 
-import pgn.train
 from pgn.config import ConfigError
 from pgn.train import train
-from tests.test_train import config, history
+from tests.test_train import config, history, train_killed_after
 
 TINY = [
     "experiment=tetris_small",
@@ -20,19 +19,7 @@ TINY = [
 
 def test_killed_tetris_run_resumes_to_the_same_iterations(tmp_path, monkeypatch):
     reference = train(config(*TINY), tmp_path / "reference")
-    saved = pgn.train.save_checkpoint
-    calls = []
-
-    def dies_after_two(path, state):
-        saved(path, state)
-        calls.append(state["iteration"])
-        if len(calls) == 2:
-            raise KeyboardInterrupt("killed")
-
-    monkeypatch.setattr(pgn.train, "save_checkpoint", dies_after_two)
-    with pytest.raises(KeyboardInterrupt):
-        train(config(*TINY), tmp_path / "killed")
-    monkeypatch.setattr(pgn.train, "save_checkpoint", saved)
+    train_killed_after(2, config(*TINY), tmp_path / "killed", monkeypatch)
     resumed = train(config(*TINY, "resume=true"), tmp_path / "killed")
     assert resumed["params"] == reference["params"]
     assert resumed["evaluation"] == reference["evaluation"]

@@ -45,23 +45,27 @@ def test_same_seed_gives_bitwise_identical_runs(tmp_path, overrides):
     assert other["params"] != first["params"]
 
 
-def test_killed_run_resumes_bitwise_identical(tmp_path, monkeypatch):
-    overrides = ["iterations=6", *SAMPLED]
-    reference = train(config(*overrides), tmp_path / "reference")
-
+def train_killed_after(checkpoints: int, cfg, run_dir, monkeypatch) -> None:
+    """Run the trainer, killing it (KeyboardInterrupt) right after its n-th checkpoint."""
     saved = pgn.train.save_checkpoint
     calls = []
 
-    def dies_after_three(path, state):
+    def dies(path, state):
         saved(path, state)
         calls.append(state["iteration"])
-        if len(calls) == 3:
+        if len(calls) == checkpoints:
             raise KeyboardInterrupt("killed")
 
-    monkeypatch.setattr(pgn.train, "save_checkpoint", dies_after_three)
+    monkeypatch.setattr(pgn.train, "save_checkpoint", dies)
     with pytest.raises(KeyboardInterrupt):
-        train(config(*overrides), tmp_path / "killed")
+        train(cfg, run_dir)
     monkeypatch.setattr(pgn.train, "save_checkpoint", saved)
+
+
+def test_killed_run_resumes_bitwise_identical(tmp_path, monkeypatch):
+    overrides = ["iterations=6", *SAMPLED]
+    reference = train(config(*overrides), tmp_path / "reference")
+    train_killed_after(3, config(*overrides), tmp_path / "killed", monkeypatch)
     # killed between checkpoint 3 and its history line: the checkpoint is the truth on resume
     assert len(history(tmp_path / "killed")) == 3
     assert torch.load(tmp_path / "killed" / "checkpoint.pt")["iteration"] == 3
