@@ -109,7 +109,8 @@ def expected_rewards(problem, means, covs) -> torch.Tensor:
     M_t cannot be factorised, E[R(z_t)] < det(M_t)^-1/2 is below 1e-30 and is taken as 0 (with
     zero gradient)."""
     root, factor, failed = _whitened(problem, covs)
-    projected = (means - problem.target) @ root  # (H, n): L^T d_t
+    gap = torch.where(failed[:, None], torch.zeros_like(means), means - problem.target)
+    projected = gap @ root  # (H, n): L^T d_t, zeroed where unused so no inf enters a gradient
     whitened = torch.linalg.solve_triangular(factor, projected.unsqueeze(-1), upper=False)
     log_det = 2 * torch.log(torch.diagonal(factor, dim1=1, dim2=2)).sum(1)
     values = torch.exp(-0.5 * log_det - 0.5 * (whitened.squeeze(-1) ** 2).sum(1))
@@ -162,6 +163,8 @@ def reward_weighted_moments(problem, means, covs, closed_loop):
     weight, first, second = 0.0, np.zeros(n), np.zeros((n, n))
     for tau in range(mu.shape[0] - 1, -1, -1):
         total += w[tau]
+        if total == 0:  # no reward from tau on (e.g. covariances overflowing): nothing to add
+            continue
         b = w[tau] * u[tau] + F.T @ b
         D = w[tau] * (np.outer(u[tau], u[tau]) - G[tau]) + F.T @ D @ F
         shift = C[tau] @ b
@@ -205,6 +208,12 @@ def gaussian(problem: LinearGaussianProblem, params: torch.Tensor, *, with_hessi
     U, (means, covs, closed_loop) = value(leaf)
     (gradient,) = torch.autograd.grad(U, leaf)
     U, means, covs, closed_loop = (x.detach() for x in (U, means, covs, closed_loop))
+    if not (torch.isfinite(U) and torch.isfinite(gradient).all()):
+        raise ValueError(
+            "exact_gaussian: U or its gradient is not finite at these parameters: the closed "
+            f"loop A + B K is so unstable (covariances up to {covs.abs().max().item():.3g}) that "
+            "float64 overflows; U is 0 to machine precision here"
+        )
     weight, first, second = reward_weighted_moments(problem, means, covs, closed_loop)
     points, weights = _sigma_points(weight, first, second)
     ns = problem.n_states

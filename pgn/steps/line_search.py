@@ -14,13 +14,16 @@ First trial step (minFunc's options): `double`, twice the previous accepted step
 2 (U_k - U_{k-1}) / phi'(0), the step that a quadratic through the last decrease predicts
 (eq. 3.60); both `initial` on the first iteration, and capped at max_step. A direction that is not
 an ascent direction (phi'(0) <= 0) gets alpha = 0 and says so; a trial whose value is not finite
-is rejected like one that fails the conditions.
+(or whose gradient is not, where the task gives one) is rejected like one that fails the
+conditions.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+
+import torch
 
 from pgn.steps.base import Step
 
@@ -84,7 +87,8 @@ class LineSearch:
             result = evaluate(params + alpha * direction.vector, seed)
             calls["n"] += 1
             calls["samples"] += result.samples
-            if not math.isfinite(result.score):  # outside the objective's domain: reject
+            unusable = result.gradient is not None and not torch.isfinite(result.gradient).all()
+            if not math.isfinite(result.score) or unusable:  # outside the domain: reject
                 return math.inf, math.inf
             if not with_slope:
                 return -result.score, None
