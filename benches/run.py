@@ -7,7 +7,7 @@ from pathlib import Path
 
 import torch
 
-from benches import derivatives, estimators, tetris
+from benches import arm, derivatives, estimators, tetris
 from benches.common import machine
 
 
@@ -16,6 +16,7 @@ def main() -> None:
     sections = [
         ("Log-policy Hessians (4,000 samples, float64)", derivatives.run()),
         ("Estimators", estimators.run()),
+        ("Exact Gaussian inference for the arm (median of 5 interleaved runs)", arm.run()),
         (
             "Tetris simulator (numba kernel; median of 5 interleaved runs of 400 games)",
             tetris.run(),

@@ -7,6 +7,7 @@ from functools import lru_cache
 
 import numba
 import numpy as np
+import torch
 
 from pgn.envs.tetris import kernel
 from pgn.envs.tetris.pieces import placement_table
@@ -76,6 +77,8 @@ def play(
     if not np.isfinite(weights).all():
         raise ValueError(f"tetris: weights must be finite, got {weights}")
     seeds = np.ascontiguousarray(seeds, dtype=np.uint64)
+    # numba's OpenMP layer shares the thread count with torch's: restore torch's afterwards
+    torch_threads = torch.get_num_threads()
     numba.set_num_threads(threads)
     result = kernel.play_games(
         seeds,
@@ -87,4 +90,5 @@ def play(
         MODES[mode],
         max_placements,
     )
+    torch.set_num_threads(torch_threads)
     return Games(*result)
