@@ -86,6 +86,8 @@ def test_first_trial_steps():
     guess = quadratic._first_trial({"size": 0.01, "start": -5.0}, -4.0, 2.0)
     assert guess == pytest.approx(2 * (-4.0 + 5.0) / 2.0)
     assert quadratic._first_trial(None, -4.0, 2.0) == 1.0
+    # a previous step from a rule that recorded no start value falls back to doubling
+    assert quadratic._first_trial({"size": 0.01, "start": None}, -4.0, 2.0) == pytest.approx(0.02)
 
 
 def test_line_search_refuses_a_descent_direction():

@@ -70,9 +70,10 @@ class LineSearch:
     def _first_trial(self, previous, start: float, slope: float) -> float:
         if not previous or not previous.get("size"):
             return self.initial
-        if self.initialisation == "double":
+        prior = previous.get("start")
+        if self.initialisation == "double" or prior is None:
             return min(2.0 * previous["size"], self.max_step)
-        gain = start - previous.get("start", start)
+        gain = start - prior
         guess = 2.0 * gain / slope if gain > 0 else previous["size"]
         return min(max(guess, 1e-12), self.max_step)
 
