@@ -18,7 +18,7 @@ from omegaconf import OmegaConf
 
 from pgn.config import OPTIMISERS, NonlinearEnvConfig
 from pgn.report import load_runs, publish
-from pgn.tasks.nonlinear import nonlinear_task, system
+from pgn.tasks.nonlinear import nonlinear_task
 
 
 def by_scale(runs):
@@ -61,7 +61,6 @@ def table(runs) -> str:
 
 def landscape(env: NonlinearEnvConfig, grid: tuple[int, int], trajectories: int, seed: int):
     """U on a grid over [w_low, w_high]: (w1 (n1,), w2 (n2,), U (n2, n1)), one seed for all."""
-    plant, policy = system(env)
     task_env = NonlinearEnvConfig(**{**vars(env), "final_trajectories": trajectories})
     evaluate = nonlinear_task(task_env, 0).final
     w1 = np.linspace(env.w_low[0], env.w_high[0], grid[0])

@@ -14,6 +14,7 @@ from tensorboard.backend.event_processing.event_accumulator import EventAccumula
 import pgn.train
 from pgn.cli import CONFIG_DIR
 from pgn.config import ConfigError
+from pgn.report import report
 from pgn.train import train
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -172,6 +173,9 @@ def test_multirun_sweep_with_the_joblib_launcher(tmp_path):
     assert done.returncode == 0, done.stderr
     summaries = sorted(tmp_path.glob("*/*/rep*/summary.json"))
     assert len(summaries) == 4
+    text = report(tmp_path, tmp_path / "out" / "tabular", "sweep")
+    assert (tmp_path / "out" / "tabular.png").stat().st_size > 0
+    assert text.count("| exact | ") == 2 and "steepest" in text and "natural" in text
 
 
 @pytest.mark.slow
