@@ -1,4 +1,6 @@
-"""Step rules: schedules, the common-random-numbers step set, and the Armijo line search."""
+"""Step rules: schedules, the common-random-numbers step set, and the line searches."""
+
+import math
 
 import pytest
 import torch
@@ -57,51 +59,156 @@ def ascent(params=START):
     return direction(g.tolist(), g.tolist())
 
 
-@pytest.mark.parametrize("method", ["halving", "interpolation", "wolfe"])
+ALL_METHODS = ["halving", "interpolation", "cubic", "bisection", "wolfe"]
+
+
+@pytest.mark.parametrize("method", ALL_METHODS)
 @pytest.mark.parametrize("initial", [1.0, 1e-4, 0.5])
 def test_line_searches_satisfy_their_conditions(method, initial):
     d = ascent()
     rule = LineSearch(method=method, initial=initial, c1=1e-4, c2=0.9)
     step = rule(START, d, known, iteration=1)
-    assert step.size > 0 and "failed" not in step.info
+    assert step.size > 0 and step.reason in ("armijo", "wolfe")
     phi0, phi = known(START).score, known(START + step.size * d.vector)
     assert phi.score >= phi0 + 1e-4 * step.size * d.slope  # Armijo (sufficient increase)
     assert step.objective == pytest.approx(phi.score)
-    if method == "wolfe":
+    if method in ("bisection", "wolfe"):
+        assert step.reason == "wolfe"
         assert abs((phi.gradient @ d.vector).item()) <= 0.9 * d.slope  # strong curvature
+    else:
+        assert step.size <= initial  # backtracking never extrapolates
 
 
 def test_interpolation_needs_fewer_evaluations_than_halving_from_a_long_step():
     d = ascent()
-    halving = LineSearch(method="halving", initial=1.0)(START, d, known, iteration=1)
-    interpolated = LineSearch(method="interpolation", initial=1.0)(START, d, known, iteration=1)
-    assert interpolated.evaluations < halving.evaluations
+    for method in ("interpolation", "cubic"):
+        halving = LineSearch(method="halving", initial=1.0)(START, d, known, iteration=1)
+        interpolated = LineSearch(method=method, initial=1.0)(START, d, known, iteration=1)
+        assert interpolated.evaluations < halving.evaluations
 
 
-def test_first_trial_steps():
-    d = ascent()
+def test_wolfe_extrapolates_past_a_short_first_trial_and_bisection_doubles():
+    d = ascent()  # the maximiser along d lies near alpha = 0.064
+    for method in ("bisection", "wolfe"):
+        step = LineSearch(method=method, initial=1e-4)(START, d, known, iteration=1)
+        assert step.size > 1e-3 and step.reason == "wolfe"
+    doubling = LineSearch(method="bisection", initial=1e-4, max_evaluations=3)
+    assert doubling(START, d, known, iteration=1).size == pytest.approx(4e-4)
+
+
+def test_first_trials_follow_minfunc_with_its_bound_of_one():
     double = LineSearch(initialisation="double")
-    assert double._first_trial({"size": 0.01, "start": -5.0}, -4.0, d.slope) == pytest.approx(0.02)
+    assert double.first_trial({"size": 0.01, "start": -5.0}, -4.0, 2.0) == pytest.approx(0.02)
+    assert double.first_trial({"size": 0.8, "start": -5.0}, -4.0, 2.0) == 1.0  # min(1, 2 t)
     quadratic = LineSearch(initialisation="quadratic")
-    guess = quadratic._first_trial({"size": 0.01, "start": -5.0}, -4.0, 2.0)
-    assert guess == pytest.approx(2 * (-4.0 + 5.0) / 2.0)
-    assert quadratic._first_trial(None, -4.0, 2.0) == 1.0
+    guess = quadratic.first_trial({"size": 0.01, "start": -5.0}, -4.0, 8.0)
+    assert guess == pytest.approx(2 * (-4.0 + 5.0) / 8.0)  # 2 (U_k - U_k-1) / phi'(0)
+    assert quadratic.first_trial({"size": 0.01, "start": -5.0}, -4.0, 0.5) == 1.0
+    assert quadratic.first_trial({"size": 0.01, "start": -3.0}, -4.0, 2.0) == 1.0  # U fell
+    assert quadratic.first_trial(None, -4.0, 2.0) == 1.0
     # a previous step from a rule that recorded no start value falls back to doubling
-    assert quadratic._first_trial({"size": 0.01, "start": None}, -4.0, 2.0) == pytest.approx(0.02)
+    assert quadratic.first_trial({"size": 0.01, "start": None}, -4.0, 2.0) == pytest.approx(0.02)
+    unbounded = LineSearch(initialisation="double", first_trial_max=None, max_step=50.0)
+    assert unbounded.first_trial({"size": 8.0, "start": None}, 0.0, 1.0) == 16.0
+    assert unbounded.first_trial({"size": 40.0, "start": None}, 0.0, 1.0) == 50.0
+
+
+def linear(params, seed=None):
+    """U(w) = w_0: rises without bound."""
+    return Evaluation(params[0].item(), 0, torch.tensor([1.0, 0.0], dtype=f64))
+
+
+def test_wolfe_at_the_step_cap_returns_it_instead_of_crashing():
+    # regression: at the cap, bracketing re-tried the same step and zoomed on lo = hi
+    # (ZeroDivisionError in pgn experiment=arm_small optimiser=approximate_newton step.method=wolfe)
+    d = direction([1.0, 0.0], [1.0, 0.0])
+    for method in ("bisection", "wolfe"):
+        step = LineSearch(method=method, max_step=4.0)(START, d, linear, iteration=1)
+        assert step.size == 4.0 and step.reason == "max_step"
+
+
+def far(params, seed=None):
+    """U(w) = -(w_0 - 1e8)^2 / 1e16: its maximiser lies 1e8 along e_0."""
+    x = params[0] - 1e8
+    return Evaluation((-(x**2) / 1e16).item(), 0, torch.stack([-2 * x / 1e16, 0 * x]))
+
+
+def test_no_hidden_step_cap():
+    # regression: a fixed 1e6 cap made every arm search accept its first trial at the cap
+    d = direction([1.0, 0.0], far(torch.zeros(2, dtype=f64)).gradient.tolist())
+    step = LineSearch(method="wolfe")(torch.zeros(2, dtype=f64), d, far, iteration=1)
+    assert step.size > 1e6 and step.reason == "wolfe"  # past the old cap
+    previous = {"size": 6e7, "start": None}
+    unbounded = LineSearch(method="halving", first_trial_max=None)
+    step = unbounded(torch.zeros(2, dtype=f64), d, far, iteration=2, previous=previous)
+    assert step.size > 5e7
+
+
+@pytest.mark.parametrize("method", ALL_METHODS)
+def test_searches_never_raise_on_flat_plateaued_or_non_finite_objectives(method):
+    def flat(params, seed=None):
+        return Evaluation(1.0, 0, torch.zeros(2, dtype=f64))
+
+    def plateau(params, seed=None):  # slope e^-40 at the start, U == 1.0 in float64 beyond
+        w = params[0] + 40
+        return Evaluation((1 - torch.exp(-w)).item(), 0, torch.stack([torch.exp(-w), 0 * w]))
+
+    def cliff(params, seed=None):  # U = w_0 up to 0.25, not a number beyond
+        if params[0] > 0.25:
+            return Evaluation(math.nan, 0, torch.full((2,), math.nan, dtype=f64))
+        return linear(params)
+
+    zero = torch.zeros(2, dtype=f64)
+    rule = LineSearch(method=method)
+    step = rule(zero, direction([0.0, 1.0], [0.0, 0.0]), flat, iteration=1)
+    assert step.size == 0.0 and step.reason == "not_ascent"
+    step = rule(zero, direction([1.0, 0.0], [math.exp(-40), 0.0]), plateau, iteration=1)
+    assert step.objective == 1.0  # Armijo's c1 alpha phi'(0) is below round-off: it may accept
+    step = rule(zero, direction([1.0, 0.0], [1.0, 0.0]), cliff, iteration=1)
+    assert 0 < step.size <= 0.25 and math.isfinite(step.objective)
+
+
+def test_a_search_that_cannot_move_w_says_so():
+    big = torch.tensor([1e20, 0.0], dtype=f64)  # alpha p is below the spacing of floats at w
+    d = direction([1e-10, 0.0], [1.0, 0.0])
+    step = LineSearch(method="halving")(big, d, linear, iteration=1)
+    assert step.size == 0.0 and step.reason == "no_progress" and step.evaluations == 1
+
+
+@pytest.mark.parametrize("method", ALL_METHODS)
+def test_lockstep_equals_one_search_at_a_time(method):
+    starts = torch.tensor([[3.0, 1.0], [0.0, 0.0], [1.5, -3.0]], dtype=f64)
+    directions = [ascent(w) for w in starts]
+    previous = [None, {"size": 0.3, "start": -40.0}, {"size": 0.01, "start": -9.0}]
+    rule = LineSearch(method=method, initialisation="quadratic")
+    calls = []
+
+    def batched(points, seed):
+        calls.append(points.shape[0])
+        return [known(p) for p in points]
+
+    together = rule.lockstep(starts, directions, batched, previous=previous)
+    alone = [
+        rule(w, d, known, iteration=2, previous=p)
+        for w, d, p in zip(starts, directions, previous, strict=True)
+    ]
+    assert together == alone
+    assert len(calls) == max(s.evaluations for s in alone)  # one batched call per round
 
 
 def test_line_search_refuses_a_descent_direction():
     rule = LineSearch()
     step = rule(torch.zeros(1, dtype=f64), direction([1.0], [-1.0]), None, iteration=1)
-    assert step.size == 0.0 and step.info["ascent"] == 0.0
+    assert step.size == 0.0 and step.reason == "not_ascent"
 
 
 def test_wolfe_without_gradients_is_named():
     def no_gradient(params, seed=None):
         return Evaluation(known(params).score)
 
-    with pytest.raises(ValueError, match="needs evaluate\\(\\) to give gradients"):
-        LineSearch(method="wolfe")(START, ascent(), no_gradient, iteration=1)
+    for method in ("cubic", "bisection", "wolfe"):
+        with pytest.raises(ValueError, match="needs evaluate\\(\\) to give gradients"):
+            LineSearch(method=method)(START, ascent(), no_gradient, iteration=1)
 
 
 def test_bad_step_arguments_are_named():
@@ -111,5 +218,7 @@ def test_bad_step_arguments_are_named():
         LineSearch(c1=2)
     with pytest.raises(ValueError, match="method must be one of"):
         LineSearch(method="golden")
+    with pytest.raises(ValueError, match="max_step must be finite and > 0, got inf"):
+        LineSearch(max_step=math.inf)
     with pytest.raises(ValueError, match="candidates must be positive"):
         StepSet((1.0, -1.0))

@@ -6,6 +6,7 @@ with k = 1, 2, ..., `evaluate(params, seed) -> Evaluation` the objective and the
 and s the iteration's step-search seed (common random numbers; a deterministic objective
 ignores it). Rules hold no state;
 whatever carries over between iterations (`previous`) lives in the trainer's checkpoint.
+`lockstep` applies a rule to a batch of instances at once (the arm's lanes).
 """
 
 from __future__ import annotations
@@ -33,10 +34,31 @@ Evaluate = Callable[[torch.Tensor, "int | None"], Evaluation]
 class Step:
     """size: alpha applied to direction.vector; objective: the score at the new point if the
     rule evaluated it (else None); evaluations: objective calls made; samples: samples those
-    calls drew; info: diagnostics (floats)."""
+    calls drew; info: diagnostics (floats); reason: why a search stopped ("" for rules that do
+    not search)."""
 
     size: float
     objective: float | None = None
     evaluations: int = 0
     samples: int = 0
     info: dict = field(default_factory=dict)
+    reason: str = ""
+
+
+def lockstep(rule, params, directions, evaluate, *, iteration, previous, seed=None, starts=None):
+    """Apply a step rule to each row of params (B, d) with its Direction; `evaluate(points (n, d),
+    seed) -> [Evaluation]` is batched. Rules that search (LineSearch) run their B searches in
+    lockstep; the others are called row by row. previous, starts: per row. -> B Steps."""
+    if hasattr(rule, "lockstep"):
+        return rule.lockstep(params, directions, evaluate, previous=previous, seed=seed, starts=starts)
+    return [
+        rule(
+            params[i],
+            d,
+            lambda point, s: evaluate(point[None], s)[0],
+            iteration=iteration,
+            previous=previous[i],
+            seed=seed,
+        )
+        for i, d in enumerate(directions)
+    ]

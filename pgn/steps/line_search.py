@@ -1,38 +1,56 @@
-"""Line searches on a deterministic objective (the arm experiment used minFunc's; supplement 6.7),
-written for ascent on phi(alpha) = U(w + alpha p), with phi'(0) = grad U . p > 0 (Nocedal &
-Wright 2006, ch. 3, with the signs turned round).
+"""Line searches on a deterministic objective: the five that the arm experiment tried with minFunc
+(supplement 6.7), written here for ascent on phi(alpha) = U(w + alpha p), phi'(0) = grad U . p > 0.
+Internally each minimises f = -phi (Nocedal & Wright 2006, ch. 3; Schmidt's minFunc option names).
 
-Methods:
-    halving        Armijo backtracking, alpha <- alpha / 2 (Alg. 3.1)
-    interpolation  Armijo backtracking by the minimiser of a quadratic, then cubic, interpolant of
-                   the values tried (section 3.5), each new trial kept in [0.1, 0.5] x the last
-    wolfe          strong Wolfe conditions by bracketing and a cubic "zoom" on values and slopes
-                   (Alg. 3.5, 3.6); needs the gradient from `evaluate`
-Armijo: phi(alpha) >= phi(0) + c1 alpha phi'(0). Strong Wolfe adds |phi'(alpha)| <= c2 phi'(0).
+Methods (`step.method`):
+    halving        Armijo backtracking, alpha <- alpha / 2                 (minFunc LS_type 0, interp 0)
+    interpolation  Armijo backtracking to the minimiser of a quadratic, then a cubic, through the
+                   function values tried                                   (LS_type 0, interp 1)
+    cubic          Armijo backtracking to the minimiser of the cubic through the function values
+                   and slopes at 0 and at the last trial                   (LS_type 0, interp 2)
+    bisection      strong Wolfe: bracket by doubling, zoom by bisection    (LS_type 1, interp 0)
+    wolfe          strong Wolfe: cubic extrapolation within [t + 0.01 (t - t_prev), 10 t], cubic
+                   zoom safeguarded to the bracket's middle 80%           (LS_type 1, interp 1)
+Armijo: phi(alpha) >= phi(0) + c1 alpha phi'(0); strong Wolfe adds |phi'(alpha)| <= c2 phi'(0).
+Interpolated backtracking trials are kept in [1e-3, 0.6] x the last trial (minFunc's bounds).
 
-First trial step (minFunc's options): `double`, twice the previous accepted step; `quadratic`,
-2 (U_k - U_{k-1}) / phi'(0), the step that a quadratic through the last decrease predicts
-(eq. 3.60); both `initial` on the first iteration, and capped at max_step. A direction that is not
-an ascent direction (phi'(0) <= 0) gets alpha = 0 and says so; a trial whose value is not finite
-(or whose gradient is not, where the task gives one) is rejected like one that fails the
-conditions.
+First trial (`step.initialisation`, minFunc's LS_init 2 and 3, and its bounds): `quadratic`,
+min(1, 2 (U_k - U_{k-1}) / phi'(0)), the step a quadratic through the last increase predicts;
+`double`, min(1, 2 alpha_{k-1}). A non-positive guess falls back to `initial`, as is every first
+iteration's trial. The bound 1 is `first_trial_max` (None: unbounded); `max_step` (None: no cap) caps
+every trial, extrapolations included.
+
+A search never raises on its objective: a non-finite value (or gradient) is rejected like a trial
+that fails the conditions, and a search that runs out of evaluations, or whose trials no longer
+move w in floating point, returns the best point it evaluated (alpha 0 if none beat phi(0)). Step.reason
+says why it stopped: armijo | wolfe | max_step | best_found | no_progress | not_ascent.
+
+Each search is a generator that yields trial steps and is sent back (f, f') at each, or None when
+the trial point equals w in floating point; `drive` runs one search, `drive_lockstep` runs one per
+instance of a batch, evaluating every pending trial in one batched call.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Generator
 from dataclasses import dataclass
 
 import torch
 
-from pgn.steps.base import Step
+from pgn.steps.base import Evaluation, Step
 
-METHODS = ("halving", "interpolation", "wolfe")
+METHODS = ("halving", "interpolation", "cubic", "bisection", "wolfe")
 INITIALISATIONS = ("double", "quadratic")
+NEEDS_SLOPE = ("cubic", "bisection", "wolfe")
+Trial = tuple[float, float] | None  # (f, f'(alpha)) at the trial, or None: w did not move
+Search = Generator[float, Trial, tuple[float, float, str]]
 
 
 def _cubic_minimiser(a, fa, ga, b, fb, gb):
     """Minimiser of the cubic through (a, fa, ga), (b, fb, gb) (N&W eq. 3.59), or None."""
+    if a == b or not all(map(math.isfinite, (fa, ga, fb, gb))):
+        return None
     d1 = ga + gb - 3 * (fa - fb) / (a - b)
     radicand = d1 * d1 - ga * gb
     if radicand < 0:
@@ -41,7 +59,8 @@ def _cubic_minimiser(a, fa, ga, b, fb, gb):
     denominator = gb - ga + 2 * d2
     if denominator == 0:
         return None
-    return b - (b - a) * (gb + d2 - d1) / denominator
+    trial = b - (b - a) * (gb + d2 - d1) / denominator
+    return trial if math.isfinite(trial) else None
 
 
 @dataclass(frozen=True)
@@ -51,7 +70,8 @@ class LineSearch:
     initial: float = 1.0
     c1: float = 1e-4
     c2: float = 0.9
-    max_step: float = 1e6
+    first_trial_max: float | None = 1.0
+    max_step: float | None = None
     max_evaluations: int = 60
 
     def __post_init__(self):
@@ -62,113 +82,218 @@ class LineSearch:
                 f"LineSearch: initialisation must be one of {INITIALISATIONS}, "
                 f"got {self.initialisation!r}"
             )
-        if not self.initial > 0:
-            raise ValueError(f"LineSearch: initial must be > 0, got {self.initial}")
+        for key in ("initial", "first_trial_max", "max_step"):
+            value = getattr(self, key)
+            if value is not None and not (math.isfinite(value) and value > 0):
+                raise ValueError(f"LineSearch: {key} must be finite and > 0, got {value}")
         if not 0 < self.c1 < self.c2 < 1:
             raise ValueError(f"LineSearch: need 0 < c1 < c2 < 1, got c1={self.c1}, c2={self.c2}")
+        if self.max_evaluations < 1:
+            raise ValueError(f"LineSearch: max_evaluations must be >= 1, got {self.max_evaluations}")
 
-    def _first_trial(self, previous, start: float, slope: float) -> float:
+    @property
+    def needs_slope(self) -> bool:
+        return self.method in NEEDS_SLOPE
+
+    def _capped(self, alpha: float) -> float:
+        return alpha if self.max_step is None else min(alpha, self.max_step)
+
+    def first_trial(self, previous: dict | None, start: float, slope: float) -> float:
+        """The first trial step from the last step taken ({"size", "start"}) and phi(0), phi'(0)."""
         if not previous or not previous.get("size"):
-            return self.initial
+            return self._capped(self.initial)
         prior = previous.get("start")
         if self.initialisation == "double" or prior is None:
-            return min(2.0 * previous["size"], self.max_step)
-        gain = start - prior
-        guess = 2.0 * gain / slope if gain > 0 else previous["size"]
-        return min(max(guess, 1e-12), self.max_step)
+            guess = 2.0 * previous["size"]
+        else:
+            guess = 2.0 * (start - prior) / slope
+        if not (math.isfinite(guess) and guess > 0):
+            guess = self.initial
+        if self.first_trial_max is not None:
+            guess = min(guess, self.first_trial_max)
+        return self._capped(guess)
 
-    def __call__(self, params, direction, evaluate, *, iteration, previous=None, seed=None):
-        slope = direction.slope
-        if slope <= 0:
-            return Step(0.0, info={"ascent": 0.0})
-        # minimise f(alpha) = -U(w + alpha p): f'(0) = -slope < 0
-        calls = {"n": 0, "samples": 0}
+    def search(self, start: float, slope: float, previous: dict | None) -> Search:
+        """The search as a generator (see the module docstring): returns (alpha, f, reason)."""
+        f0, g0 = -start, -slope
+        alpha = self.first_trial(previous, start, slope)
+        if self.method in ("bisection", "wolfe"):
+            return (yield from self._wolfe(f0, g0, alpha))
+        return (yield from self._armijo(f0, g0, alpha))
 
-        def f(alpha, with_slope=False):
-            result = evaluate(params + alpha * direction.vector, seed)
-            calls["n"] += 1
-            calls["samples"] += result.samples
-            unusable = result.gradient is not None and not torch.isfinite(result.gradient).all()
-            if not math.isfinite(result.score) or unusable:  # outside the domain: reject
-                return math.inf, math.inf
-            if not with_slope:
-                return -result.score, None
-            if result.gradient is None:
-                raise ValueError("LineSearch(method='wolfe') needs evaluate() to give gradients")
-            return -result.score, -(result.gradient @ direction.vector).item()
-
-        f0, _ = f(0.0)
-        alpha = self._first_trial(previous, -f0, slope)
-        search = {"halving": self._armijo, "interpolation": self._armijo, "wolfe": self._wolfe}
-        alpha, value = search[self.method](f, f0, -slope, alpha)
-        info = {"start": -f0, "first_trial": self._first_trial(previous, -f0, slope)}
-        if alpha == 0.0:
-            return Step(0.0, -f0, calls["n"], calls["samples"], {**info, "failed": 1.0})
-        return Step(alpha, -value, calls["n"], calls["samples"], info)
-
-    def _armijo(self, f, f0, g0, alpha):
-        older = None
+    def _armijo(self, f0, g0, alpha) -> Search:
+        best = (0.0, f0)
+        older = None  # (alpha, f) of the trial before the last
         for _ in range(self.max_evaluations):
-            value, _ = f(alpha)
+            trial = yield alpha
+            if trial is None:
+                return (*best, "no_progress")
+            value, slope = trial
+            if value < best[1]:
+                best = (alpha, value)
             if value <= f0 + self.c1 * alpha * g0:
-                return alpha, value
-            if self.method == "halving":
-                trial = alpha / 2
+                return alpha, value, "armijo"
+            if not math.isfinite(value) or self.method == "halving":
+                following = alpha / 2
+            elif self.method == "cubic":
+                following = _cubic_minimiser(0.0, f0, g0, alpha, value, slope)
             elif older is None:  # quadratic through f(0), f'(0), f(alpha)
-                trial = -g0 * alpha**2 / (2 * (value - f0 - g0 * alpha))
+                following = -g0 * alpha**2 / (2 * (value - f0 - g0 * alpha))
             else:  # cubic through f(0), f'(0) and the last two trials
-                a0, v0 = older
-                denominator = a0**2 * alpha**2 * (alpha - a0)
-                r1, r0 = value - f0 - g0 * alpha, v0 - f0 - g0 * a0
-                a = (a0**2 * r1 - alpha**2 * r0) / denominator
-                b = (-(a0**3) * r1 + alpha**3 * r0) / denominator
-                trial = (
-                    -g0 / (2 * b)
-                    if abs(a) < 1e-300
-                    else (-b + math.sqrt(max(b * b - 3 * a * g0, 0.0))) / (3 * a)
-                )
+                following = self._cubic_from_values(f0, g0, older, (alpha, value))
             if self.method != "halving":
-                trial = (
-                    min(max(trial, 0.1 * alpha), 0.5 * alpha) if math.isfinite(trial) else alpha / 2
-                )
+                bounded = following is not None and math.isfinite(following)
+                following = min(max(following, 1e-3 * alpha), 0.6 * alpha) if bounded else alpha / 2
             older = (alpha, value)
-            alpha = trial
-        return 0.0, f0
+            alpha = following
+        return (*best, "best_found")
 
-    def _wolfe(self, f, f0, g0, alpha):
-        previous_alpha, previous_value, previous_slope = 0.0, f0, g0
+    @staticmethod
+    def _cubic_from_values(f0, g0, older, last):
+        (a0, v0), (a1, v1) = older, last
+        denominator = a0**2 * a1**2 * (a1 - a0)
+        r1, r0 = v1 - f0 - g0 * a1, v0 - f0 - g0 * a0
+        a = (a0**2 * r1 - a1**2 * r0) / denominator
+        b = (-(a0**3) * r1 + a1**3 * r0) / denominator
+        if abs(a) < 1e-300:
+            return -g0 / (2 * b) if b != 0 else None
+        return (-b + math.sqrt(max(b * b - 3 * a * g0, 0.0))) / (3 * a)
+
+    def _wolfe(self, f0, g0, alpha) -> Search:
+        best = (0.0, f0)
+        previous = (0.0, f0, g0)
         for i in range(self.max_evaluations):
-            value, slope = f(alpha, with_slope=True)
-            if value > f0 + self.c1 * alpha * g0 or (i > 0 and value >= previous_value):
-                return self._zoom(
-                    f, f0, g0, previous_alpha, previous_value, previous_slope, alpha, value, slope
-                )
+            trial = yield alpha
+            if trial is None:
+                return (*best, "no_progress")
+            value, slope = trial
+            if value < best[1]:
+                best = (alpha, value)
+            current = (alpha, value, slope)
+            if not math.isfinite(value) or not math.isfinite(slope):
+                current = (alpha, math.inf, math.nan)
+            if current[1] > f0 + self.c1 * alpha * g0 or (i > 0 and current[1] >= previous[1]):
+                return (yield from self._zoom(f0, g0, previous, current, best, i + 1))
             if abs(slope) <= -self.c2 * g0:
-                return alpha, value
+                return alpha, value, "wolfe"
             if slope >= 0:
-                return self._zoom(
-                    f, f0, g0, alpha, value, slope, previous_alpha, previous_value, previous_slope
-                )
-            previous_alpha, previous_value, previous_slope = alpha, value, slope
-            alpha = min(2 * alpha, self.max_step)
-        return 0.0, f0
+                return (yield from self._zoom(f0, g0, current, previous, best, i + 1))
+            if self.max_step is not None and alpha >= self.max_step:
+                return alpha, value, "max_step"  # Armijo holds and phi still rises at the cap
+            previous, alpha = current, self._extrapolate(previous, current)
+        return (*best, "best_found")
 
-    def _zoom(self, f, f0, g0, lo, f_lo, g_lo, hi, f_hi, g_hi):
-        for _ in range(self.max_evaluations):
-            trial = _cubic_minimiser(lo, f_lo, g_lo, hi, f_hi, g_hi)
-            low, high = min(lo, hi), max(lo, hi)
-            margin = 0.1 * (high - low)
-            if trial is None or not low + margin <= trial <= high - margin:
-                trial = 0.5 * (lo + hi)
-            value, slope = f(trial, with_slope=True)
-            if value > f0 + self.c1 * trial * g0 or value >= f_lo:
-                hi, f_hi, g_hi = trial, value, slope
+    def _extrapolate(self, previous, current) -> float:
+        (a0, f0, g0), (a1, f1, g1) = previous, current
+        if self.method == "bisection":
+            return self._capped(2 * a1)
+        low, high = a1 + 0.01 * (a1 - a0), 10 * a1
+        trial = _cubic_minimiser(a0, f0, g0, a1, f1, g1)
+        if trial is None or not low <= trial <= high:
+            trial = high
+        return self._capped(trial)
+
+    def _zoom(self, f0, g0, lo, hi, best, used) -> Search:
+        """Shrink the bracket [lo, hi] (each (alpha, f, f'); lo has the lower f and satisfies
+        Armijo) until a trial satisfies strong Wolfe."""
+        for _ in range(self.max_evaluations - used):
+            low, high = sorted((lo[0], hi[0]))
+            trial = 0.5 * (low + high)
+            if self.method == "wolfe":
+                cubic = _cubic_minimiser(*lo, *hi)
+                margin = 0.1 * (high - low)
+                if cubic is not None and low + margin <= cubic <= high - margin:
+                    trial = cubic
+            if not low < trial < high:  # the bracket has collapsed in floating point
+                return (*best, "no_progress")
+            result = yield trial
+            if result is None:
+                return (*best, "no_progress")
+            value, slope = result
+            if value < best[1]:
+                best = (trial, value)
+            if not (math.isfinite(value) and math.isfinite(slope)):
+                hi = (trial, math.inf, math.nan)
+            elif value > f0 + self.c1 * trial * g0 or value >= lo[1]:
+                hi = (trial, value, slope)
             else:
                 if abs(slope) <= -self.c2 * g0:
-                    return trial, value
-                if slope * (hi - lo) >= 0:
-                    hi, f_hi, g_hi = lo, f_lo, g_lo
-                lo, f_lo, g_lo = trial, value, slope
-            if abs(hi - lo) < 1e-14 * max(1.0, abs(lo)):
-                break
-        return (lo, f_lo) if lo > 0 else (0.0, f0)
+                    return trial, value, "wolfe"
+                if slope * (hi[0] - lo[0]) >= 0:
+                    hi = lo
+                lo = (trial, value, slope)
+        return (*best, "best_found")
+
+    def __call__(
+        self, params, direction, evaluate, *, iteration, previous=None, seed=None, start=None
+    ):
+        """One search from params (d,) along direction.vector; `start` is U(params) where the
+        caller knows it exactly (else it is evaluated)."""
+        (step,) = self.lockstep(
+            params[None], [direction], lambda points, s: [evaluate(p, s) for p in points],
+            previous=[previous], seed=seed, starts=[start],
+        )
+        return step
+
+    def lockstep(self, params, directions, evaluate, *, previous, seed=None, starts=None):
+        """One search per row of params (B, d), run in lockstep: every round evaluates all the
+        pending trials of the batch in one call `evaluate(points (n, d), seed) -> [Evaluation]`.
+        directions: B Directions; previous, starts: per row (None: unknown). -> B Steps."""
+        count = params.shape[0]
+        starts = list(starts) if starts is not None else [None] * count
+        used, samples = [0] * count, [0] * count
+        unknown = [i for i in range(count) if starts[i] is None and directions[i].slope > 0]
+        if unknown:
+            for i, result in zip(unknown, evaluate(params[unknown], seed), strict=True):
+                used[i], samples[i] = 1, result.samples
+                starts[i] = result.score if math.isfinite(result.score) else None
+        steps: list[Step | None] = [None] * count
+        searches, pending, first = {}, {}, {}
+        for i, d in enumerate(directions):
+            if not (math.isfinite(d.slope) and d.slope > 0) or starts[i] is None:
+                ascent = math.isfinite(d.slope) and d.slope > 0
+                reason = "not_finite_start" if ascent else "not_ascent"
+                steps[i] = Step(0.0, starts[i], used[i], samples[i], {}, reason)
+                continue
+            first[i] = self.first_trial(previous[i], starts[i], d.slope)
+            searches[i] = self.search(starts[i], d.slope, previous[i])
+            pending[i] = next(searches[i])
+        while pending:
+            rows = list(pending)
+            alphas = torch.tensor([pending[i] for i in rows], dtype=params.dtype)
+            vectors = torch.stack([directions[i].vector for i in rows])
+            points = params[rows] + alphas[:, None] * vectors  # (n, d)
+            moved = (points != params[rows]).any(1).tolist()
+            results = iter(evaluate(points[[m for m in range(len(rows)) if moved[m]]], seed))
+            for m, i in enumerate(rows):
+                trial = None
+                if moved[m]:
+                    result = next(results)
+                    used[i], samples[i] = used[i] + 1, samples[i] + result.samples
+                    if self.needs_slope and result.gradient is None:
+                        raise ValueError(
+                            f"LineSearch(method={self.method!r}) needs evaluate() to give "
+                            "gradients"
+                        )
+                    trial = _score(result, directions[i].vector)
+                try:
+                    pending[i] = searches[i].send(trial)
+                except StopIteration as stop:
+                    alpha, value, reason = stop.value
+                    info = {"start": starts[i], "first_trial": first[i]}
+                    objective = -value if alpha > 0 else starts[i]
+                    steps[i] = Step(alpha, objective, used[i], samples[i], info, reason)
+                    del pending[i]
+        return steps
+
+
+def _score(result: Evaluation, vector: torch.Tensor) -> tuple[float, float]:
+    """(f, f') = (-U, -grad U . p) at a trial, or (inf, nan) where either is not finite; f' is
+    nan when evaluate() gives no gradient (only the Armijo searches without slopes use it)."""
+    gradient = result.gradient
+    finite = math.isfinite(result.score) and (
+        gradient is None or bool(torch.isfinite(gradient).all())
+    )
+    if not finite:
+        return (math.inf, math.nan)
+    return (-result.score, math.nan if gradient is None else -(gradient @ vector).item())
