@@ -17,6 +17,7 @@ def main() -> None:
         ("Log-policy Hessians (4,000 samples, float64)", derivatives.run()),
         ("Estimators", estimators.run()),
         ("Exact Gaussian inference for the arm (median of 5 interleaved runs)", arm.run()),
+        ("The arm's instances batched (median of 3 interleaved runs)", arm.batched(100)),
         (
             "Tetris simulator (numba kernel; median of 5 interleaved runs of 400 games)",
             tetris.run(),

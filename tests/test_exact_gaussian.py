@@ -9,6 +9,8 @@ from pgn.config import ArmEnvConfig
 from pgn.envs.linear_gaussian import LinearGaussianEnv
 from pgn.estimators import ForwardSampling
 from pgn.estimators.exact_gaussian import (
+    LinearGaussianProblem,
+    gaussian_batch,
     gaussian,
     marginals,
     objective,
@@ -122,3 +124,28 @@ def test_initial_policies_are_stable_per_link():
     assert 1 <= torch.exp(rho) <= 2 and offset.abs().max() <= 2
     for i in range(3):
         assert -400 <= gain[i, i] <= 40 and -50 <= gain[i, 3 + i] <= 10
+
+
+def test_a_batch_of_instances_equals_the_instances_one_at_a_time():
+    """gaussian_batch on 5 stacked instances (flat random starts, near-target policies and an
+    unstable loop) against gaussian on each: every statistic to 1e-10, and the Hessian from
+    batched Hessian-vector products against torch.func.hessian of the one instance's U."""
+    pairs = [instance(seed=s, horizon=60, near=s % 2 == 0) for s in range(4)]
+    problem, w = pairs[0]
+    gain, offset, rho = POLICY.unflatten(w)
+    pairs.append((problem, POLICY.flatten(gain.abs() * 10, offset, rho)))
+    stacked = LinearGaussianProblem.stack([p for p, _ in pairs])
+    params = torch.stack([w for _, w in pairs])
+    together = gaussian_batch(stacked, params)
+    for (problem, w), batched in zip(pairs, together, strict=True):
+        alone = gaussian(problem, w)
+        for name in ("objective", "gradient", "h2", "d2", "fisher", "hessian"):
+            torch.testing.assert_close(
+                getattr(batched, name), getattr(alone, name), rtol=1e-10, atol=1e-300
+            )
+        truth = torch.func.hessian(lambda v, p=problem: objective(p, POLICY, v))(w)
+        torch.testing.assert_close(alone.hessian, truth, rtol=1e-10, atol=1e-300)
+        target, _ = batched.likelihood.maximise(w)
+        torch.testing.assert_close(target, alone.likelihood.maximise(w)[0], rtol=1e-10, atol=0)
+    with pytest.raises(ValueError, match=r"expects params of shape \(B, 22\), got \(22,\)"):
+        gaussian_batch(stacked, w)

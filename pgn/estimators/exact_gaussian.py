@@ -17,6 +17,10 @@ f needed (log pi, its gradient and Hessian) is quadratic in z for a linear-Gauss
 whole reward-weighted mixture is represented exactly by its total weight and first two moments,
 and those by 2 dim(z) sigma points: a WeightedLikelihood whose value is EM's Q(w, w_k) exactly,
 whose gradient and Hessian at w_k are grad U and H2, and whose maximiser is the exact M-step.
+
+Everything carries an optional leading batch dimension B over problem instances (`gaussian_batch`):
+one tensor program for B arms, which is what makes the paper's 100 instances affordable
+(BENCHMARKS.md); `gaussian` is a batch of one.
 """
 
 from __future__ import annotations
@@ -25,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
-from torch.func import hessian
+from torch.func import grad, jvp, vmap
 
 from pgn.estimators.likelihood import WeightedLikelihood
 from pgn.policies.gaussian import LinearGaussianPolicy
@@ -35,7 +39,8 @@ from pgn.statistics import Statistics
 @dataclass(frozen=True)
 class LinearGaussianProblem:
     """A (n_s, n_s), B (n_s, n_a), initial (n_s, n_s), noise (n_s, n_s) covariances; target
-    z* (n_s + n_a,), precision P (n_z, n_z) of the reward; horizon H."""
+    z* (n_z,), precision P (n_z, n_z) of the reward, n_z = n_s + n_a; horizon H. Any tensor may
+    carry a leading batch dimension B (one row per instance; see `stack`)."""
 
     A: torch.Tensor
     B: torch.Tensor
@@ -47,136 +52,167 @@ class LinearGaussianProblem:
 
     @property
     def n_states(self) -> int:
-        return self.A.shape[0]
+        return self.A.shape[-1]
 
     @property
     def n_actions(self) -> int:
-        return self.B.shape[1]
+        return self.B.shape[-1]
+
+    @staticmethod
+    def stack(problems: list[LinearGaussianProblem]) -> LinearGaussianProblem:
+        """B instances of one shape and horizon as one batched problem."""
+        if len({(p.n_states, p.n_actions, p.horizon) for p in problems}) != 1:
+            raise ValueError("LinearGaussianProblem.stack: instances differ in shape or horizon")
+        fields = ("A", "B", "initial", "noise", "target", "precision")
+        stacked = {f: torch.stack([getattr(p, f) for p in problems]) for f in fields}
+        return LinearGaussianProblem(**stacked, horizon=problems[0].horizon)
 
 
 def _powers(matrix: torch.Tensor, count: int) -> torch.Tensor:
-    """matrix^k for k = 0..count-1: (count, n, n), by doubling (log2(count) batched products)."""
-    powers = torch.eye(matrix.shape[0], dtype=matrix.dtype).unsqueeze(0)
+    """matrix^k for k = 0..count-1: (..., n, n) -> (..., count, n, n), by doubling (log2(count)
+    batched products)."""
+    n = matrix.shape[-1]
+    powers = torch.eye(n, dtype=matrix.dtype).expand(*matrix.shape[:-2], 1, n, n)
     step = matrix
-    while powers.shape[0] < count:
-        powers = torch.cat([powers, powers @ step])
+    while powers.shape[-3] < count:
+        powers = torch.cat([powers, powers @ step.unsqueeze(-3)], dim=-3)
         step = step @ step
-    return powers[:count]
+    return powers[..., :count, :, :]
 
 
 def marginals(problem: LinearGaussianProblem, policy: LinearGaussianPolicy, params):
-    """mu (H, n_z), C (H, n_z, n_z) of z_t = (s_t, a_t), and the closed loop F (n_z, n_z).
+    """mu (..., H, n_z), C (..., H, n_z, n_z) of z_t = (s_t, a_t), and the closed loop F
+    (..., n_z, n_z), for params (..., d).
 
     On the states, s_{t+1} ~ N(L s_t + B m, L S_t L^T + Q) with L = A + B K and Q = sigma^2 B B^T +
     Sigma, so with s_1 ~ N(0, S0): mu_t = sum_{k < t-1} L^k B m and S_t = L^(t-1) S0 L^(t-1)T +
     sum_{k < t-1} L^k Q L^kT. Powers by doubling and cumulative sums keep the autograd graph to
     a few dozen batched operations (a step-by-step loop made the backward pass 10 ms)."""
     gain, offset, rho = policy.unflatten(params)
-    ns, na = problem.n_states, problem.n_actions
-    variance = torch.exp(2 * rho)
-    loop = problem.A + problem.B @ gain  # L (n_s, n_s)
-    spread = variance * problem.B @ problem.B.T + problem.noise  # Q
-    powers = _powers(loop, problem.horizon)  # (H, n_s, n_s)
-    drift = powers @ (problem.B @ offset)  # (H, n_s): L^k B m
-    state_means = torch.cat([torch.zeros(1, ns, dtype=params.dtype), drift[:-1].cumsum(0)])
-    added = (powers @ spread @ powers.transpose(1, 2))[:-1].cumsum(0)  # sum_{k < t} L^k Q L^kT
-    state_covs = powers @ problem.initial @ powers.transpose(1, 2)
-    state_covs = state_covs + torch.cat([torch.zeros(1, ns, ns, dtype=params.dtype), added])
-    lift = torch.cat([torch.eye(ns, dtype=params.dtype), gain], 0)  # (n_z, n_s)
-    action_noise = torch.zeros(ns + na, ns + na, dtype=params.dtype)
-    action_noise[ns:, ns:] = variance * torch.eye(na, dtype=params.dtype)
-    shift = torch.cat([torch.zeros(ns, dtype=params.dtype), offset])
-    means = state_means @ lift.T + shift
-    covs = lift @ state_covs @ lift.T + action_noise
-    return means, covs, lift @ torch.cat([problem.A, problem.B], 1)
+    ns, na, dtype = problem.n_states, problem.n_actions, params.dtype
+    batch = params.shape[:-1]
+    variance = torch.exp(2 * rho)[..., None, None]  # (..., 1, 1)
+    loop = problem.A + problem.B @ gain  # L (..., n_s, n_s)
+    spread = variance * problem.B @ problem.B.mT + problem.noise  # Q (..., n_s, n_s)
+    powers = _powers(loop, problem.horizon)  # (..., H, n_s, n_s)
+    drift = (powers @ (problem.B @ offset.unsqueeze(-1)).unsqueeze(-3)).squeeze(-1)  # L^k B m
+    start = torch.zeros(*batch, 1, ns, dtype=dtype)
+    state_means = torch.cat([start, drift[..., :-1, :].cumsum(-2)], -2)  # (..., H, n_s)
+    added = (powers @ spread.unsqueeze(-3) @ powers.mT)[..., :-1, :, :].cumsum(-3)
+    state_covs = powers @ problem.initial.unsqueeze(-3) @ powers.mT
+    state_covs = state_covs + torch.cat([torch.zeros(*batch, 1, ns, ns, dtype=dtype), added], -3)
+    eye = torch.eye(ns, dtype=dtype).expand(*batch, ns, ns)
+    lift = torch.cat([eye, gain], -2)  # (..., n_z, n_s)
+    on_actions = torch.cat([torch.zeros(ns, dtype=dtype), torch.ones(na, dtype=dtype)])
+    action_noise = variance * torch.diag(on_actions)  # (..., n_z, n_z)
+    shift = torch.cat([torch.zeros(*batch, ns, dtype=dtype), offset], -1)  # (..., n_z)
+    means = state_means @ lift.mT + shift.unsqueeze(-2)
+    covs = lift.unsqueeze(-3) @ state_covs @ lift.mT.unsqueeze(-3) + action_noise.unsqueeze(-3)
+    closed_loop = lift @ torch.cat([problem.A, problem.B], -1).expand(*batch, ns, ns + na)
+    return means, covs, closed_loop
 
 
 def _whitened(problem, covs):
-    """With P = L L^T, M_t = I + L^T C_t L (>= I) and its Cholesky factor: (L, factor (H, n, n),
-    failed (H,)). Where the factorisation fails in floating point (covariances beyond ~1e16 under
-    an unstable closed loop) the factor is replaced by I and `failed` says so."""
-    root = torch.linalg.cholesky(problem.precision)
-    inner = root.T @ covs @ root
-    M = torch.eye(covs.shape[1], dtype=covs.dtype) + 0.5 * (inner + inner.transpose(1, 2))
+    """With P = L L^T, M_t = I + L^T C_t L (>= I) and its Cholesky factor: (L (..., 1, n, n),
+    factor (..., H, n, n), failed (..., H)). Where the factorisation fails in floating point
+    (covariances beyond ~1e16 under an unstable closed loop) the factor is replaced by I and
+    `failed` says so."""
+    root = torch.linalg.cholesky(problem.precision).unsqueeze(-3)
+    inner = root.mT @ covs @ root
+    eye = torch.eye(covs.shape[-1], dtype=covs.dtype)
+    M = eye + 0.5 * (inner + inner.mT)
     failed = torch.linalg.cholesky_ex(M.detach())[1] > 0
-    eye = torch.eye(covs.shape[1], dtype=covs.dtype)
-    return root, torch.linalg.cholesky(torch.where(failed[:, None, None], eye, M)), failed
+    return root, torch.linalg.cholesky(torch.where(failed[..., None, None], eye, M)), failed
 
 
 def expected_rewards(problem, means, covs) -> torch.Tensor:
-    """E[R(z_t)] for each t: (H,), in the symmetric form that stays finite when the covariances
-    blow up: E[R(z_t)] = det(M_t)^-1/2 exp(-1/2 |chol(M_t)^-1 L^T d_t|^2), d_t = mu_t - z*. Where
-    M_t cannot be factorised, E[R(z_t)] < det(M_t)^-1/2 is below 1e-30 and is taken as 0 (with
-    zero gradient)."""
+    """E[R(z_t)] for each t: (..., H), in the symmetric form that stays finite when the
+    covariances blow up: E[R(z_t)] = det(M_t)^-1/2 exp(-1/2 |chol(M_t)^-1 L^T d_t|^2), d_t =
+    mu_t - z*. Where M_t cannot be factorised, E[R(z_t)] < det(M_t)^-1/2 is below 1e-30 and is
+    taken as 0 (with zero gradient)."""
     root, factor, failed = _whitened(problem, covs)
-    gap = torch.where(failed[:, None], torch.zeros_like(means), means - problem.target)
-    projected = gap @ root  # (H, n): L^T d_t, zeroed where unused so no inf enters a gradient
-    whitened = torch.linalg.solve_triangular(factor, projected.unsqueeze(-1), upper=False)
-    log_det = 2 * torch.log(torch.diagonal(factor, dim1=1, dim2=2)).sum(1)
-    values = torch.exp(-0.5 * log_det - 0.5 * (whitened.squeeze(-1) ** 2).sum(1))
+    gap = means - problem.target.unsqueeze(-2)
+    gap = torch.where(failed[..., None], torch.zeros_like(means), gap)
+    projected = (gap.unsqueeze(-2) @ root).mT  # (..., H, n, 1): L^T d_t, 0 where unused
+    whitened = torch.linalg.solve_triangular(factor, projected, upper=False)
+    log_det = 2 * torch.log(torch.diagonal(factor, dim1=-2, dim2=-1)).sum(-1)
+    values = torch.exp(-0.5 * log_det - 0.5 * (whitened.squeeze(-1) ** 2).sum(-1))
     return torch.where(failed, torch.zeros_like(values), values)
 
 
 def _gains(problem, covs) -> torch.Tensor:
-    """(C_t + P^-1)^-1 = L M_t^-1 L^T for each t: (H, n, n) (0 where M_t cannot be factorised,
-    as the reward weight is 0 there)."""
+    """(C_t + P^-1)^-1 = L M_t^-1 L^T for each t: (..., H, n, n) (0 where M_t cannot be
+    factorised, as the reward weight is 0 there)."""
     root, factor, failed = _whitened(problem, covs)
-    gains = root @ torch.cholesky_solve(root.T.expand(covs.shape[0], -1, -1), factor)
-    return torch.where(failed[:, None, None], torch.zeros_like(gains), gains)
+    gains = root @ torch.cholesky_solve(root.mT.expand_as(factor), factor)
+    return torch.where(failed[..., None, None], torch.zeros_like(gains), gains)
 
 
 def objective(problem, policy, params) -> torch.Tensor:
-    """U(w) = sum_t E[R(z_t)]: ()."""
+    """U(w) = sum_t E[R(z_t)]: params (..., d) -> (...)."""
     means, covs, _ = marginals(problem, policy, params)
-    return expected_rewards(problem, means, covs).sum()
+    return expected_rewards(problem, means, covs).sum(-1)
 
 
 def _sigma_points(weight, first, second):
-    """2n points and weights whose weighted sums of any quadratic f equal the mixture's:
-    total weight (), first moment (n,), second moment (n, n) -> (points (2n, n), weights (2n,))."""
-    n = first.shape[0]
-    if not weight > 0:  # no reward anywhere: an empty mixture
-        return torch.zeros(2 * n, n, dtype=first.dtype), torch.zeros(2 * n, dtype=first.dtype)
-    mean = first / weight
-    cov = second / weight - torch.outer(mean, mean)
-    eig, vec = torch.linalg.eigh(0.5 * (cov + cov.T))
-    root = vec * torch.sqrt(torch.clamp(eig, min=0) * mean.shape[0])  # columns sqrt(n) L_i
-    points = torch.cat([mean + root.T, mean - root.T])
-    return points, torch.full((points.shape[0],), weight / points.shape[0], dtype=mean.dtype)
+    """2n points and weights whose weighted sums of any quadratic f equal the mixture's: total
+    weight (...), first moment (..., n), second moment (..., n, n) -> (points (..., 2n, n),
+    weights (..., 2n)); an empty mixture (no reward anywhere) gets zero weights."""
+    n = first.shape[-1]
+    empty = ~(weight > 0)
+    safe = torch.where(empty, torch.ones_like(weight), weight)
+    mean = first / safe[..., None]
+    cov = second / safe[..., None, None] - mean.unsqueeze(-1) * mean.unsqueeze(-2)
+    eig, vec = torch.linalg.eigh(0.5 * (cov + cov.mT))
+    root = vec * torch.sqrt(torch.clamp(eig, min=0) * n).unsqueeze(-2)  # columns sqrt(n) L_i
+    points = torch.cat([mean.unsqueeze(-2) + root.mT, mean.unsqueeze(-2) - root.mT], -2)
+    points = torch.where(empty[..., None, None], torch.zeros_like(points), points)
+    weights = torch.where(empty, torch.zeros_like(weight), weight / (2 * n))
+    return points, weights[..., None].expand(*weight.shape, 2 * n)
 
 
 def reward_weighted_moments(problem, means, covs, closed_loop):
-    """sum over pairs tau <= t of E[R(z_t)] and its moments of z_tau: ((), (n_z,), (n_z, n_z)),
-    by the O(H) backward recursion: with u_t = (C_t + P^-1)^-1 (z* - mu_t), G_t = (C_t +
-    P^-1)^-1 and w_t = E[R(z_t)], the sums over t >= tau (k = t - tau) of w_t, w_t F'^k u_t and
-    w_t F'^k (u_t u_t' - G_t) F^k obey W_tau = w_tau + W_{tau+1}, b_tau = w_tau u_tau +
-    F' b_{tau+1}, D_tau = w_tau (u_tau u_tau' - G_tau) + F' D_{tau+1} F: a smoother's backward
-    pass. Pair (tau, t) contributes mean mu_tau + C_tau F'^k u_t and covariance C_tau -
-    C_tau F'^k G_t F^k C_tau."""
+    """sum over pairs tau <= t of E[R(z_t)] and its moments of z_tau: ((...), (..., n_z),
+    (..., n_z, n_z)), by the O(H) backward recursion: with u_t = (C_t + P^-1)^-1 (z* - mu_t),
+    G_t = (C_t + P^-1)^-1 and w_t = E[R(z_t)], the sums over t >= tau (k = t - tau) of w_t,
+    w_t F'^k u_t and w_t F'^k (u_t u_t' - G_t) F^k obey W_tau = w_tau + W_{tau+1}, b_tau =
+    w_tau u_tau + F' b_{tau+1}, D_tau = w_tau (u_tau u_tau' - G_tau) + F' D_{tau+1} F: a
+    smoother's backward pass. Pair (tau, t) contributes mean mu_tau + C_tau F'^k u_t and
+    covariance C_tau - C_tau F'^k G_t F^k C_tau."""
     rewards = expected_rewards(problem, means, covs)
     gains = _gains(problem, covs)
-    innovation = (gains @ (problem.target - means).unsqueeze(-1)).squeeze(-1)  # (H, n)
+    innovation = (gains @ (problem.target.unsqueeze(-2) - means).unsqueeze(-1)).squeeze(-1)
     # The pass is a chain of 9 x 9 products: numpy's per-call cost is a fraction of torch's.
     F, w, u, G, C, mu = (x.numpy() for x in (closed_loop, rewards, innovation, gains, covs, means))
-    n = mu.shape[1]
-    total, b, D = 0.0, np.zeros(n), np.zeros((n, n))  # D: sum_t w_t F'^k (u_t u_t' - G_t) F^k
-    weight, first, second = 0.0, np.zeros(n), np.zeros((n, n))
-    for tau in range(mu.shape[0] - 1, -1, -1):
-        total += w[tau]
-        if total == 0:  # no reward from tau on (e.g. covariances overflowing): nothing to add
-            continue
-        b = w[tau] * u[tau] + F.T @ b
-        D = w[tau] * (np.outer(u[tau], u[tau]) - G[tau]) + F.T @ D @ F
-        shift = C[tau] @ b
-        weight += total
-        first += total * mu[tau] + shift
-        second += total * (C[tau] + np.outer(mu[tau], mu[tau])) + C[tau] @ D @ C[tau]
-        second += np.outer(mu[tau], shift) + np.outer(shift, mu[tau])
+    Ft = np.swapaxes(F, -1, -2)
+    batch, n = mu.shape[:-2], mu.shape[-1]
+    total, b, D = np.zeros(batch), np.zeros((*batch, n)), np.zeros((*batch, n, n))
+    weight, first, second = np.zeros(batch), np.zeros((*batch, n)), np.zeros((*batch, n, n))
+    outer = lambda x, y: x[..., :, None] * y[..., None, :]  # noqa: E731
+    # where an instance has no reward from tau on (covariances overflowing), it adds nothing;
+    # its inf * 0 products are computed and discarded
+    with np.errstate(invalid="ignore", over="ignore"):
+        for tau in range(mu.shape[-2] - 1, -1, -1):
+            total = total + w[..., tau]
+            live = total > 0
+            wt, ut, Ct, mt = w[..., tau], u[..., tau, :], C[..., tau, :, :], mu[..., tau, :]
+            b_new = wt[..., None] * ut + (Ft @ b[..., None])[..., 0]
+            D_new = wt[..., None, None] * (outer(ut, ut) - G[..., tau, :, :]) + Ft @ D @ F
+            shift = (Ct @ b_new[..., None])[..., 0]
+            first_add = total[..., None] * mt + shift
+            second_add = total[..., None, None] * (Ct + outer(mt, mt)) + Ct @ D_new @ Ct
+            second_add = second_add + outer(mt, shift) + outer(shift, mt)
+            b = np.where(live[..., None], b_new, b)
+            D = np.where(live[..., None, None], D_new, D)
+            weight = np.where(live, weight + total, weight)
+            first = np.where(live[..., None], first + first_add, first)
+            second = np.where(live[..., None, None], second + second_add, second)
     return tuple(torch.as_tensor(x, dtype=means.dtype) for x in (weight, first, second))
 
 
 def reward_weighted_moments_pairwise(problem, means, covs, closed_loop):
-    """The same sums as reward_weighted_moments, pair by pair, O(H^2): its test oracle."""
+    """The same sums as reward_weighted_moments for one instance, pair by pair, O(H^2): its
+    test oracle."""
     H, n = means.shape
     rewards = expected_rewards(problem, means, covs)
     spread_inv = torch.linalg.inv(covs + torch.linalg.inv(problem.precision))
@@ -194,42 +230,78 @@ def reward_weighted_moments_pairwise(problem, means, covs, closed_loop):
     return w.sum(), (w[:, None] * mean).sum(0), (w[:, None, None] * second).sum(0)
 
 
-def gaussian(problem: LinearGaussianProblem, params: torch.Tensor, *, with_hessian=True):
-    """Exact Statistics of U at params (d,), the policy LinearGaussianPolicy(n_s, n_a)."""
-    policy = LinearGaussianPolicy(problem.n_states, problem.n_actions)
-    policy.check_params(params)
+def _hessians(total, params: torch.Tensor) -> torch.Tensor:
+    """The Hessian of each instance's U at params (B, d): (B, d, d), from d Hessian-vector
+    products (forward over reverse) of the batch's total U. The instances are independent, so the
+    Hessian of the total is block diagonal, and one tangent e_j in every row gives column j of all
+    B Hessians at once (torch.func.hessian of the total would take B d products)."""
+    d = params.shape[-1]
+    tangents = torch.eye(d, dtype=params.dtype)[:, None, :].expand(d, *params.shape)
+    columns = vmap(lambda t: jvp(grad(total), (params,), (t,))[1])(tangents)  # (d, B, d)
+    return columns.permute(1, 2, 0)
 
-    def value(w):
-        means, covs, closed_loop = marginals(problem, policy, w)
-        return expected_rewards(problem, means, covs).sum(), (means, covs, closed_loop)
+
+def gaussian_batch(
+    problem: LinearGaussianProblem,
+    params: torch.Tensor,
+    *,
+    with_hessian: bool = True,
+) -> list[Statistics]:
+    """Exact Statistics of U for each row of params (B, d), the policy LinearGaussianPolicy(n_s,
+    n_a); `problem` is batched (B instances) or shared by every row."""
+    policy = LinearGaussianPolicy(problem.n_states, problem.n_actions)
+    if params.dim() != 2 or params.shape[1] != policy.n_params:
+        raise ValueError(
+            f"gaussian_batch expects params of shape (B, {policy.n_params}), "
+            f"got {tuple(params.shape)}"
+        )
+
+    def total(w):
+        return objective(problem, policy, w).sum()
 
     # torch.autograd: 2.7x faster than torch.func.grad through this recursion (BENCHMARKS.md)
     leaf = params.detach().clone().requires_grad_(True)
-    U, (means, covs, closed_loop) = value(leaf)
-    (gradient,) = torch.autograd.grad(U, leaf)
+    means, covs, closed_loop = marginals(problem, policy, leaf)
+    U = expected_rewards(problem, means, covs).sum(-1)  # (B,)
+    (gradient,) = torch.autograd.grad(U.sum(), leaf)
     U, means, covs, closed_loop = (x.detach() for x in (U, means, covs, closed_loop))
-    if not (torch.isfinite(U) and torch.isfinite(gradient).all()):
+    finite = torch.isfinite(U) & torch.isfinite(gradient).all(-1)
+    if not finite.all():
+        bad = int((~finite).nonzero()[0, 0])
         raise ValueError(
-            "exact_gaussian: U or its gradient is not finite at these parameters: the closed "
-            f"loop A + B K is so unstable (covariances up to {covs.abs().max().item():.3g}) that "
-            "float64 overflows; U is 0 to machine precision here"
+            f"exact_gaussian: U or its gradient is not finite at the parameters of instance {bad}: "
+            f"the closed loop A + B K is so unstable (covariances up to "
+            f"{covs[bad].abs().max().item():.3g}) that float64 overflows; U is 0 to machine "
+            "precision here"
         )
     weight, first, second = reward_weighted_moments(problem, means, covs, closed_loop)
-    points, weights = _sigma_points(weight, first, second)
+    points, weights = _sigma_points(weight, first, second)  # (B, 2 n_z, n_z), (B, 2 n_z)
     ns = problem.n_states
-    obs, actions = points[:, :ns], points[:, ns:]
-    h2 = torch.einsum("n,nij->ij", weights, policy.hessians(params, obs, actions))
-    state_mean = means[:, :ns].sum(0)
-    state_second = (covs[:, :ns, :ns] + means[:, :ns, None] * means[:, None, :ns]).sum(0)
-    horizon = torch.tensor(float(problem.horizon), dtype=params.dtype)
+    state_mean = means[..., :ns].sum(-2)
+    state_second = (covs[..., :ns, :ns] + means[..., :ns, None] * means[..., None, :ns]).sum(-3)
+    horizon = torch.full_like(U, float(problem.horizon))
     states, state_weights = _sigma_points(horizon, state_mean, state_second)
-    fisher = torch.einsum("n,nij->ij", state_weights, policy.fisher(params, states))
-    return Statistics(
-        objective=U,
-        gradient=gradient,
-        h2=h2,
-        d2=torch.diagonal(h2).clone(),
-        fisher=fisher,
-        hessian=hessian(lambda w: value(w)[0])(params) if with_hessian else None,
-        likelihood=WeightedLikelihood(policy, obs, actions, weights),
-    )
+    hessians = _hessians(total, params) if with_hessian else [None] * params.shape[0]
+    out = []
+    for i, w in enumerate(params):
+        obs, actions = points[i, :, :ns], points[i, :, ns:]
+        h2 = torch.einsum("n,nij->ij", weights[i], policy.hessians(w, obs, actions))
+        fisher = torch.einsum("n,nij->ij", state_weights[i], policy.fisher(w, states[i]))
+        out.append(
+            Statistics(
+                objective=U[i],
+                gradient=gradient[i],
+                h2=h2,
+                d2=torch.diagonal(h2).clone(),
+                fisher=fisher,
+                hessian=hessians[i],
+                likelihood=WeightedLikelihood(policy, obs, actions, weights[i]),
+            )
+        )
+    return out
+
+
+def gaussian(problem: LinearGaussianProblem, params: torch.Tensor, *, with_hessian=True):
+    """Exact Statistics of U at params (d,), the policy LinearGaussianPolicy(n_s, n_a)."""
+    LinearGaussianPolicy(problem.n_states, problem.n_actions).check_params(params)
+    return gaussian_batch(problem, params[None], with_hessian=with_hessian)[0]

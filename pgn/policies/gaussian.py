@@ -27,9 +27,10 @@ class LinearGaussianPolicy(Policy):
         self.n_params = n_actions * n_states + n_actions + 1
 
     def unflatten(self, params):
-        """params (d,) -> K (n_a, n_s), m (n_a,), rho ()."""
+        """params (..., d) -> K (..., n_a, n_s), m (..., n_a), rho (...)."""
         na, ns = self.n_actions, self.n_states
-        return params[: na * ns].reshape(na, ns), params[na * ns : na * ns + na], params[-1]
+        gain = params[..., : na * ns].reshape(*params.shape[:-1], na, ns)
+        return gain, params[..., na * ns : na * ns + na], params[..., -1]
 
     def flatten(self, gain, offset, rho) -> torch.Tensor:
         return torch.cat([gain.reshape(-1), offset.reshape(-1), rho.reshape(1)])
