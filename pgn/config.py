@@ -7,6 +7,7 @@ wrong type fails at start-up with the key's name. `validate` then checks every v
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -62,6 +63,8 @@ class ArmEnvConfig:
     initial_variance: float = 0.05  # initial-state covariance entries ~ U[0, this]
     transition_variance: float = 0.05  # transition-noise covariance entries ~ U[0, this]
     reward_variance: float = 0.1  # the Gaussian reward's covariance, times I
+    noise: str = "learned"  # the policy's sigma: learned | fixed (at its initial value) | two_phase
+    noise_release: int = 150  # two_phase: the first iteration at which sigma is learned
 
 
 @dataclass
@@ -85,6 +88,7 @@ ENVIRONMENTS: dict[str, type] = {
     "arm": ArmEnvConfig,
     "nonlinear": NonlinearEnvConfig,
 }
+NOISE_PROTOCOLS = ("learned", "fixed", "two_phase")
 STOCHASTIC_ONLY = ("steepest", "natural", "diagonal_newton", "approximate_newton")
 
 
@@ -99,11 +103,14 @@ class StepConfig:
     name: str = "line_search"  # one of STEPS
     alpha: float = 1.0  # fixed / inverse_sqrt / linear_anneal
     candidates: list[float] = field(default_factory=lambda: [0.1, 0.5, 1.0, 2.0, 4.0])  # step_set
-    method: str = "halving"  # line_search: halving | interpolation | wolfe
+    method: str = "halving"  # line_search: halving | interpolation | cubic | bisection | wolfe
     initialisation: str = "double"  # line_search: first trial = double | quadratic
     initial: float = 1.0  # line_search: first trial step of the first iteration
     c1: float = 1e-4  # line_search: Armijo constant
-    c2: float = 0.9  # line_search: curvature constant (wolfe)
+    c2: float = 0.9  # line_search: curvature constant (bisection, wolfe)
+    first_trial_max: float | None = 1.0  # line_search: bound on the first trial (minFunc's 1)
+    max_step: float | None = None  # line_search: cap on every trial step (None: no cap)
+    max_evaluations: int = 60  # line_search: objective evaluations per search
 
 
 @dataclass
@@ -168,6 +175,11 @@ def validate(cfg: DictConfig):
     )
     _check(cfg, "step.c1", 0 < cfg.step.c1 < cfg.step.c2, "must lie in (0, step.c2)")
     _check(cfg, "step.c2", cfg.step.c2 < 1, "must lie in (step.c1, 1)")
+    for key in ("first_trial_max", "max_step"):
+        value = cfg.step[key]
+        ok = value is None or (math.isfinite(value) and value > 0)
+        _check(cfg, f"step.{key}", ok, "must be null or a finite number > 0")
+    _check(cfg, "step.max_evaluations", cfg.step.max_evaluations >= 1, "must be >= 1")
     _check(cfg, "seeds.master", cfg.seeds.master >= 0, "must be >= 0")
     _check(cfg, "seeds.n_experiments", cfg.seeds.n_experiments >= 1, "must be >= 1")
     _check(
@@ -228,6 +240,8 @@ def validate(cfg: DictConfig):
         _check(cfg, "env.horizon", env.horizon >= 1, "must be >= 1")
         for key in ("initial_variance", "transition_variance", "reward_variance"):
             _check(cfg, f"env.{key}", getattr(env, key) > 0, "must be > 0")
+        _check(cfg, "env.noise", env.noise in NOISE_PROTOCOLS, f"one of {NOISE_PROTOCOLS}")
+        _check(cfg, "env.noise_release", env.noise_release >= 1, "must be >= 1")
     if env.name == "nonlinear":
         _check(cfg, "env.horizon", env.horizon >= 1, "must be >= 1")
         for key in ("n_trajectories", "evaluation_trajectories", "final_trajectories"):

@@ -45,6 +45,22 @@ class Statistics:
     likelihood: WeightedLikelihood | None = field(default=None, repr=False)
     info: dict[str, float] = field(default_factory=dict)
 
+    def restricted(self, free: torch.Tensor) -> Statistics:
+        """The statistics of U as a function of the parameters `free` (indices, (f,)) alone, the
+        others held where they are: the gradient's entries and the curvatures' blocks. The
+        likelihood and standard errors are dropped (they describe every parameter)."""
+        block = lambda m: None if m is None else m[free][:, free]  # noqa: E731
+        return Statistics(
+            objective=self.objective,
+            gradient=self.gradient[free],
+            h2=block(self.h2),
+            d2=self.d2[free],
+            fisher=block(self.fisher),
+            hessian=block(self.hessian),
+            samples=self.samples,
+            info=self.info,
+        )
+
 
 @dataclass(frozen=True)
 class Direction:

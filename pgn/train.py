@@ -22,22 +22,34 @@ from tqdm import tqdm
 from pgn import directions
 from pgn.checkpoint import load_checkpoint, save_checkpoint
 from pgn.config import ConfigError, validate
+from pgn.directions.held import held_fixed
 from pgn.provenance import as_markdown, provenance
 from pgn.seeds import SeedPlan
 from pgn.steps import Fixed, InverseSqrt, LinearAnneal, LineSearch, StepSet
 from pgn.tasks import build_task
 
 _RUN_ONLY_KEYS = ("resume", "progress")  # may change between a run and its resumption
-_NOT_SCALARS = ("iteration", "seed/direction", "seed/step", "params")  # history only
+_NOT_SCALARS = ("iteration", "seed/direction", "seed/step", "params", "step/reason", "stopped")
+# a deterministic search that stopped for one of these with alpha = 0 would repeat itself exactly
+_STALLED = ("no_progress", "best_found", "not_ascent", "not_finite_start")
 
 
 def make_direction(optimiser):
-    if optimiser.name == "em":
-        return lambda stats, params: directions.em(stats, params)
+    """(stats, params, held) -> Direction; held: indices of parameters kept fixed, or None."""
     function = getattr(directions, optimiser.name)
-    if optimiser.name == "steepest":
-        return lambda stats, params: function(stats)
-    return lambda stats, params: function(stats, optimiser.floor)
+    if optimiser.name == "em":
+        base = function
+    elif optimiser.name == "steepest":
+        base = lambda stats, params: function(stats)  # noqa: E731
+    else:
+        base = lambda stats, params: function(stats, optimiser.floor)  # noqa: E731
+
+    def choose(stats, params, held):
+        if held is None:
+            return base(stats, params)
+        return held_fixed(base, stats, params, held, restrict=optimiser.name != "em")
+
+    return choose
 
 
 def make_step(step, iterations: int):
@@ -47,7 +59,14 @@ def make_step(step, iterations: int):
         "linear_anneal": lambda: LinearAnneal(step.alpha, iterations),
         "step_set": lambda: StepSet(tuple(step.candidates)),
         "line_search": lambda: LineSearch(
-            step.method, step.initialisation, step.initial, step.c1, step.c2
+            step.method,
+            step.initialisation,
+            step.initial,
+            step.c1,
+            step.c2,
+            step.first_trial_max,
+            step.max_step,
+            step.max_evaluations,
         ),
     }[step.name]()
 
@@ -57,6 +76,10 @@ def _identity(cfg: DictConfig) -> str:
     for key in _RUN_ONLY_KEYS:
         plain.pop(key, None)
     return json.dumps(plain, sort_keys=True)
+
+
+def _same(a: torch.Tensor | None, b: torch.Tensor | None) -> bool:
+    return (a is None and b is None) or (a is not None and b is not None and torch.equal(a, b))
 
 
 def _hparams(cfg: DictConfig, env) -> dict:
@@ -130,6 +153,7 @@ def _record(stats, direction, step, exact_value, times, samples) -> dict:
         "objective/after_step": step.objective,
         "step/size": step.size,
         "step/evaluations": step.evaluations,
+        "step/reason": step.reason,
         **{f"step/{k}": float(v) for k, v in step.info.items()},
         "direction/norm": direction.vector.norm().item(),
         "direction/slope": direction.slope,
@@ -214,10 +238,13 @@ def train(cfg: DictConfig, run_dir: Path) -> dict:
     final = None
     try:
         for k in bar:
+            if state.get("stopped"):
+                break
             started = time.perf_counter()
             stats = task.estimate(params, int(direction_seeds[k - 1]))
             estimated = time.perf_counter()
-            direction = choose_direction(stats, params)
+            held = task.frozen(k) if task.frozen else None
+            direction = choose_direction(stats, params, held)
             directed = time.perf_counter()
             step = step_rule(
                 params,
@@ -226,24 +253,34 @@ def train(cfg: DictConfig, run_dir: Path) -> dict:
                 iteration=k,
                 previous=state["previous_step"],
                 seed=int(step_seeds[k - 1]),
+                start=stats.objective.item() if task.deterministic else None,
             )
             stepped = time.perf_counter()
             params = params + step.size * direction.vector
             before = state["samples"]
             samples = before + stats.samples + step.samples
-            exact_value = task.exact(params) if task.exact else None
+            if task.deterministic and step.objective is not None:
+                exact_value = step.objective  # U(w_k+1), evaluated bit for bit by the search
+            else:
+                exact_value = task.exact(params) if task.exact else None
             times = {
                 "estimate": estimated - started,
                 "direction": directed - estimated,
                 "step": stepped - directed,
                 "iteration": time.perf_counter() - started,
             }
+            # a deterministic run whose search cannot move w would repeat this iteration exactly,
+            # unless the held parameters change later (two_phase): then it stops here
+            last_held = task.frozen(cfg.iterations) if task.frozen else None
+            stalled = task.deterministic and step.size == 0 and step.reason in _STALLED
+            stopped = stalled and _same(held, last_held)
             row = {
                 "iteration": k,
                 "seed/direction": int(direction_seeds[k - 1]),
                 "seed/step": int(step_seeds[k - 1]),
                 "params": params.tolist(),
                 **_record(stats, direction, step, exact_value, times, samples),
+                **({"stopped": step.reason} if stopped else {}),
             }
             state.update(
                 iteration=k,
@@ -253,6 +290,7 @@ def train(cfg: DictConfig, run_dir: Path) -> dict:
                 else state["previous_step"],
                 samples=samples,
                 history=[*state["history"], row],
+                stopped={"iteration": k, "reason": step.reason} if stopped else None,
             )
             save_checkpoint(checkpoint_path, state)
             with open(history_path, "a") as handle:
@@ -277,6 +315,7 @@ def train(cfg: DictConfig, run_dir: Path) -> dict:
             "params": params.tolist(),
             "samples": state["samples"],
             "seconds": sum(r.get("time/iteration", 0.0) for r in state["history"]),
+            "stopped": state.get("stopped"),
         }
         (run_dir / "summary.json").write_text(json.dumps(final, indent=1))
     finally:

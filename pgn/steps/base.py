@@ -1,10 +1,11 @@
 """The step-rule interface.
 
 A step rule picks alpha for the update w + alpha p. It is called as
-    rule(params, direction, evaluate, iteration=k, previous=alpha_{k-1}, seed=s) -> Step
+    rule(params, direction, evaluate, iteration=k, previous=alpha_{k-1}, seed=s, start=U) -> Step
 with k = 1, 2, ..., `evaluate(params, seed) -> Evaluation` the objective and the samples it drew,
-and s the iteration's step-search seed (common random numbers; a deterministic objective
-ignores it). Rules hold no state;
+s the iteration's step-search seed (common random numbers; a deterministic objective ignores it)
+and U the objective at params where the caller knows it exactly (else None; a line search then
+evaluates it). Rules hold no state;
 whatever carries over between iterations (`previous`) lives in the trainer's checkpoint.
 `lockstep` applies a rule to a batch of instances at once (the arm's lanes).
 """
@@ -50,7 +51,9 @@ def lockstep(rule, params, directions, evaluate, *, iteration, previous, seed=No
     seed) -> [Evaluation]` is batched. Rules that search (LineSearch) run their B searches in
     lockstep; the others are called row by row. previous, starts: per row. -> B Steps."""
     if hasattr(rule, "lockstep"):
-        return rule.lockstep(params, directions, evaluate, previous=previous, seed=seed, starts=starts)
+        return rule.lockstep(
+            params, directions, evaluate, previous=previous, seed=seed, starts=starts
+        )
     return [
         rule(
             params[i],

@@ -13,5 +13,7 @@ class Fixed:
         if not self.alpha > 0:
             raise ValueError(f"Fixed: alpha must be > 0, got {self.alpha}")
 
-    def __call__(self, params, direction, evaluate, *, iteration, previous=None, seed=None):
+    def __call__(
+        self, params, direction, evaluate, *, iteration, previous=None, seed=None, start=None
+    ):
         return Step(self.alpha)

@@ -89,7 +89,9 @@ class LineSearch:
         if not 0 < self.c1 < self.c2 < 1:
             raise ValueError(f"LineSearch: need 0 < c1 < c2 < 1, got c1={self.c1}, c2={self.c2}")
         if self.max_evaluations < 1:
-            raise ValueError(f"LineSearch: max_evaluations must be >= 1, got {self.max_evaluations}")
+            raise ValueError(
+                f"LineSearch: max_evaluations must be >= 1, got {self.max_evaluations}"
+            )
 
     @property
     def needs_slope(self) -> bool:
@@ -230,8 +232,12 @@ class LineSearch:
         """One search from params (d,) along direction.vector; `start` is U(params) where the
         caller knows it exactly (else it is evaluated)."""
         (step,) = self.lockstep(
-            params[None], [direction], lambda points, s: [evaluate(p, s) for p in points],
-            previous=[previous], seed=seed, starts=[start],
+            params[None],
+            [direction],
+            lambda points, s: [evaluate(p, s) for p in points],
+            previous=[previous],
+            seed=seed,
+            starts=[start],
         )
         return step
 
@@ -272,8 +278,7 @@ class LineSearch:
                     used[i], samples[i] = used[i] + 1, samples[i] + result.samples
                     if self.needs_slope and result.gradient is None:
                         raise ValueError(
-                            f"LineSearch(method={self.method!r}) needs evaluate() to give "
-                            "gradients"
+                            f"LineSearch(method={self.method!r}) needs evaluate() to give gradients"
                         )
                     trial = _score(result, directions[i].vector)
                 try:

@@ -18,7 +18,9 @@ class InverseSqrt:
         if not self.alpha > 0:
             raise ValueError(f"InverseSqrt: alpha must be > 0, got {self.alpha}")
 
-    def __call__(self, params, direction, evaluate, *, iteration, previous=None, seed=None):
+    def __call__(
+        self, params, direction, evaluate, *, iteration, previous=None, seed=None, start=None
+    ):
         return Step(self.alpha / iteration**0.5)
 
 
@@ -33,6 +35,8 @@ class LinearAnneal:
         if self.iterations < 1:
             raise ValueError(f"LinearAnneal: iterations must be >= 1, got {self.iterations}")
 
-    def __call__(self, params, direction, evaluate, *, iteration, previous=None, seed=None):
+    def __call__(
+        self, params, direction, evaluate, *, iteration, previous=None, seed=None, start=None
+    ):
         fraction = min(iteration / self.iterations, 1.0)
         return Step((1 - fraction) * self.alpha + fraction)

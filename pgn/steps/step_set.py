@@ -19,7 +19,9 @@ class StepSet:
         if not self.candidates or any(not a > 0 for a in self.candidates):
             raise ValueError(f"StepSet: candidates must be positive, got {self.candidates}")
 
-    def __call__(self, params, direction, evaluate, *, iteration, previous=None, seed=None):
+    def __call__(
+        self, params, direction, evaluate, *, iteration, previous=None, seed=None, start=None
+    ):
         if seed is None:
             raise ValueError("StepSet: needs the iteration's line-search seed (got None)")
         norm = direction.vector.norm().item()

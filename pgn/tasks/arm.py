@@ -59,13 +59,23 @@ def initial_policy(env, g: torch.Generator) -> torch.Tensor:
     return policy.flatten(gain, offset, torch.log(sigma))
 
 
+def noise_frozen(env, iteration: int) -> torch.Tensor | None:
+    """The noise protocol (env.noise): the index of rho = log sigma, the last parameter, while
+    sigma is held at its initial value (always for `fixed`, before env.noise_release for
+    `two_phase`), else None."""
+    held = env.noise == "fixed" or (env.noise == "two_phase" and iteration < env.noise_release)
+    d = env.links * 2 * env.links + env.links + 1
+    return torch.tensor([d - 1]) if held else None
+
+
 def arm_task(env, problem_seed: int, init_seed: int, needs_hessian: bool) -> Task:
     problem = random_problem(env, generator(problem_seed))
     policy = LinearGaussianPolicy(2 * env.links, env.links)
 
     def evaluate(params, seed):
+        # a batch of one, as in gaussian(), so that the values agree bit for bit
         leaf = params.detach().clone().requires_grad_(True)
-        value = objective(problem, policy, leaf)
+        value = objective(problem, policy, leaf[None])[0]
         (slope,) = torch.autograd.grad(value, leaf)
         return Evaluation(value.item(), 0, slope)
 
@@ -73,5 +83,7 @@ def arm_task(env, problem_seed: int, init_seed: int, needs_hessian: bool) -> Tas
         initial=initial_policy(env, generator(init_seed)),
         estimate=lambda params, seed: gaussian(problem, params, with_hessian=needs_hessian),
         evaluate=evaluate,
-        exact=lambda params: objective(problem, policy, params).item(),
+        exact=lambda params: objective(problem, policy, params[None])[0].item(),
+        frozen=lambda iteration: noise_frozen(env, iteration),
+        deterministic=True,
     )

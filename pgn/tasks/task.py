@@ -6,6 +6,9 @@ evaluate   (params, seed | None) -> Evaluation, for step rules (seed None: deter
 exact      params -> float, the exact objective where it is known, else None
 final      (params, seed) -> {name: float, "objective": ...}: the final policy evaluated on
            fresh seeds (the evaluation stream, never a training seed), or None
+frozen     iteration k -> the indices of the parameters held fixed at k (LongTensor), or None
+deterministic  estimate's objective and evaluate's score are exact and bitwise equal, with no
+           seed: the trainer hands U(w_k) to the step rule and takes U(w_k+1) from it
 """
 
 from __future__ import annotations
@@ -26,6 +29,8 @@ class Task:
     evaluate: Callable[[torch.Tensor, int | None], Evaluation]
     exact: Callable[[torch.Tensor], float] | None
     final: Callable[[torch.Tensor, int], dict] | None = None
+    frozen: Callable[[int], torch.Tensor | None] | None = None
+    deterministic: bool = False
 
 
 def build_task(env_config, problem_seed: int, init_seed: int, needs_hessian: bool) -> Task:

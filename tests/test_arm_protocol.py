@@ -1,0 +1,74 @@
+"""The arm's training protocol: the noise protocols hold sigma bit for bit, held parameters
+change the direction to the free block's own, and a run whose search cannot move stops."""
+
+import json
+
+import pytest
+import torch
+
+from pgn import directions
+from pgn.directions.held import held_fixed
+from pgn.estimators.exact_gaussian import gaussian
+from pgn.linalg import safeguarded_solve
+from pgn.train import train
+from tests.test_exact_gaussian import instance
+from tests.test_train import config
+
+SHORT = ["experiment=arm_small", "env.horizon=30", "seeds.n_experiments=1", "tensorboard=false"]
+
+
+def rows(run_dir):
+    return [json.loads(line) for line in (run_dir / "history.jsonl").read_text().splitlines()]
+
+
+@pytest.mark.parametrize("optimiser", ["approximate_newton", "em"])
+def test_fixed_noise_keeps_sigma_and_two_phase_releases_it(tmp_path, optimiser):
+    step = ["step=fixed"] if optimiser == "em" else ["step.method=wolfe"]
+    common = [*SHORT, f"optimiser={optimiser}", *step, "iterations=6"]
+    train(config(*common, "env.noise=fixed"), tmp_path / "fixed")
+    rho = [r["params"][-1] for r in rows(tmp_path / "fixed")]
+    assert rho == [rho[0]] * 7  # bit for bit, iterations 0..6
+    train(config(*common, "env.noise=two_phase", "env.noise_release=4"), tmp_path / "two")
+    rho = [r["params"][-1] for r in rows(tmp_path / "two")]
+    assert rho[:4] == [rho[0]] * 4 and rho[4] != rho[0]  # learned from iteration 4 on
+    train(config(*common), tmp_path / "learned")
+    assert rows(tmp_path / "learned")[1]["params"][-1] != rho[0]
+
+
+@pytest.mark.parametrize("name", ["steepest", "natural", "approximate_newton", "newton", "em"])
+def test_a_held_parameter_leaves_the_free_blocks_own_direction(name):
+    problem, w = instance(horizon=30)
+    stats = gaussian(problem, w)
+    held, free = torch.tensor([21]), torch.arange(21)
+    function = getattr(directions, name)
+    base = (lambda s, p: function(s, p)) if name == "em" else (lambda s, p: function(s))
+    p = held_fixed(base, stats, w, held, restrict=name != "em").vector
+    assert p[21] == 0
+    g = stats.gradient[free]
+    if name == "steepest":
+        torch.testing.assert_close(p[free], g, rtol=0, atol=0)
+    elif name == "natural":  # this policy's Fisher has no (K, m) x rho block: nothing changes
+        assert stats.fisher[free, 21].abs().max() == 0
+        torch.testing.assert_close(p[free], function(stats).vector[free], rtol=1e-10, atol=0)
+    elif name == "em":  # the M-step's (K, m): weighted least squares, whatever sigma is
+        torch.testing.assert_close(p[free], function(stats, w).vector[free], rtol=0, atol=0)
+    else:  # the free block's own (safeguarded) system, not the full solve cut down
+        curvature = -(stats.h2 if name == "approximate_newton" else stats.hessian)
+        expected, _ = safeguarded_solve(curvature[free][:, free], g, 1e-8)
+        torch.testing.assert_close(p[free], expected, rtol=1e-12, atol=0)
+        full = function(stats).vector[free]
+        assert (full - p[free]).norm() > 1e-3 * full.norm()
+
+
+def test_a_run_whose_search_cannot_move_stops_and_says_so(tmp_path):
+    # a first trial of 1e6 that fails Armijo, and no second evaluation: alpha = 0 at iteration 1
+    stall = [*SHORT, "optimiser=approximate_newton", "step.initial=1e6", "iterations=5",
+             "step.max_evaluations=1"]  # fmt: skip
+    summary = train(config(*stall, "env.noise=fixed"), tmp_path / "stops")
+    history = rows(tmp_path / "stops")
+    assert summary["stopped"] == {"iteration": 1, "reason": "best_found"}
+    assert len(history) == 2 and history[1]["stopped"] == "best_found"
+    assert summary["iterations"] == 1 and history[1]["params"] == history[0]["params"]
+    # before two_phase releases sigma the same stall is not final: the run goes on to it
+    summary = train(config(*stall, "env.noise=two_phase", "env.noise_release=3"), tmp_path / "on")
+    assert summary["stopped"]["iteration"] >= 3
