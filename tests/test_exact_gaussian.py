@@ -10,8 +10,8 @@ from pgn.envs.linear_gaussian import LinearGaussianEnv
 from pgn.estimators import ForwardSampling
 from pgn.estimators.exact_gaussian import (
     LinearGaussianProblem,
-    gaussian_batch,
     gaussian,
+    gaussian_batch,
     marginals,
     objective,
     reward_weighted_moments,

@@ -3,14 +3,14 @@
 Internally each minimises f = -phi (Nocedal & Wright 2006, ch. 3; Schmidt's minFunc option names).
 
 Methods (`step.method`):
-    halving        Armijo backtracking, alpha <- alpha / 2                 (minFunc LS_type 0, interp 0)
+    halving        Armijo backtracking, alpha <- alpha / 2          (minFunc LS_type 0, interp 0)
     interpolation  Armijo backtracking to the minimiser of a quadratic, then a cubic, through the
-                   function values tried                                   (LS_type 0, interp 1)
+                   function values tried                            (LS_type 0, interp 1)
     cubic          Armijo backtracking to the minimiser of the cubic through the function values
-                   and slopes at 0 and at the last trial                   (LS_type 0, interp 2)
-    bisection      strong Wolfe: bracket by doubling, zoom by bisection    (LS_type 1, interp 0)
+                   and slopes at 0 and at the last trial            (LS_type 0, interp 2)
+    bisection      strong Wolfe: bracket by doubling, zoom by bisection (LS_type 1, interp 0)
     wolfe          strong Wolfe: cubic extrapolation within [t + 0.01 (t - t_prev), 10 t], cubic
-                   zoom safeguarded to the bracket's middle 80%           (LS_type 1, interp 1)
+                   zoom safeguarded to the bracket's middle 80%     (LS_type 1, interp 1)
 Armijo: phi(alpha) >= phi(0) + c1 alpha phi'(0); strong Wolfe adds |phi'(alpha)| <= c2 phi'(0).
 Interpolated backtracking trials are kept in [1e-3, 0.6] x the last trial (minFunc's bounds).
 
@@ -22,8 +22,9 @@ every trial, extrapolations included.
 
 A search never raises on its objective: a non-finite value (or gradient) is rejected like a trial
 that fails the conditions, and a search that runs out of evaluations, or whose trials no longer
-move w in floating point, returns the best point it evaluated (alpha 0 if none beat phi(0)). Step.reason
-says why it stopped: armijo | wolfe | max_step | best_found | no_progress | not_ascent.
+move w in floating point, returns the best point it evaluated (alpha 0 if none beat phi(0)).
+Step.reason says why it stopped: armijo | wolfe | max_step | best_found | no_progress |
+not_ascent | not_finite_start.
 
 Each search is a generator that yields trial steps and is sent back (f, f') at each, or None when
 the trial point equals w in floating point; `drive` runs one search, `drive_lockstep` runs one per
