@@ -17,8 +17,8 @@ Interpolated backtracking trials are kept in [1e-3, 0.6] x the last trial (minFu
 First trial (`step.initialisation`, minFunc's LS_init 2 and 3, and its bounds): `quadratic`,
 min(1, 2 (U_k - U_{k-1}) / phi'(0)), the step a quadratic through the last increase predicts;
 `double`, min(1, 2 alpha_{k-1}). A non-positive guess falls back to `initial`, as is every first
-iteration's trial. The bound 1 is `first_trial_max` (None: unbounded); `max_step` (None: no cap) caps
-every trial, extrapolations included.
+iteration's trial. The bound 1 is `first_trial_max` (None: unbounded); `max_step` (None: no
+cap) caps every trial, extrapolations included.
 
 A search never raises on its objective: a non-finite value (or gradient) is rejected like a trial
 that fails the conditions, and a search that runs out of evaluations, or whose trials no longer
