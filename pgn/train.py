@@ -5,8 +5,10 @@ matrices); Hydra multirun sweeps optimisers and repetitions. Iteration k (1-base
 seed direction[rep, k-1] and searches steps with seed step_search[rep, k-1], so every optimiser
 sees the same random numbers, and a resumed run repeats an uninterrupted one bit for bit.
 
-Run directory: provenance.json, config.yaml, checkpoint.pt (atomic, every iteration),
-history.jsonl (one line per iteration, appended after the checkpoint), summary.json, tb/.
+Run directory: provenance.json, config.yaml, checkpoint.pt (atomic, every iteration; only what a
+resume needs, so its size does not grow with the run), history.jsonl (one line per iteration,
+appended after the checkpoint; on resume cut back to, or completed from, the checkpoint),
+summary.json, tb/.
 """
 
 from __future__ import annotations
@@ -76,6 +78,24 @@ def _identity(cfg: DictConfig) -> str:
     for key in _RUN_ONLY_KEYS:
         plain.pop(key, None)
     return json.dumps(plain, sort_keys=True)
+
+
+def _restore_history(path: Path, state: dict) -> None:
+    """Cut history.jsonl back to the checkpoint's iteration (a killed run may have appended a
+    line, or half a line, after its checkpoint), or complete it with the checkpoint's last row
+    (killed between the checkpoint and its line). Rewritten atomically."""
+    rows = []
+    for line in path.read_text().splitlines() if path.exists() else []:
+        try:
+            rows.append(json.loads(line))
+        except json.JSONDecodeError:  # a line cut short by the kill: the last one
+            break
+    rows = [r for r in rows if r["iteration"] <= state["iteration"]]
+    if not rows or rows[-1]["iteration"] < state["iteration"]:
+        rows.append(state["last_row"])
+    temporary = path.with_name(path.name + ".tmp")
+    temporary.write_text("".join(json.dumps(r) + "\n" for r in rows))
+    temporary.replace(path)
 
 
 def _same(a: torch.Tensor | None, b: torch.Tensor | None) -> bool:
@@ -197,25 +217,27 @@ def train(cfg: DictConfig, run_dir: Path) -> dict:
                 f"config: the checkpoint in {run_dir} was written with another configuration; "
                 "resume with the same overrides, or choose another hydra.run.dir"
             )
+    history_path = run_dir / "history.jsonl"
+    if resumed:
+        _restore_history(history_path, state)
     else:
-        initial_exact = task.exact(task.initial) if task.exact else None
+        first_row = {
+            "iteration": 0,
+            "objective/exact": task.exact(task.initial) if task.exact else None,
+            "samples/total": 0,
+            "params": task.initial.tolist(),
+        }
         state = {
             "identity": identity,
             "iteration": 0,
             "params": task.initial.clone(),
             "previous_step": None,  # {"size", "start"} of the last step taken
             "samples": 0,
-            "history": [
-                {
-                    "iteration": 0,
-                    "objective/exact": initial_exact,
-                    "samples/total": 0,
-                    "params": task.initial.tolist(),
-                }
-            ],
+            "seconds": 0.0,  # the iterations' time so far
+            "stopped": None,  # {"iteration", "reason"} once a deterministic run cannot move
+            "last_row": first_row,  # history.jsonl's line for `iteration`
         }
-    history_path = run_dir / "history.jsonl"
-    history_path.write_text("".join(json.dumps(r) + "\n" for r in state["history"]))
+        history_path.write_text(json.dumps(first_row) + "\n")
     record = provenance(OmegaConf.to_container(cfg, resolve=True))
     if not resumed:
         (run_dir / "provenance.json").write_text(json.dumps(record, indent=1))
@@ -224,7 +246,7 @@ def train(cfg: DictConfig, run_dir: Path) -> dict:
     log = _Log(run_dir, cfg.tensorboard, purge, _hparams(cfg, env))
     if not resumed:
         log.header(record)
-        log.scalars({"objective/exact": state["history"][0]["objective/exact"]}, 0, 0)
+        log.scalars({"objective/exact": state["last_row"]["objective/exact"]}, 0, 0)
 
     params = state["params"]
     bar = tqdm(
@@ -289,10 +311,13 @@ def train(cfg: DictConfig, run_dir: Path) -> dict:
                 if step.size > 0
                 else state["previous_step"],
                 samples=samples,
-                history=[*state["history"], row],
+                seconds=state["seconds"] + times["iteration"],
                 stopped={"iteration": k, "reason": step.reason} if stopped else None,
+                last_row=row,
             )
+            saving = time.perf_counter()
             save_checkpoint(checkpoint_path, state)
+            row = {**row, "time/checkpoint": time.perf_counter() - saving}
             with open(history_path, "a") as handle:
                 handle.write(json.dumps(row) + "\n")
             # the estimate describes w_{k-1}, where it was made; everything else describes w_k
@@ -302,7 +327,7 @@ def train(cfg: DictConfig, run_dir: Path) -> dict:
             log.scalars(at_start, k - 1, before)
             shown = exact_value if exact_value is not None else stats.objective.item()
             bar.set_postfix(objective=f"{shown:.4g}")
-        last = state["history"][-1]
+        last = state["last_row"]
         evaluated = {}
         if task.final is not None:
             evaluated = task.final(params, int(plan.per_experiment("evaluation")[rep]))
@@ -314,7 +339,7 @@ def train(cfg: DictConfig, run_dir: Path) -> dict:
             "evaluation": evaluated,
             "params": params.tolist(),
             "samples": state["samples"],
-            "seconds": sum(r.get("time/iteration", 0.0) for r in state["history"]),
+            "seconds": state["seconds"],
             "stopped": state.get("stopped"),
         }
         (run_dir / "summary.json").write_text(json.dumps(final, indent=1))

@@ -210,3 +210,18 @@ def test_sigkilled_cli_run_resumes_to_the_uninterrupted_result(tmp_path):
     expected = json.loads((tmp_path / "reference" / "summary.json").read_text())
     assert done["params"] == expected["params"]
     assert history(run_dir) == history(tmp_path / "reference")
+
+
+def test_checkpoints_do_not_grow_with_the_run_and_a_torn_history_line_is_repaired(tmp_path):
+    train(config("iterations=2"), tmp_path / "short")
+    train(config("iterations=12"), tmp_path / "long")
+    short, long = ((tmp_path / d / "checkpoint.pt").stat().st_size for d in ("short", "long"))
+    assert long < 1.1 * short
+    rows = history(tmp_path / "long")
+    assert all("time/checkpoint" in json.loads(line) for line in
+               (tmp_path / "long" / "history.jsonl").read_text().splitlines()[1:])  # fmt: skip
+    # a kill mid-append leaves half a line after the checkpoint's: resume cuts it off
+    path = tmp_path / "short" / "history.jsonl"
+    path.write_text(path.read_text() + '{"iteration": 3, "objec')
+    train(config("iterations=2", "resume=true"), tmp_path / "short")
+    assert history(tmp_path / "short") == rows[:3]

@@ -1,0 +1,69 @@
+"""Paired comparisons of two optimisers across the instances they shared (same problem, same start,
+same random numbers): the tests the reports use to say whether one beat the other.
+
+    sign_test(a, b)   exact two-sided binomial test on the signs of a - b; values may be inf
+                      (an instance that never reached the target), ties dropped
+    wilcoxon(a, b)    Wilcoxon signed-rank test on the pairs where both are finite
+    holm(p)           Holm's step-down adjustment of a family of p-values
+
+Verdict rule (`verdict`), for "a is smaller (faster) than b" at level 0.05 after Holm within the
+family: `supported` if the adjusted sign-test p < 0.05 and a wins more pairs than it loses; `not
+supported` if the adjusted p < 0.05 and a loses more; otherwise `inconclusive`. The sign test is
+the primary test because times to a target are censored (inf) and far from normal; the Wilcoxon
+p on the uncensored pairs is reported beside it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import stats
+
+
+@dataclass(frozen=True)
+class SignTest:
+    wins: int  # pairs where a < b
+    losses: int  # pairs where a > b
+    ties: int  # pairs where a == b (both inf included)
+    p: float  # two-sided exact binomial p-value on wins vs losses (1.0 with no untied pair)
+
+
+def sign_test(a, b) -> SignTest:
+    """Paired sign test of a against b (n,), smaller is better; inf allowed, NaN is not."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if a.shape != b.shape or a.ndim != 1:
+        raise ValueError(f"sign_test: need two vectors of one length, got {a.shape}, {b.shape}")
+    if np.isnan(a).any() or np.isnan(b).any():
+        raise ValueError("sign_test: NaN in the paired values (use inf for never)")
+    wins, losses = int((a < b).sum()), int((a > b).sum())
+    ties = len(a) - wins - losses
+    p = stats.binomtest(wins, wins + losses, 0.5).pvalue if wins + losses else 1.0
+    return SignTest(wins, losses, ties, float(p))
+
+
+def wilcoxon(a, b) -> tuple[int, float]:
+    """(n, two-sided p) of the signed-rank test on the pairs where both are finite and differ."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    keep = np.isfinite(a) & np.isfinite(b) & (a != b)
+    if keep.sum() < 1:
+        return 0, 1.0
+    return int(keep.sum()), float(stats.wilcoxon(a[keep], b[keep]).pvalue)
+
+
+def holm(pvalues) -> np.ndarray:
+    """Holm-adjusted p-values (m,), in the input order: max over i <= rank of (m - i) p_(i)."""
+    p = np.asarray(pvalues, dtype=float)
+    order = np.argsort(p)
+    scaled = np.minimum(1.0, (len(p) - np.arange(len(p))) * p[order])
+    adjusted = np.empty_like(p)
+    adjusted[order] = np.maximum.accumulate(scaled)
+    return adjusted
+
+
+def verdict(test: SignTest, adjusted_p: float, level: float = 0.05) -> str:
+    if adjusted_p < level and test.wins > test.losses:
+        return "supported"
+    if adjusted_p < level and test.losses > test.wins:
+        return "not supported"
+    return "inconclusive"

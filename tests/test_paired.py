@@ -1,0 +1,41 @@
+"""Paired tests against hand-computed cases."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from pgn.paired import holm, sign_test, verdict, wilcoxon
+
+
+def test_sign_test_counts_censored_pairs_and_matches_the_binomial():
+    inf = math.inf
+    a = [1, 2, 3, 4, 5, 6, 7, inf, 9, inf]
+    b = [2, 3, 4, 5, 6, 7, 8, 1, inf, inf]  # a wins 8 (one against inf), loses 1, ties 1
+    test = sign_test(a, b)
+    assert (test.wins, test.losses, test.ties) == (8, 1, 1)
+    assert test.p == pytest.approx(2 * (1 + 9) / 2**9)  # 2 P(X >= 8), X ~ Bin(9, 1/2)
+    assert sign_test([1.0], [1.0]).p == 1.0
+    with pytest.raises(ValueError, match="NaN"):
+        sign_test([np.nan], [1.0])
+
+
+def test_wilcoxon_uses_the_finite_untied_pairs():
+    a = np.array([1.0, 2.5, 3.0, 4.0, 7.0, math.inf, 5.0])
+    b = np.array([2.0, 2.0, 4.5, 6.0, 9.5, 3.0, 5.0])
+    n, p = wilcoxon(a, b)
+    assert n == 5 and p == pytest.approx(stats.wilcoxon(a[:5], b[:5]).pvalue)
+    assert wilcoxon([math.inf], [1.0]) == (0, 1.0)
+
+
+def test_holm_adjusts_step_down_in_input_order():
+    np.testing.assert_allclose(holm([0.01, 0.04, 0.03]), [0.03, 0.06, 0.06])
+    np.testing.assert_allclose(holm([0.5, 0.001]), [0.5, 0.002])
+    np.testing.assert_allclose(holm([0.9, 0.8]), [1.0, 1.0])
+
+
+def test_verdicts():
+    win, loss = sign_test(range(10), range(1, 11)), sign_test(range(1, 11), range(10))
+    assert verdict(win, win.p) == "supported" and verdict(loss, loss.p) == "not supported"
+    assert verdict(win, 0.2) == "inconclusive"
