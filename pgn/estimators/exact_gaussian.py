@@ -182,31 +182,30 @@ def reward_weighted_moments(problem, means, covs, closed_loop):
     rewards = expected_rewards(problem, means, covs)
     gains = _gains(problem, covs)
     innovation = (gains @ (problem.target.unsqueeze(-2) - means).unsqueeze(-1)).squeeze(-1)
+    # Only b and D recur; every other term is formed for all tau at once after the pass.
     # The pass is a chain of 9 x 9 products: numpy's per-call cost is a fraction of torch's.
     F, w, u, G, C, mu = (x.numpy() for x in (closed_loop, rewards, innovation, gains, covs, means))
     Ft = np.swapaxes(F, -1, -2)
-    batch, n = mu.shape[:-2], mu.shape[-1]
-    total, b, D = np.zeros(batch), np.zeros((*batch, n)), np.zeros((*batch, n, n))
-    weight, first, second = np.zeros(batch), np.zeros((*batch, n)), np.zeros((*batch, n, n))
     outer = lambda x, y: x[..., :, None] * y[..., None, :]  # noqa: E731
-    # where an instance has no reward from tau on (covariances overflowing), it adds nothing;
-    # its inf * 0 products are computed and discarded
+    reward_u = w[..., None] * u  # (..., H, n): w_t u_t
+    reward_uu = w[..., None, None] * (outer(u, u) - G)  # (..., H, n, n)
+    b, D = np.zeros_like(reward_u), np.zeros_like(reward_uu)
+    b[..., -1, :], D[..., -1, :, :] = reward_u[..., -1, :], reward_uu[..., -1, :, :]
+    for tau in range(mu.shape[-2] - 2, -1, -1):
+        b[..., tau, :] = reward_u[..., tau, :] + (Ft @ b[..., tau + 1, :, None])[..., 0]
+        D[..., tau, :, :] = reward_uu[..., tau, :, :] + Ft @ D[..., tau + 1, :, :] @ F
+    total = np.flip(np.cumsum(np.flip(w, -1), -1), -1)  # (..., H): W_tau = sum_{t >= tau} w_t
+    # where an instance has no reward from tau on (covariances overflowing) it adds nothing:
+    # its inf * 0 products are formed and discarded
+    live = total > 0
     with np.errstate(invalid="ignore", over="ignore"):
-        for tau in range(mu.shape[-2] - 1, -1, -1):
-            total = total + w[..., tau]
-            live = total > 0
-            wt, ut, Ct, mt = w[..., tau], u[..., tau, :], C[..., tau, :, :], mu[..., tau, :]
-            b_new = wt[..., None] * ut + (Ft @ b[..., None])[..., 0]
-            D_new = wt[..., None, None] * (outer(ut, ut) - G[..., tau, :, :]) + Ft @ D @ F
-            shift = (Ct @ b_new[..., None])[..., 0]
-            first_add = total[..., None] * mt + shift
-            second_add = total[..., None, None] * (Ct + outer(mt, mt)) + Ct @ D_new @ Ct
-            second_add = second_add + outer(mt, shift) + outer(shift, mt)
-            b = np.where(live[..., None], b_new, b)
-            D = np.where(live[..., None, None], D_new, D)
-            weight = np.where(live, weight + total, weight)
-            first = np.where(live[..., None], first + first_add, first)
-            second = np.where(live[..., None, None], second + second_add, second)
+        shift = (C @ b[..., None])[..., 0]  # (..., H, n): C_tau b_tau
+        first = total[..., None] * mu + shift
+        second = total[..., None, None] * (C + outer(mu, mu)) + C @ D @ C
+        second = second + outer(mu, shift) + outer(shift, mu)
+    weight = np.where(live, total, 0.0).sum(-1)
+    first = np.where(live[..., None], first, 0.0).sum(-2)
+    second = np.where(live[..., None, None], second, 0.0).sum(-3)
     return tuple(torch.as_tensor(x, dtype=means.dtype) for x in (weight, first, second))
 
 
@@ -231,77 +230,96 @@ def reward_weighted_moments_pairwise(problem, means, covs, closed_loop):
 
 
 def _hessians(total, params: torch.Tensor) -> torch.Tensor:
-    """The Hessian of each instance's U at params (B, d): (B, d, d), from d Hessian-vector
+    """The Hessian of each instance's U at params (..., d): (..., d, d), from d Hessian-vector
     products (forward over reverse) of the batch's total U. The instances are independent, so the
     Hessian of the total is block diagonal, and one tangent e_j in every row gives column j of all
     B Hessians at once (torch.func.hessian of the total would take B d products)."""
     d = params.shape[-1]
-    tangents = torch.eye(d, dtype=params.dtype)[:, None, :].expand(d, *params.shape)
-    columns = vmap(lambda t: jvp(grad(total), (params,), (t,))[1])(tangents)  # (d, B, d)
-    return columns.permute(1, 2, 0)
+    tangents = torch.eye(d, dtype=params.dtype).reshape(d, *[1] * (params.dim() - 1), d)
+    tangents = tangents.expand(d, *params.shape)
+    columns = vmap(lambda t: jvp(grad(total), (params,), (t,))[1])(tangents)  # (d, ..., d)
+    return columns.movedim(0, -1)
+
+
+def _exact(problem: LinearGaussianProblem, params: torch.Tensor, with_hessian: bool) -> dict:
+    """Every exact quantity at params (..., d), batched as params is: U (...), gradient (..., d),
+    the reward-weighted sigma points of (s, a) and their weights, the state sigma points and
+    weights (the Fisher's), and the Hessian (..., d, d) or None."""
+    policy = LinearGaussianPolicy(problem.n_states, problem.n_actions)
+    # torch.autograd: 2.7x faster than torch.func.grad through this recursion (BENCHMARKS.md)
+    leaf = params.detach().clone().requires_grad_(True)
+    means, covs, closed_loop = marginals(problem, policy, leaf)
+    U = expected_rewards(problem, means, covs).sum(-1)  # (...)
+    (gradient,) = torch.autograd.grad(U.sum(), leaf)
+    U, means, covs, closed_loop = (x.detach() for x in (U, means, covs, closed_loop))
+    finite = torch.isfinite(U) & torch.isfinite(gradient).all(-1)
+    if not finite.all():
+        worst = covs.abs().amax((-3, -2, -1))[~finite].max().item()
+        raise ValueError(
+            f"exact_gaussian: U or its gradient is not finite at these parameters"
+            f"{'' if U.dim() == 0 else ' (instances ' + str((~finite).nonzero()[:, 0].tolist()) + ')'}"
+            f": the closed loop A + B K is so unstable (covariances up to {worst:.3g}) that "
+            "float64 overflows; U is 0 to machine precision here"
+        )
+    weight, first, second = reward_weighted_moments(problem, means, covs, closed_loop)
+    ns = problem.n_states
+    state_mean = means[..., :ns].sum(-2)
+    state_second = (covs[..., :ns, :ns] + means[..., :ns, None] * means[..., None, :ns]).sum(-3)
+    horizon = torch.full_like(U, float(problem.horizon))
+    total = lambda w: objective(problem, policy, w).sum()  # noqa: E731
+    return {
+        "U": U,
+        "gradient": gradient,
+        "pairs": _sigma_points(weight, first, second),  # (..., 2 n_z, n_z), (..., 2 n_z)
+        "states": _sigma_points(horizon, state_mean, state_second),
+        "hessian": _hessians(total, params) if with_hessian else None,
+    }
+
+
+def _statistics(policy: LinearGaussianPolicy, params, U, gradient, pairs, states, hessian):
+    """One instance's Statistics from its entries of _exact."""
+    points, weights = pairs
+    obs, actions = points[:, : policy.n_states], points[:, policy.n_states :]
+    h2 = torch.einsum("n,nij->ij", weights, policy.hessians(params, obs, actions))
+    fisher = torch.einsum("n,nij->ij", states[1], policy.fisher(params, states[0]))
+    return Statistics(
+        objective=U,
+        gradient=gradient,
+        h2=h2,
+        d2=torch.diagonal(h2).clone(),
+        fisher=fisher,
+        hessian=hessian,
+        likelihood=WeightedLikelihood(policy, obs, actions, weights),
+    )
+
+
+def gaussian(problem: LinearGaussianProblem, params: torch.Tensor, *, with_hessian=True):
+    """Exact Statistics of U at params (d,), the policy LinearGaussianPolicy(n_s, n_a)."""
+    policy = LinearGaussianPolicy(problem.n_states, problem.n_actions)
+    policy.check_params(params)
+    return _statistics(policy, params, **_exact(problem, params, with_hessian))
 
 
 def gaussian_batch(
-    problem: LinearGaussianProblem,
-    params: torch.Tensor,
-    *,
-    with_hessian: bool = True,
+    problem: LinearGaussianProblem, params: torch.Tensor, *, with_hessian: bool = True
 ) -> list[Statistics]:
-    """Exact Statistics of U for each row of params (B, d), the policy LinearGaussianPolicy(n_s,
-    n_a); `problem` is batched (B instances) or shared by every row."""
+    """Exact Statistics of U for each row of params (B, d), as one batched tensor program;
+    `problem` is batched (B instances, LinearGaussianProblem.stack) or shared by every row."""
     policy = LinearGaussianPolicy(problem.n_states, problem.n_actions)
     if params.dim() != 2 or params.shape[1] != policy.n_params:
         raise ValueError(
             f"gaussian_batch expects params of shape (B, {policy.n_params}), "
             f"got {tuple(params.shape)}"
         )
-
-    def total(w):
-        return objective(problem, policy, w).sum()
-
-    # torch.autograd: 2.7x faster than torch.func.grad through this recursion (BENCHMARKS.md)
-    leaf = params.detach().clone().requires_grad_(True)
-    means, covs, closed_loop = marginals(problem, policy, leaf)
-    U = expected_rewards(problem, means, covs).sum(-1)  # (B,)
-    (gradient,) = torch.autograd.grad(U.sum(), leaf)
-    U, means, covs, closed_loop = (x.detach() for x in (U, means, covs, closed_loop))
-    finite = torch.isfinite(U) & torch.isfinite(gradient).all(-1)
-    if not finite.all():
-        bad = int((~finite).nonzero()[0, 0])
-        raise ValueError(
-            f"exact_gaussian: U or its gradient is not finite at the parameters of instance {bad}: "
-            f"the closed loop A + B K is so unstable (covariances up to "
-            f"{covs[bad].abs().max().item():.3g}) that float64 overflows; U is 0 to machine "
-            "precision here"
-        )
-    weight, first, second = reward_weighted_moments(problem, means, covs, closed_loop)
-    points, weights = _sigma_points(weight, first, second)  # (B, 2 n_z, n_z), (B, 2 n_z)
-    ns = problem.n_states
-    state_mean = means[..., :ns].sum(-2)
-    state_second = (covs[..., :ns, :ns] + means[..., :ns, None] * means[..., None, :ns]).sum(-3)
-    horizon = torch.full_like(U, float(problem.horizon))
-    states, state_weights = _sigma_points(horizon, state_mean, state_second)
-    hessians = _hessians(total, params) if with_hessian else [None] * params.shape[0]
+    parts = _exact(problem, params, with_hessian)
+    rows = lambda x: None if x is None else x[i]  # noqa: E731
     out = []
-    for i, w in enumerate(params):
-        obs, actions = points[i, :, :ns], points[i, :, ns:]
-        h2 = torch.einsum("n,nij->ij", weights[i], policy.hessians(w, obs, actions))
-        fisher = torch.einsum("n,nij->ij", state_weights[i], policy.fisher(w, states[i]))
+    for i in range(params.shape[0]):
+        pairs, states = tuple(x[i] for x in parts["pairs"]), tuple(x[i] for x in parts["states"])
+        hessian = rows(parts["hessian"])
         out.append(
-            Statistics(
-                objective=U[i],
-                gradient=gradient[i],
-                h2=h2,
-                d2=torch.diagonal(h2).clone(),
-                fisher=fisher,
-                hessian=hessians[i],
-                likelihood=WeightedLikelihood(policy, obs, actions, weights[i]),
+            _statistics(
+                policy, params[i], parts["U"][i], parts["gradient"][i], pairs, states, hessian
             )
         )
     return out
-
-
-def gaussian(problem: LinearGaussianProblem, params: torch.Tensor, *, with_hessian=True):
-    """Exact Statistics of U at params (d,), the policy LinearGaussianPolicy(n_s, n_a)."""
-    LinearGaussianPolicy(problem.n_states, problem.n_actions).check_params(params)
-    return gaussian_batch(problem, params[None], with_hessian=with_hessian)[0]

@@ -73,9 +73,8 @@ def arm_task(env, problem_seed: int, init_seed: int, needs_hessian: bool) -> Tas
     policy = LinearGaussianPolicy(2 * env.links, env.links)
 
     def evaluate(params, seed):
-        # a batch of one, as in gaussian(), so that the values agree bit for bit
         leaf = params.detach().clone().requires_grad_(True)
-        value = objective(problem, policy, leaf[None])[0]
+        value = objective(problem, policy, leaf)  # as in gaussian(): the same U, bit for bit
         (slope,) = torch.autograd.grad(value, leaf)
         return Evaluation(value.item(), 0, slope)
 
@@ -83,7 +82,7 @@ def arm_task(env, problem_seed: int, init_seed: int, needs_hessian: bool) -> Tas
         initial=initial_policy(env, generator(init_seed)),
         estimate=lambda params, seed: gaussian(problem, params, with_hessian=needs_hessian),
         evaluate=evaluate,
-        exact=lambda params: objective(problem, policy, params[None])[0].item(),
+        exact=lambda params: evaluate(params, None).score,
         frozen=lambda iteration: noise_frozen(env, iteration),
         deterministic=True,
     )
