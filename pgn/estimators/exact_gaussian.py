@@ -255,9 +255,9 @@ def _exact(problem: LinearGaussianProblem, params: torch.Tensor, with_hessian: b
     finite = torch.isfinite(U) & torch.isfinite(gradient).all(-1)
     if not finite.all():
         worst = covs.abs().amax((-3, -2, -1))[~finite].max().item()
+        where = "" if U.dim() == 0 else f" (instances {(~finite).nonzero()[:, 0].tolist()})"
         raise ValueError(
-            f"exact_gaussian: U or its gradient is not finite at these parameters"
-            f"{'' if U.dim() == 0 else ' (instances ' + str((~finite).nonzero()[:, 0].tolist()) + ')'}"
+            f"exact_gaussian: U or its gradient is not finite at these parameters{where}"
             f": the closed loop A + B K is so unstable (covariances up to {worst:.3g}) that "
             "float64 overflows; U is 0 to machine precision here"
         )
