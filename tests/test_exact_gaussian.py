@@ -134,13 +134,13 @@ def within(actual, expected, tolerance=1e-10):
 
 def test_a_batch_of_instances_equals_the_instances_one_at_a_time():
     """gaussian_batch on 5 stacked instances (near-target policies, flat random starts and an
-    unstable loop) against gaussian on each: U, gradient, Fisher and Hessian to
-    1e-10; the Hessian from batched Hessian-vector products against torch.func.hessian. H2 and the
-    EM M-step agree to 1e-10 near the target (far from it the M-step's weighted least squares is
-    ill-conditioned enough to turn round-off into 1e-3); at the flat starts and under the unstable
-    loop H2's noise entries are differences of large moments (residuals of actions ~1e2 against sigma ~1), whose round-off
-    differs between the two routes by up to 1e-6 of H2's scale: a limit of float64, not of the
-    batching."""
+    unstable loop) against gaussian on each: U, gradient, Fisher and Hessian to 1e-10, the
+    Hessian from batched Hessian-vector products also against torch.func.hessian. H2 and the EM
+    M-step agree to 1e-10 near the target. At the flat starts and under the unstable loop, H2's
+    noise entries are differences of large moments (residuals of actions ~1e2 against sigma ~1)
+    whose round-off differs between the two routes by up to 1e-6 of H2's scale, and the M-step's
+    weighted least squares is ill-conditioned enough to make that 1e-3: limits of float64, not
+    of the batching."""
     pairs = [instance(seed=s, horizon=60, near=s % 2 == 0) for s in range(4)]
     problem, w = pairs[0]
     gain, offset, rho = POLICY.unflatten(w)
