@@ -118,6 +118,7 @@ class SeedsConfig:
     master: int = 0  # the one seed every random stream derives from
     n_experiments: int = 8  # rows of the seed matrices (repetitions)
     repetition: int = 0  # which row this run uses
+    tuning: int = 0  # the last `tuning` rows are tuning instances, disjoint from the evaluated ones
 
 
 @dataclass
@@ -186,6 +187,12 @@ def validate(cfg: DictConfig):
         cfg,
         "seeds.repetition",
         0 <= cfg.seeds.repetition < cfg.seeds.n_experiments,
+        f"must lie in [0, seeds.n_experiments={cfg.seeds.n_experiments})",
+    )
+    _check(
+        cfg,
+        "seeds.tuning",
+        0 <= cfg.seeds.tuning < cfg.seeds.n_experiments,
         f"must lie in [0, seeds.n_experiments={cfg.seeds.n_experiments})",
     )
     _check(cfg, "iterations", cfg.iterations >= 1, "must be >= 1")

@@ -33,6 +33,7 @@ def load_runs(sweep: Path) -> list[dict]:
         runs.append(
             {
                 "path": str(path.parent),
+                "config": config,
                 "optimiser": config["optimiser"]["name"],
                 "estimator": config["env"].get("estimator", config["env"]["name"]),
                 "step": config["step"]["name"],

@@ -1,47 +1,173 @@
-"""Aggregate an arm sweep (supplement 6.7): each run's exact U normalised by the best value any
-optimiser reached on that instance, against iteration and against seconds (median and
-quartiles over instances), and a table of iterations and seconds to 99% of the best.
+"""Aggregate the arm experiment (supplement 6.7): the per-optimiser tuning of the line search, and
+the evaluation of every optimiser under each noise protocol.
 
-    python -m pgn.report_arm SWEEP_DIR OUT_PREFIX [--title T]
+    python -m pgn.report_arm SWEEP_DIR OUT_PREFIX [--tuning TUNING_SWEEP_DIR] [--title T]
+
+Normalisation (the paper's): a run's exact U divided by the best U that any run reached on that
+instance, all optimisers and protocols together. A run that stopped early (its line search could
+no longer move w) keeps its last value. Per noise protocol: the median and quartiles against
+iteration and against seconds; per optimiser the instances that reach 99% of the best and the
+median iterations and seconds they took; approximate Newton against every other optimiser, paired
+on instances: a sign test on seconds to 99% (never = inf), the Wilcoxon test on the pairs where
+both got there, Holm across the optimisers of one protocol (pgn.paired states the verdict rule).
+
+Tuning (`choose`): per optimiser, the (method, first trial) pair whose tuning runs reach 99% of
+their instance's best on the most tuning instances, then in the least median seconds, then with
+the highest mean normalised final U.
 """
 
 from __future__ import annotations
 
+import argparse
 from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
 
-from pgn.report import command_line, first_reach, groups, load_runs, publish
+from pgn.config import NOISE_PROTOCOLS, OPTIMISERS
+from pgn.paired import holm, sign_test, verdict, wilcoxon
+from pgn.report import load_runs, publish
+
+TARGET = 0.99
 
 
-def normalise(runs: list[dict]) -> None:
+def arm_runs(sweep: Path) -> list[dict]:
+    """The finished runs under `sweep`, each normalised by its instance's best U, with its
+    protocol, line search, and the iteration and seconds at which it first reached TARGET."""
+    runs = [r for r in load_runs(sweep) if r["summary"] is not None]
     best = defaultdict(lambda: -np.inf)
     for run in runs:
         best[run["repetition"]] = max(best[run["repetition"]], np.nanmax(run["exact"]))
+    length = max((r["iterations"] + 1 for r in runs), default=0)
     for run in runs:
-        run["ratio"] = run["exact"] / best[run["repetition"]]
-        run["clock"] = np.cumsum(np.nan_to_num(run["seconds"]))
+        step = run["config"]["step"]
+        run["noise"] = run["config"]["env"]["noise"]
+        run["search"] = (
+            f"{step['method']}, {step['initialisation']}"
+            if run["step"] == "line_search"
+            else run["step"]
+        )
+        ratio = run["exact"] / best[run["repetition"]]
+        clock = np.cumsum(np.nan_to_num(run["seconds"]))
+        pad = length - len(ratio)  # a stopped run keeps its last value
+        run["ratio"] = np.concatenate([ratio, np.full(pad, ratio[-1])])
+        run["clock"] = np.concatenate([clock, np.full(pad, clock[-1])])
+        hits = np.nonzero(ratio >= TARGET)[0]
+        run["reach_iteration"] = float(hits[0]) if hits.size else np.inf
+        run["reach_seconds"] = float(clock[hits[0]]) if hits.size else np.inf
+        run["stopped"] = run["summary"].get("stopped")
+    return runs
+
+
+def _by(runs, *keys) -> dict:
+    grouped = defaultdict(list)
+    for run in runs:
+        grouped[tuple(run[k] for k in keys)].append(run)
+    return grouped
+
+
+def _median(values, fmt: str = ".0f") -> str:
+    finite = [v for v in values if np.isfinite(v)]
+    return f"{np.median(finite):{fmt}}" if finite else "never"
+
+
+def choose(tuning: list[dict]) -> dict[str, dict]:
+    """optimiser -> {"method", "initialisation", "search", "reached", "seconds", "final"}."""
+    choices = {}
+    for (optimiser,), group in _by(tuning, "optimiser").items():
+        scored = []
+        for (search,), runs in _by(group, "search").items():
+            seconds = [r["reach_seconds"] for r in runs]
+            reached = sum(np.isfinite(s) for s in seconds)
+            final = float(np.mean([r["ratio"][-1] for r in runs]))
+            median = float(np.median(seconds))
+            step = runs[0]["config"]["step"]
+            scored.append(((-reached, median, -final), search, step, reached, median, final, runs))
+        scored.sort(key=lambda s: s[0])
+        _, search, step, reached, median, final, runs = scored[0]
+        choices[optimiser] = {
+            "method": step["method"],
+            "initialisation": step["initialisation"],
+            "search": search,
+            "reached": f"{reached}/{len(runs)}",
+            "seconds": median,
+            "final": final,
+            "all": [(s[1], s[3], len(s[6]), s[4], s[5]) for s in scored],
+        }
+    return choices
+
+
+def tuning_table(choices: dict[str, dict]) -> str:
+    lines = [
+        "| optimiser | line search, first trial | reached 99% (tuning instances) "
+        "| median seconds to 99% | mean final U / best | chosen |",
+        "|---|---|---|---|---|---|",
+    ]
+    for optimiser in (o for o in OPTIMISERS if o in choices):
+        for search, reached, n, seconds, final in choices[optimiser]["all"]:
+            chosen = "**yes**" if search == choices[optimiser]["search"] else ""
+            shown = f"{seconds:.1f}" if np.isfinite(seconds) else "never"
+            lines.append(
+                f"| {optimiser} | {search} | {reached}/{n} | {shown} | {final:.3g} | {chosen} |"
+            )
+    return "\n".join(lines) + "\n"
 
 
 def table(runs: list[dict]) -> str:
     lines = [
-        "| optimiser | instances | final U / best (median) | reached 99% | iterations to 99% "
-        "(median) | seconds to 99% (median) | s / iteration |",
+        "| noise | optimiser | line search | instances | final U / best (median) "
+        "| reached 99% | iterations to 99% (median) | seconds to 99% (median) "
+        "| s / iteration | stopped early |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    grouped = _by(runs, "noise", "optimiser")
+    for noise in NOISE_PROTOCOLS:
+        for optimiser in OPTIMISERS:
+            group = grouped.get((noise, optimiser))
+            if not group:
+                continue
+            reached = sum(np.isfinite(g["reach_iteration"]) for g in group)
+            per_iteration = np.mean([g["seconds"][1:].mean() for g in group])
+            stopped = sum(g["stopped"] is not None for g in group)
+            lines.append(
+                f"| {noise} | {optimiser} | {group[0]['search']} | {len(group)} "
+                f"| {np.median([g['ratio'][-1] for g in group]):.3g} | {reached}/{len(group)} "
+                f"| {_median(g['reach_iteration'] for g in group)} "
+                f"| {_median((g['reach_seconds'] for g in group), '.3g')} | {per_iteration:.3f} "
+                f"| {stopped}/{len(group)} |"
+            )
+    return "\n".join(lines) + "\n"
+
+
+def comparisons(runs: list[dict]) -> tuple[str, list[dict]]:
+    """Approximate Newton against each other optimiser, per protocol: the table and its rows."""
+    lines = [
+        "| noise | approximate Newton vs | instances | AN faster / slower / tied (seconds to "
+        "99%, never = inf) | sign test p (Holm) | Wilcoxon p, pairs both reached | verdict |",
         "|---|---|---|---|---|---|---|",
     ]
-    for (_, optimiser), group in groups(runs).items():
-        hits = [first_reach(g["ratio"], 0.99) for g in group]
-        reached = [(h, g["clock"][int(h)]) for h, g in zip(hits, group, strict=True) if h == h]
-        iterations = f"{np.median([h for h, _ in reached]):.0f}" if reached else "never"
-        seconds = f"{np.median([s for _, s in reached]):.2f}" if reached else "never"
-        final = np.median([g["ratio"][-1] for g in group])
-        per_iteration = np.mean([g["seconds"][1:].mean() for g in group])
-        lines.append(
-            f"| {optimiser} | {len(group)} | {final:.3f} | {len(reached)}/{len(group)} "
-            f"| {iterations} | {seconds} | {per_iteration:.3f} |"
-        )
-    return "\n".join(lines) + "\n"
+    results = []
+    grouped = _by(runs, "noise", "optimiser")
+    for noise in NOISE_PROTOCOLS:
+        ours = {r["repetition"]: r for r in grouped.get((noise, "approximate_newton"), [])}
+        family = []
+        for other in OPTIMISERS:
+            theirs = {r["repetition"]: r for r in grouped.get((noise, other), [])}
+            shared = sorted(set(ours) & set(theirs))
+            if other == "approximate_newton" or not shared:
+                continue
+            a = [ours[i]["reach_seconds"] for i in shared]
+            b = [theirs[i]["reach_seconds"] for i in shared]
+            family.append((other, len(shared), sign_test(a, b), wilcoxon(a, b)))
+        adjusted = holm([f[2].p for f in family]) if family else []
+        for (other, n, test, (pairs, p_w)), p_holm in zip(family, adjusted, strict=True):
+            outcome = verdict(test, p_holm)
+            results.append({"noise": noise, "other": other, "n": n, "verdict": outcome})
+            lines.append(
+                f"| {noise} | {other} | {n} | {test.wins} / {test.losses} / {test.ties} "
+                f"| {test.p:.3g} ({p_holm:.3g}) | {p_w:.3g}, {pairs} | {outcome} |"
+            )
+    return "\n".join(lines) + "\n", results
 
 
 def figure(runs: list[dict], path: Path, title: str) -> None:
@@ -50,35 +176,57 @@ def figure(runs: list[dict], path: Path, title: str) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (by_iteration, by_time) = plt.subplots(1, 2, figsize=(12, 4.2))
-    for (_, optimiser), group in groups(runs).items():
-        length = min(len(g["ratio"]) for g in group)
-        curves = np.stack([g["ratio"][:length] for g in group])
-        low, mid, high = np.percentile(curves, [25, 50, 75], axis=0)
-        (line,) = by_iteration.plot(np.arange(length), mid, label=optimiser)
-        by_iteration.fill_between(np.arange(length), low, high, color=line.get_color(), alpha=0.15)
-        clock = np.median(np.stack([g["clock"][:length] for g in group]), axis=0)
-        by_time.plot(clock, mid, color=line.get_color(), label=optimiser)
-        by_time.fill_between(clock, low, high, color=line.get_color(), alpha=0.15)
-    for axis, label in ((by_iteration, "iteration"), (by_time, "seconds (median over instances)")):
-        axis.set_xlabel(label)
-        axis.set_ylabel("U / best U on the instance: median, quartiles")
-        axis.grid(alpha=0.3)
-        axis.legend(fontsize=8)
-    by_time.set_xscale("symlog", linthresh=0.1)
+    protocols = [n for n in NOISE_PROTOCOLS if any(r["noise"] == n for r in runs)]
+    fig, axes = plt.subplots(2, len(protocols), figsize=(5.5 * len(protocols), 8), squeeze=False)
+    colours = {o: f"C{i}" for i, o in enumerate(OPTIMISERS)}
+    grouped = _by(runs, "noise", "optimiser")
+    for column, noise in enumerate(protocols):
+        for optimiser in OPTIMISERS:
+            group = grouped.get((noise, optimiser))
+            if not group:
+                continue
+            curves = np.stack([g["ratio"] for g in group])
+            low, mid, high = np.percentile(curves, [25, 50, 75], axis=0)
+            clock = np.median(np.stack([g["clock"] for g in group]), axis=0)
+            for axis, x in ((axes[0, column], np.arange(len(mid))), (axes[1, column], clock)):
+                axis.plot(x, mid, color=colours[optimiser], label=optimiser)
+                axis.fill_between(x, low, high, color=colours[optimiser], alpha=0.15)
+        axes[0, column].set_title(f"noise: {noise}")
+        axes[0, column].set_xlabel("iteration")
+        axes[1, column].set_xlabel("seconds (median over instances)")
+        axes[1, column].set_xscale("symlog", linthresh=1.0)
+        for axis in axes[:, column]:
+            axis.set_ylabel("U / best U on the instance: median, quartiles")
+            axis.grid(alpha=0.3)
+            axis.legend(fontsize=7)
     fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    fig.savefig(path, dpi=110)
     plt.close(fig)
 
 
-def report(sweep: Path, prefix: Path, title: str) -> str:
-    runs = [r for r in load_runs(sweep) if r["summary"] is not None]
+def report(sweep: Path, prefix: Path, title: str, tuning: Path | None = None) -> str:
+    runs = arm_runs(sweep)
     if not runs:
         raise SystemExit(f"pgn.report_arm: no finished runs under {sweep}")
-    normalise(runs)
-    return publish(prefix, title, lambda path: figure(runs, path, title), table(runs))
+    text = ""
+    if tuning is not None:
+        choices = choose(arm_runs(tuning))
+        text += "## Tuning: each optimiser's line search\n\n" + tuning_table(choices) + "\n"
+    paired, _ = comparisons(runs)
+    text += "## Evaluation\n\n" + table(runs) + "\n## Approximate Newton, paired\n\n" + paired
+    return publish(prefix, title, lambda path: figure(runs, path, title), text)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("sweep", type=Path)
+    parser.add_argument("prefix", type=Path)
+    parser.add_argument("--tuning", type=Path, default=None)
+    parser.add_argument("--title", default="N-link arm")
+    args = parser.parse_args()
+    print(report(args.sweep, args.prefix, args.title, args.tuning))
 
 
 if __name__ == "__main__":
-    command_line(report, __doc__, "N-link arm")
+    main()

@@ -17,14 +17,15 @@ import time
 from pathlib import Path
 
 from pgn import report_arm, report_nonlinear, report_tetris
+from pgn.config import NOISE_PROTOCOLS
 from pgn.report import report
+from pgn.steps.line_search import INITIALISATIONS, METHODS
 
 ALL_BUT_EM = "steepest,natural,approximate_newton,diagonal_newton,newton"
 SCALES = {
     "small": {"repetitions": 8, "iterations": 25, "preset": "small"},
     "paper": {"repetitions": 32, "iterations": 60, "preset": "paper"},
 }
-ARM_GRADIENT = "steepest,natural,approximate_newton,diagonal_newton,newton"
 NEWTON_SCALES = "1,6,12,18,24"  # supplement 6.8: approximate Newton, linear anneal
 GRADIENT_SCALES = "0.0001,0.001,0.01,0.1,1,2,4"  # supplement 6.8: steepest, natural, alpha/sqrt(k)
 TETRIS_OPTIMISERS = "steepest,natural,diagonal_newton,approximate_newton"
@@ -67,11 +68,56 @@ def tetris_sweeps(scale: dict, sweeps: Path) -> list[list[str]]:
     ]
 
 
-def arm_sweeps(scale: dict, sweeps: Path) -> list[list[str]]:
+def arm_rows(experiment: str) -> tuple[str, str]:
+    """The preset's evaluated and tuning rows of the seed matrices, as sweep ranges."""
+    from hydra import compose, initialize_config_dir
+
+    from pgn.cli import CONFIG_DIR
+
+    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
+        seeds = compose("config", overrides=[f"experiment={experiment}"]).seeds
+    evaluated = seeds.n_experiments - seeds.tuning
+    return f"range(0,{evaluated})", f"range({evaluated},{seeds.n_experiments})"
+
+
+def arm_tuning_sweep(scale: dict, sweeps: Path) -> list[str]:
+    """Every gradient optimiser with every (line search, first trial) pair of supplement 6.7, on
+    the tuning instances, sigma learned."""
     experiment = f"arm_{scale['preset']}"
+    return _sweep(
+        experiment,
+        sweeps / "arm_tuning",
+        f"optimiser={ALL_BUT_EM}",
+        f"step.method={','.join(METHODS)}",
+        f"step.initialisation={','.join(INITIALISATIONS)}",
+        "env.noise=learned",
+        f"seeds.repetition={arm_rows(experiment)[1]}",
+    )
+
+
+def arm_sweeps(scale: dict, sweeps: Path, choices: dict[str, dict]) -> list[list[str]]:
+    """Each optimiser with its tuned line search (EM with its M-step) on the evaluated instances,
+    under the three noise protocols."""
+    experiment = f"arm_{scale['preset']}"
+    common = [
+        f"env.noise={','.join(NOISE_PROTOCOLS)}",
+        f"seeds.repetition={arm_rows(experiment)[0]}",
+    ]
+    tuned = [
+        _sweep(
+            experiment,
+            sweeps / "arm",
+            f"optimiser={optimiser}",
+            f"step.method={choice['method']}",
+            f"step.initialisation={choice['initialisation']}",
+            *common,
+        )
+        for optimiser, choice in choices.items()
+    ]
+    em_dir = "hydra.sweep.subdir=${env.noise}/em/fixed/rep${seeds.repetition}"
     return [
-        _sweep(experiment, sweeps / "arm", f"optimiser={ARM_GRADIENT}"),
-        _sweep(experiment, sweeps / "arm", "optimiser=em", "step=fixed"),
+        *tuned,
+        _sweep(experiment, sweeps / "arm", "optimiser=em", "step=fixed", em_dir, *common),
     ]
 
 
@@ -121,10 +167,12 @@ def main() -> None:
         run_sweep(overrides)
     title = f"Tetris 10 x 20, tetris_{scale['preset']}"
     print(report_tetris.report(sweeps / "tetris", args.out / "tetris", title))
-    for overrides in arm_sweeps(scale, sweeps):
+    run_sweep(arm_tuning_sweep(scale, sweeps))
+    choices = report_arm.choose(report_arm.arm_runs(sweeps / "arm_tuning"))
+    for overrides in arm_sweeps(scale, sweeps, choices):
         run_sweep(overrides)
     title = f"3-link arm, arm_{scale['preset']}: exact statistics"
-    print(report_arm.report(sweeps / "arm", args.out / "arm", title))
+    print(report_arm.report(sweeps / "arm", args.out / "arm", title, sweeps / "arm_tuning"))
     for overrides in nonlinear_sweeps(scale, sweeps):
         run_sweep(overrides)
     print(report_nonlinear.report(sweeps / "nonlinear", args.out / "nonlinear"))

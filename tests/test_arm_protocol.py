@@ -1,8 +1,11 @@
 """The arm's training protocol: the noise protocols hold sigma bit for bit, held parameters
-change the direction to the free block's own, and a run whose search cannot move stops."""
+change the direction to the free block's own, a run whose search cannot move stops, and the
+report tunes each optimiser's line search and pairs the optimisers on shared instances."""
 
 import json
+import math
 
+import numpy as np
 import pytest
 import torch
 
@@ -10,11 +13,12 @@ from pgn import directions
 from pgn.directions.held import held_fixed
 from pgn.estimators.exact_gaussian import gaussian
 from pgn.linalg import safeguarded_solve
+from pgn.report_arm import arm_runs, choose, report
 from pgn.train import train
 from tests.test_exact_gaussian import instance
 from tests.test_train import config
 
-SHORT = ["experiment=arm_small", "env.horizon=30", "seeds.n_experiments=1", "tensorboard=false"]
+SHORT = ["experiment=arm_small", "env.horizon=30", "seeds.tuning=0", "tensorboard=false"]
 
 
 def rows(run_dir):
@@ -72,3 +76,60 @@ def test_a_run_whose_search_cannot_move_stops_and_says_so(tmp_path):
     # before two_phase releases sigma the same stall is not final: the run goes on to it
     summary = train(config(*stall, "env.noise=two_phase", "env.noise_release=3"), tmp_path / "on")
     assert summary["stopped"]["iteration"] >= 3
+
+
+def tuned(optimiser, search, seconds, final):
+    return {
+        "optimiser": optimiser,
+        "search": search,
+        "reach_seconds": seconds,
+        "ratio": np.array([0.0, final]),
+        "config": {
+            "step": dict(zip(("method", "initialisation"), search.split(", "), strict=True))
+        },
+    }
+
+
+def test_tuning_prefers_more_instances_reached_then_less_time_then_a_higher_u():
+    inf = math.inf
+    runs = [
+        *(tuned("natural", "wolfe, double", s, 1.0) for s in (5.0, inf)),  # 1 of 2 reached
+        *(tuned("natural", "halving, double", s, 1.0) for s in (9.0, 8.0)),  # 2 of 2, slower
+        *(tuned("natural", "cubic, double", s, 1.0) for s in (9.0, 9.0)),  # 2 of 2, slowest
+        *(tuned("steepest", "halving, double", inf, 1e-9) for _ in range(2)),
+        *(tuned("steepest", "bisection, quadratic", inf, 1e-7) for _ in range(2)),
+    ]
+    choices = choose(runs)
+    assert choices["natural"]["search"] == "halving, double"
+    assert choices["natural"]["reached"] == "2/2" and choices["natural"]["seconds"] == 8.5
+    assert (choices["steepest"]["method"], choices["steepest"]["initialisation"]) == (
+        "bisection",
+        "quadratic",
+    )
+
+
+def test_the_report_tunes_evaluates_and_pairs_on_shared_instances(tmp_path):
+    small = [*SHORT, "iterations=4", "seeds.n_experiments=4", "seeds.tuning=2"]
+    for optimiser, method in [("approximate_newton", "wolfe"), ("approximate_newton", "halving")]:
+        for rep in (2, 3):
+            name = f"{optimiser}-{method}-{rep}"
+            args = [f"optimiser={optimiser}", f"step.method={method}", f"seeds.repetition={rep}"]
+            train(config(*small, *args), tmp_path / "tuning" / name)
+    choices = choose(arm_runs(tmp_path / "tuning"))
+    assert choices["approximate_newton"]["reached"] == "2/2"
+    for noise in ("learned", "fixed"):
+        for optimiser in ("approximate_newton", "natural", "em"):
+            step = "step=fixed" if optimiser == "em" else "step.method=wolfe"
+            for rep in (0, 1):
+                args = [
+                    f"optimiser={optimiser}",
+                    step,
+                    f"env.noise={noise}",
+                    f"seeds.repetition={rep}",
+                ]
+                train(config(*small, *args), tmp_path / "arm" / f"{noise}-{optimiser}-{rep}")
+    text = report(tmp_path / "arm", tmp_path / "out" / "arm", "test", tmp_path / "tuning")
+    assert "| approximate_newton | wolfe, double | 2/2 |" in text
+    assert "| fixed | em | fixed | 2 |" in text
+    assert "| learned | natural | 2 |" in text and "| fixed | em | 2 |" in text
+    assert (tmp_path / "out" / "arm.png").stat().st_size > 10_000

@@ -1,23 +1,18 @@
 # @package _global_
-# The arm experiment (supplement 6.7) as in the paper (10,000 iterations, tolerances 0): R random instances (one per repetition),
-# every optimiser from the same initial policy on each; exact statistics; a line search on the
-# exact U for the gradient methods (interpolation, first trial twice the previous step), EM's
-# closed-form M-step (step=fixed). pgn.reproduce runs:
-#   pgn -m experiment=arm_paper optimiser=steepest,natural,approximate_newton,diagonal_newton,newton
-#   pgn -m experiment=arm_paper optimiser=em step=fixed
+# The arm experiment (supplement 6.7) at the paper's scale: 100 evaluated instances (rows
+# 0..99), 10 tuning instances (rows 100..109), up to 10,000 iterations with minFunc's tolerances
+# at 0 (a run ends early only when its line search can no longer move w). Run as arm_small.
 defaults:
   - override /env: arm
   - override /step: line_search
 name: arm_paper
 iterations: 10000
 step:
-  method: interpolation
+  method: wolfe
   initialisation: double
 seeds:
-  n_experiments: 100
+  n_experiments: 110
+  tuning: 10
 hydra:
   sweep:
-    subdir: ${optimiser.name}/rep${seeds.repetition}
-  sweeper:
-    params:
-      seeds.repetition: range(0,${seeds.n_experiments})
+    subdir: ${env.noise}/${optimiser.name}/${step.method}-${step.initialisation}/rep${seeds.repetition}

@@ -1,23 +1,23 @@
 # @package _global_
-# The arm experiment (supplement 6.7) at a small scale: R random instances (one per repetition),
-# every optimiser from the same initial policy on each; exact statistics; a line search on the
-# exact U for the gradient methods (interpolation, first trial twice the previous step), EM's
-# closed-form M-step (step=fixed). pgn.reproduce runs:
-#   pgn -m experiment=arm_small optimiser=steepest,natural,approximate_newton,diagonal_newton,newton
-#   pgn -m experiment=arm_small optimiser=em step=fixed
+# The arm experiment (supplement 6.7) at a small scale. Instances are rows of the seed matrices:
+# rows 0..7 are evaluated, rows 8..9 (seeds.tuning = 2) tune each gradient optimiser's (line
+# search, first trial) pair, as the paper kept "the best combination" per algorithm. Exact
+# statistics; EM takes its closed-form M-step (step=fixed). `make reproduce` runs, and prints:
+#   tuning:     pgn -m experiment=arm_small optimiser=O step.method=halving,...,wolfe
+#                   step.initialisation=double,quadratic seeds.repetition=8,9
+#   evaluation: pgn -m experiment=arm_small optimiser=O step.method=M step.initialisation=I
+#                   env.noise=learned,fixed,two_phase seeds.repetition=range(0,8)
 defaults:
   - override /env: arm
   - override /step: line_search
 name: arm_small
-iterations: 400
+iterations: 500
 step:
-  method: interpolation
+  method: wolfe
   initialisation: double
 seeds:
-  n_experiments: 4
+  n_experiments: 10
+  tuning: 2
 hydra:
   sweep:
-    subdir: ${optimiser.name}/rep${seeds.repetition}
-  sweeper:
-    params:
-      seeds.repetition: range(0,${seeds.n_experiments})
+    subdir: ${env.noise}/${optimiser.name}/${step.method}-${step.initialisation}/rep${seeds.repetition}
