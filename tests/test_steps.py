@@ -222,3 +222,46 @@ def test_bad_step_arguments_are_named():
         LineSearch(max_step=math.inf)
     with pytest.raises(ValueError, match="candidates must be positive"):
         StepSet((1.0, -1.0))
+
+
+def trials(rule, evaluate, d, start=START):
+    seen = []
+
+    def recording(params, seed=None):
+        seen.append(((params - start) @ d.vector / (d.vector @ d.vector)).item())
+        return evaluate(params, seed)
+
+    rule(start, d, recording, iteration=1)
+    return seen[1:]  # after phi(0)
+
+
+def test_each_backtracking_rule_takes_its_own_second_trial():
+    # phi(alpha) = alpha - alpha^3 along e_0: a cubic, maximal at 1/sqrt(3); at alpha = 1,
+    # phi = 0 fails Armijo. The cubic from values and slopes is phi itself: it lands there.
+    def cubic(params, seed=None):
+        a = params[0]
+        return Evaluation((a - a**3).item(), 0, torch.stack([1 - 3 * a**2, 0 * a]))
+
+    zero, d = torch.zeros(2, dtype=f64), direction([1.0, 0.0], [1.0, 0.0])
+    second = {m: trials(LineSearch(method=m), cubic, d, zero)[1] for m in ("halving", "cubic")}
+    second["interpolation"] = trials(LineSearch(method="interpolation"), cubic, d, zero)[1]
+    assert second["halving"] == 0.5
+    assert second["cubic"] == pytest.approx(1 / 3**0.5, rel=1e-12)
+    assert second["interpolation"] == pytest.approx(
+        0.5
+    )  # the quadratic through phi(0), phi'(0), phi(1)
+
+    # ... and with a quadratic phi, value interpolation lands on its maximiser at once
+    def quadratic(params, seed=None):
+        a = params[0]
+        return Evaluation((a - a**2).item(), 0, torch.stack([1 - 2 * a, 0 * a]))
+
+    d = direction([2.0, 0.0], [1.0, 0.0])  # phi(alpha) = 2 alpha - 4 alpha^2: maximal at 1/4
+    assert trials(LineSearch(method="interpolation"), quadratic, d, zero)[1] == pytest.approx(0.25)
+
+
+def test_wolfe_extrapolates_tenfold_where_bisection_doubles():
+    d = direction([1.0, 0.0], [1.0, 0.0])
+    capped = dict(max_evaluations=4, first_trial_max=None)
+    assert trials(LineSearch(method="bisection", **capped), linear, d) == [1.0, 2.0, 4.0, 8.0]
+    assert trials(LineSearch(method="wolfe", **capped), linear, d) == [1.0, 10.0, 100.0, 1000.0]
