@@ -2,6 +2,8 @@
 
     python -m pgn.reproduce --scale small|paper --out runs/reproduce
 
+The figures and tables are copied to docs/results/ (docs/results/paper/ at the paper's scale).
+
 Each sweep is an ordinary Hydra multirun (printed before it runs, so it can be re-run by hand)
 with the joblib launcher on both cores. Runs resume (resume=true), so a killed `make reproduce`
 continues where it stopped; a finished run is not re-run.
@@ -11,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import shlex
+import shutil
 import subprocess
 import sys
 import time
@@ -176,6 +179,10 @@ def main() -> None:
     for overrides in nonlinear_sweeps(scale, sweeps):
         run_sweep(overrides)
     print(report_nonlinear.report(sweeps / "nonlinear", args.out / "nonlinear"))
+    published = Path("docs/results") if args.scale == "small" else Path("docs/results/paper")
+    published.mkdir(parents=True, exist_ok=True)
+    for path in sorted(args.out.glob("*.png")) + sorted(args.out.glob("*.md")):
+        shutil.copy(path, published / path.name)
     print(
         f"pgn.reproduce: {args.scale} scale done in {time.perf_counter() - started:.0f} s; "
         f"outputs in {args.out}"
