@@ -20,6 +20,14 @@ hydra:
     dir: runs/${name}/${now:%Y-%m-%d_%H-%M-%S}
   sweep:
     dir: runs/${name}/${now:%Y-%m-%d_%H-%M-%S}
-    subdir: ${optimiser.name}/${step.name}/rep${seeds.repetition}
+    # one directory level per overridden key (swept or fixed), so that every job of a sweep has
+    # its own directory whatever is swept; keys that may differ between a run and its resumption
+    # are left out
+    subdir: ${hydra.job.override_dirname}
   job:
     chdir: false
+    config:
+      override_dirname:
+        kv_sep: "="
+        item_sep: /
+        exclude_keys: [resume, progress, tensorboard, threads]

@@ -13,6 +13,7 @@ summary.json, tb/.
 
 from __future__ import annotations
 
+import fcntl
 import json
 import time
 from pathlib import Path
@@ -190,6 +191,29 @@ def train(cfg: DictConfig, run_dir: Path) -> dict:
     env = validate(cfg)
     torch.set_num_threads(cfg.threads)
     run_dir.mkdir(parents=True, exist_ok=True)
+    lock = _hold(run_dir)
+    try:
+        return _train(cfg, env, run_dir)
+    finally:
+        lock.close()
+
+
+def _hold(run_dir: Path):
+    """An exclusive lock on run_dir/.lock for this process's lifetime (flock: the kernel drops
+    it when the process dies, so a killed run leaves no stale lock)."""
+    handle = open(run_dir / ".lock", "a")
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        handle.close()
+        raise ConfigError(
+            f"config: another live pgn run holds {run_dir} (its lock file {run_dir / '.lock'}); "
+            "wait for it to finish, or choose another hydra.run.dir"
+        ) from None
+    return handle
+
+
+def _train(cfg: DictConfig, env, run_dir: Path) -> dict:
     checkpoint_path = run_dir / "checkpoint.pt"
     identity = _identity(cfg)
     if checkpoint_path.exists() and not cfg.resume:

@@ -75,6 +75,17 @@ def test_killed_run_resumes_bitwise_identical(tmp_path, monkeypatch):
     assert history(tmp_path / "killed") == history(tmp_path / "reference")
 
 
+def test_a_run_directory_held_by_a_live_run_is_refused(tmp_path):
+    import fcntl
+
+    tmp_path.mkdir(exist_ok=True)
+    with open(tmp_path / ".lock", "a") as held:
+        fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)  # another live run
+        with pytest.raises(ConfigError, match="another live pgn run holds"):
+            train(config("iterations=2"), tmp_path)
+    assert train(config("iterations=2"), tmp_path)["iterations"] == 2  # released: it runs
+
+
 def test_resume_refuses_a_different_config_and_fresh_runs_refuse_old_checkpoints(tmp_path):
     train(config("iterations=2"), tmp_path)
     with pytest.raises(ConfigError, match="resume=False but .* already holds a checkpoint"):
@@ -158,7 +169,7 @@ def test_multirun_sweep_with_the_joblib_launcher(tmp_path):
             *PGN,
             "-m",
             "optimiser=steepest,natural",
-            "seeds.repetition=0,1",
+            "seeds.master=0,1",
             "iterations=2",
             "progress=false",
             "hydra/launcher=joblib",
@@ -171,8 +182,14 @@ def test_multirun_sweep_with_the_joblib_launcher(tmp_path):
         timeout=300,
     )
     assert done.returncode == 0, done.stderr
-    summaries = sorted(tmp_path.glob("*/*/rep*/summary.json"))
+    # regression: jobs that differed only in seeds.master shared one directory (and collided)
+    summaries = sorted(tmp_path.rglob("summary.json"))
     assert len(summaries) == 4
+    for path in summaries:
+        job = path.parent.relative_to(tmp_path).parts
+        assert job[1].startswith("optimiser=") and job[2].startswith("seeds.master=")
+        record = json.loads((path.parent / "provenance.json").read_text())
+        assert f"seeds.master={record['config']['seeds']['master']}" == job[2]
     text = report(tmp_path, tmp_path / "out" / "tabular", "sweep")
     assert (tmp_path / "out" / "tabular.png").stat().st_size > 0
     assert text.count("| exact | ") == 2 and "steepest" in text and "natural" in text

@@ -13,6 +13,3 @@ step:
 seeds:
   n_experiments: 110
   tuning: 10
-hydra:
-  sweep:
-    subdir: ${env.noise}/${optimiser.name}/${step.method}-${step.initialisation}/rep${seeds.repetition}

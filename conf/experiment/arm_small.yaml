@@ -18,6 +18,3 @@ step:
 seeds:
   n_experiments: 10
   tuning: 2
-hydra:
-  sweep:
-    subdir: ${env.noise}/${optimiser.name}/${step.method}-${step.initialisation}/rep${seeds.repetition}

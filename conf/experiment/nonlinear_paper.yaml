@@ -14,8 +14,6 @@ iterations: 100
 seeds:
   n_experiments: 10
 hydra:
-  sweep:
-    subdir: ${optimiser.name}/${step.name}_${step.alpha}/rep${seeds.repetition}
   sweeper:
     params:
       seeds.repetition: range(0,${seeds.n_experiments})

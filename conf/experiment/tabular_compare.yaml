@@ -20,8 +20,6 @@ step:
 seeds:
   n_experiments: 8
 hydra:
-  sweep:
-    subdir: ${env.estimator}/${optimiser.name}/rep${seeds.repetition}
   sweeper:
     params:
       seeds.repetition: range(0,${seeds.n_experiments})

@@ -19,8 +19,6 @@ step:
 seeds:
   n_experiments: 5
 hydra:
-  sweep:
-    subdir: ${optimiser.name}/rep${seeds.repetition}
   sweeper:
     params:
       seeds.repetition: range(0,${seeds.n_experiments})
