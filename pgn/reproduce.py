@@ -117,11 +117,7 @@ def arm_sweeps(scale: dict, sweeps: Path, choices: dict[str, dict]) -> list[list
         )
         for optimiser, choice in choices.items()
     ]
-    em_dir = "hydra.sweep.subdir=${env.noise}/em/fixed/rep${seeds.repetition}"
-    return [
-        *tuned,
-        _sweep(experiment, sweeps / "arm", "optimiser=em", "step=fixed", em_dir, *common),
-    ]
+    return [*tuned, _sweep(experiment, sweeps / "arm", "optimiser=em", "step=fixed", *common)]
 
 
 def nonlinear_sweeps(scale: dict, sweeps: Path) -> list[list[str]]:
