@@ -81,17 +81,22 @@ def _identity(cfg: DictConfig) -> str:
     return json.dumps(plain, sort_keys=True)
 
 
-def _restore_history(path: Path, state: dict) -> None:
-    """Cut history.jsonl back to the checkpoint's iteration (a killed run may have appended a
-    line, or half a line, after its checkpoint), or complete it with the checkpoint's last row
-    (killed between the checkpoint and its line). Rewritten atomically."""
+def _history(path: Path) -> list[dict]:
+    """history.jsonl's rows, up to a line cut short by a kill (which can only be the last)."""
     rows = []
     for line in path.read_text().splitlines() if path.exists() else []:
         try:
             rows.append(json.loads(line))
-        except json.JSONDecodeError:  # a line cut short by the kill: the last one
+        except json.JSONDecodeError:
             break
-    rows = [r for r in rows if r["iteration"] <= state["iteration"]]
+    return rows
+
+
+def _restore_history(path: Path, state: dict) -> None:
+    """Cut history.jsonl back to the checkpoint's iteration (a killed run may have appended a
+    line, or half a line, after its checkpoint), or complete it with the checkpoint's last row
+    (killed between the checkpoint and its line). Rewritten atomically."""
+    rows = [r for r in _history(path) if r["iteration"] <= state["iteration"]]
     if not rows or rows[-1]["iteration"] < state["iteration"]:
         rows.append(state["last_row"])
     temporary = path.with_name(path.name + ".tmp")
@@ -116,25 +121,39 @@ def _hparams(cfg: DictConfig, env) -> dict:
 
 
 class _Log:
-    """TensorBoard scalars against iteration, and the objective again against samples, with the
-    hparams and provenance in the run's own event file (no sub-runs)."""
+    """TensorBoard: every history row's scalars against iteration, and the objective again
+    against samples (for estimators that draw them), with the hparams and provenance, in one
+    event file and no sub-runs. The event file is a view of history.jsonl: a resumed run rewrites
+    it from the history (repaired to the checkpoint), so no point is lost or repeated."""
 
-    def __init__(self, run_dir: Path, enabled: bool, purge_step: int | None, hparams: dict):
-        self.writer, self.hparams = None, hparams
+    def __init__(self, run_dir: Path, enabled: bool, hparams: dict):
+        self.writer, self.hparams, self.samples = None, hparams, 0
         if enabled:
             from torch.utils.tensorboard import SummaryWriter
 
-            self.writer = SummaryWriter(str(run_dir / "tb"), purge_step=purge_step)
+            for old in (run_dir / "tb").glob("events.out.tfevents.*"):
+                old.unlink()
+            self.writer = SummaryWriter(str(run_dir / "tb"))
 
-    def scalars(self, values: dict, iteration: int, samples: int) -> None:
+    def row(self, row: dict) -> None:
+        """One history row: the estimate describes w_k-1, where it was made (logged at k - 1 and
+        the samples before it); everything else describes w_k."""
         if self.writer is None:
             return
-        for tag, value in values.items():
-            if value is None:
+        k, samples, before = row["iteration"], row["samples/total"], self.samples
+        for tag, value in row.items():
+            if value is None or tag in _NOT_SCALARS or tag == "samples/total" and k > 0:
                 continue
-            self.writer.add_scalar(tag, float(value), iteration)
-            if tag.startswith("objective/"):
-                self.writer.add_scalar(f"by_samples/{tag}", float(value), samples)
+            at = (k - 1, before) if tag.startswith("objective/estimate") else (k, samples)
+            self.writer.add_scalar(tag, float(value), at[0])
+            if tag.startswith("objective/") and at[1] > 0:
+                self.writer.add_scalar(f"by_samples/{tag}", float(value), at[1])
+        self.writer.add_scalar("samples/total", float(samples), k)
+        self.samples = samples
+
+    def flush(self) -> None:
+        if self.writer is not None:
+            self.writer.flush()
 
     def _hparams(self):
         from torch.utils.tensorboard.summary import hparams
@@ -241,6 +260,9 @@ def _train(cfg: DictConfig, env, run_dir: Path) -> dict:
                 f"config: the checkpoint in {run_dir} was written with another configuration; "
                 "resume with the same overrides, or choose another hydra.run.dir"
             )
+    summary_path = run_dir / "summary.json"
+    if resumed and summary_path.exists():  # finished: nothing to run, nothing to log again
+        return json.loads(summary_path.read_text())
     history_path = run_dir / "history.jsonl"
     if resumed:
         _restore_history(history_path, state)
@@ -266,11 +288,11 @@ def _train(cfg: DictConfig, env, run_dir: Path) -> dict:
     if not resumed:
         (run_dir / "provenance.json").write_text(json.dumps(record, indent=1))
         (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
-    purge = state["iteration"] + 1 if resumed else None
-    log = _Log(run_dir, cfg.tensorboard, purge, _hparams(cfg, env))
-    if not resumed:
-        log.header(record)
-        log.scalars({"objective/exact": state["last_row"]["objective/exact"]}, 0, 0)
+    log = _Log(run_dir, cfg.tensorboard, _hparams(cfg, env))
+    log.header(json.loads((run_dir / "provenance.json").read_text()) if resumed else record)
+    for logged in _history(history_path):
+        log.row(logged)
+    log.flush()
 
     params = state["params"]
     bar = tqdm(
@@ -344,11 +366,8 @@ def _train(cfg: DictConfig, env, run_dir: Path) -> dict:
             row = {**row, "time/checkpoint": time.perf_counter() - saving}
             with open(history_path, "a") as handle:
                 handle.write(json.dumps(row) + "\n")
-            # the estimate describes w_{k-1}, where it was made; everything else describes w_k
-            at_start = {t: v for t, v in row.items() if t.startswith("objective/estimate")}
-            rest = {t: v for t, v in row.items() if t not in at_start and t not in _NOT_SCALARS}
-            log.scalars(rest, k, samples)
-            log.scalars(at_start, k - 1, before)
+            log.row(row)
+            log.flush()
             shown = exact_value if exact_value is not None else stats.objective.item()
             bar.set_postfix(objective=f"{shown:.4g}")
         last = state["last_row"]
@@ -366,7 +385,7 @@ def _train(cfg: DictConfig, env, run_dir: Path) -> dict:
             "seconds": state["seconds"],
             "stopped": state.get("stopped"),
         }
-        (run_dir / "summary.json").write_text(json.dumps(final, indent=1))
+        summary_path.write_text(json.dumps(final, indent=1))
     finally:
         bar.close()
         log.close(final, state["iteration"])

@@ -86,6 +86,30 @@ def test_a_run_directory_held_by_a_live_run_is_refused(tmp_path):
     assert train(config("iterations=2"), tmp_path)["iterations"] == 2  # released: it runs
 
 
+def scalars(run_dir) -> dict:
+    events = EventAccumulator(str(run_dir / "tb"), size_guidance={"scalars": 0})
+    events.Reload()
+    return {t: [(e.step, e.value) for e in events.Scalars(t)] for t in events.Tags()["scalars"]}
+
+
+def test_resumes_keep_every_tensorboard_point_once(tmp_path, monkeypatch):
+    # regression: the purge on resume, keyed to iterations, wiped the by_samples/* curves (stepped
+    # by samples), and resuming a finished run logged final/* again
+    overrides = ["iterations=6", *SAMPLED]
+    train(config(*overrides), tmp_path / "reference")
+    for kill in (2, 2):
+        train_killed_after(
+            kill, config(*overrides, "resume=true"), tmp_path / "killed", monkeypatch
+        )
+    train(config(*overrides, "resume=true"), tmp_path / "killed")
+    train(config(*overrides, "resume=true"), tmp_path / "killed")  # finished: nothing again
+    reference, killed = scalars(tmp_path / "reference"), scalars(tmp_path / "killed")
+    for tag in ("by_samples/objective/exact", "by_samples/objective/estimate", "final/objective"):
+        assert [step for step, _ in killed[tag]] == [step for step, _ in reference[tag]], tag
+    assert [v for _, v in killed["objective/exact"]] == [v for _, v in reference["objective/exact"]]
+    assert len(reference["by_samples/objective/exact"]) == 6  # iterations 1-6 (0 drew none)
+
+
 def test_resume_refuses_a_different_config_and_fresh_runs_refuse_old_checkpoints(tmp_path):
     train(config("iterations=2"), tmp_path)
     with pytest.raises(ConfigError, match="resume=False but .* already holds a checkpoint"):
@@ -150,10 +174,10 @@ def test_tensorboard_events_and_provenance(tmp_path):
         "direction/norm",
         "direction/condition",
         "time/iteration",
-        "by_samples/objective/exact",
         "final/objective",
     ):
         assert tag in tags, tag
+    assert not any(t.startswith("by_samples/") for t in tags)  # exact: no samples to plot against
     assert [e.step for e in events.Scalars("objective/exact")] == [0, 1, 2, 3]
     assert "provenance" in "".join(events.Tags()["tensors"])
     plugins = events.PluginTagToContent("hparams")
@@ -229,7 +253,9 @@ def test_sigkilled_cli_run_resumes_to_the_uninterrupted_result(tmp_path):
     assert history(run_dir) == history(tmp_path / "reference")
 
 
-def test_checkpoints_do_not_grow_with_the_run_and_a_torn_history_line_is_repaired(tmp_path):
+def test_checkpoints_do_not_grow_with_the_run_and_a_torn_history_line_is_repaired(
+    tmp_path, monkeypatch
+):
     train(config("iterations=2"), tmp_path / "short")
     train(config("iterations=12"), tmp_path / "long")
     short, long = ((tmp_path / d / "checkpoint.pt").stat().st_size for d in ("short", "long"))
@@ -238,7 +264,8 @@ def test_checkpoints_do_not_grow_with_the_run_and_a_torn_history_line_is_repaire
     assert all("time/checkpoint" in json.loads(line) for line in
                (tmp_path / "long" / "history.jsonl").read_text().splitlines()[1:])  # fmt: skip
     # a kill mid-append leaves half a line after the checkpoint's: resume cuts it off
-    path = tmp_path / "short" / "history.jsonl"
+    train_killed_after(2, config("iterations=12"), tmp_path / "torn", monkeypatch)
+    path = tmp_path / "torn" / "history.jsonl"
     path.write_text(path.read_text() + '{"iteration": 3, "objec')
-    train(config("iterations=2", "resume=true"), tmp_path / "short")
-    assert history(tmp_path / "short") == rows[:3]
+    train(config("iterations=12", "resume=true"), tmp_path / "torn")
+    assert history(tmp_path / "torn") == rows
