@@ -7,6 +7,8 @@ from pathlib import Path
 
 import torch
 
+from pgn.config import RunError
+
 
 def save_checkpoint(path: Path, state: dict) -> None:
     """Write `state` to `path` via a temporary file, fsync and an atomic rename."""
@@ -18,5 +20,18 @@ def save_checkpoint(path: Path, state: dict) -> None:
     os.replace(temporary, path)
 
 
+class CheckpointError(RunError):
+    """A checkpoint that cannot be read; the message names the file and the ways out."""
+
+
 def load_checkpoint(path: Path) -> dict:
-    return torch.load(path, weights_only=True)
+    """The state saved at `path` (tensors and plain values only: weights_only)."""
+    try:
+        return torch.load(path, weights_only=True)
+    except Exception as error:  # truncated, overwritten or empty: torch raises many kinds
+        reason = str(error).strip().splitlines()[0][:120] if str(error).strip() else "empty file"
+        raise CheckpointError(
+            f"checkpoint: {path} is damaged and cannot be resumed ({type(error).__name__}: "
+            f"{reason}); start the run afresh in a new directory (hydra.run.dir=...), or delete "
+            f"{path.parent} to start it there again"
+        ) from None

@@ -16,7 +16,7 @@ from hydra.core.config_store import ConfigStore
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
-from pgn.config import Config, ConfigError
+from pgn.config import Config, RunError
 from pgn.train import train
 
 CONFIG_DIR = str(Path(__file__).resolve().parent.parent / "conf")  # top-level conf/ of the checkout
@@ -27,7 +27,7 @@ ConfigStore.instance().store(name="base_config", node=Config)
 def _app(cfg: DictConfig) -> float | None:
     try:
         summary = train(cfg, Path(HydraConfig.get().runtime.output_dir))
-    except ConfigError as error:
+    except RunError as error:
         print(f"pgn: {error}", file=sys.stderr)
         raise SystemExit(2) from None
     return summary["objective"]

@@ -8,6 +8,7 @@ wrong type fails at start-up with the key's name. `validate` then checks every v
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -20,7 +21,11 @@ OPTIMISERS = ("steepest", "natural", "em", "approximate_newton", "diagonal_newto
 STEPS = ("fixed", "inverse_sqrt", "linear_anneal", "step_set", "line_search")
 
 
-class ConfigError(ValueError):
+class RunError(ValueError):
+    """A run cannot go on; the message says why and what to do. The CLI prints it, exit code 2."""
+
+
+class ConfigError(RunError):
     """A configuration value is invalid; the message names the key and the value."""
 
 
@@ -152,13 +157,29 @@ def typed_env(cfg: DictConfig):
     try:
         merged = OmegaConf.merge(OmegaConf.structured(ENVIRONMENTS[name]), cfg.env)
     except OmegaConfBaseException as error:
-        raise ConfigError(f"config: env: {error.msg}") from None
+        reason = error.msg.splitlines()[0]
+        key = f"env.{error.full_key}" if error.full_key else "env"
+        raise ConfigError(f"config: {key} is invalid: {reason}") from None
     return OmegaConf.to_object(merged)
+
+
+def _finite(cfg: DictConfig, env) -> None:
+    """Every real value, alone or in a list, is finite (inf and nan pass range checks like
+    `> 0`)."""
+    plain = {key: OmegaConf.to_container(cfg[key]) for key in ("optimiser", "step")}
+    nodes = {**plain, "env": vars(env)}
+    for prefix, values in nodes.items():
+        for key, value in values.items():
+            items = list(value) if isinstance(value, list | tuple) else [value]
+            if any(isinstance(v, float) and not math.isfinite(v) for v in items):
+                _fail(f"{prefix}.{key}", value, "must be finite")
 
 
 def validate(cfg: DictConfig):
     """Check every value's range; returns the typed env config."""
     env = typed_env(cfg)
+    _finite(cfg, env)
+    cores = os.cpu_count() or 1
     _check(cfg, "optimiser.name", cfg.optimiser.name in OPTIMISERS, f"one of {OPTIMISERS}")
     _check(cfg, "optimiser.floor", 0 < cfg.optimiser.floor < 1, "must lie in (0, 1)")
     _check(cfg, "step.name", cfg.step.name in STEPS, f"one of {STEPS}")
@@ -196,11 +217,19 @@ def validate(cfg: DictConfig):
         f"must lie in [0, seeds.n_experiments={cfg.seeds.n_experiments})",
     )
     _check(cfg, "iterations", cfg.iterations >= 1, "must be >= 1")
-    _check(cfg, "threads", cfg.threads >= 1, "must be >= 1")
+    _check(cfg, "threads", 1 <= cfg.threads <= cores, f"must lie in [1, {cores}] (the cores)")
     if env.name == "tabular":
         _check(cfg, "env.n_states", env.n_states >= 2, "must be >= 2")
         _check(cfg, "env.n_actions", env.n_actions >= 2, "must be >= 2")
         _check(cfg, "env.n_features", env.n_features >= 1, "must be >= 1")
+        gib = 8 * env.n_states * env.n_actions * env.n_features**2 / 2**30  # per-pair Hessians
+        _check(
+            cfg,
+            "env.n_features",
+            gib <= 8,
+            f"the exact statistics' per-(state, action) Hessians would need {gib:.3g} GiB "
+            "(at most 8 GiB here)",
+        )
         _check(cfg, "env.gamma", 0 <= env.gamma < 1, "must lie in [0, 1)")
         _check(cfg, "env.branching", 1 <= env.branching <= env.n_states, "in [1, env.n_states]")
         _check(cfg, "env.reward_density", 0 < env.reward_density <= 1, "must lie in (0, 1]")
@@ -221,7 +250,9 @@ def validate(cfg: DictConfig):
         for key in ("direction_games", "evaluation_games", "final_games"):
             _check(cfg, f"env.{key}", getattr(env, key) >= 2, "must be >= 2")
         _check(cfg, "env.max_placements", env.max_placements >= 0, "must be >= 0")
-        _check(cfg, "env.threads", env.threads >= 1, "must be >= 1")
+        _check(
+            cfg, "env.threads", 1 <= env.threads <= cores, f"must lie in [1, {cores}] (the cores)"
+        )
         expected = 2 * env.width + 1 if env.features == "bertsekas" else 6
         _check(
             cfg,

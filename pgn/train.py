@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import fcntl
 import json
+import math
 import time
 from pathlib import Path
 
@@ -24,7 +25,7 @@ from tqdm import tqdm
 
 from pgn import directions
 from pgn.checkpoint import load_checkpoint, save_checkpoint
-from pgn.config import ConfigError, validate
+from pgn.config import ConfigError, RunError, validate
 from pgn.directions.held import held_fixed
 from pgn.provenance import as_markdown, provenance
 from pgn.seeds import SeedPlan
@@ -79,6 +80,10 @@ def _identity(cfg: DictConfig) -> str:
     for key in _RUN_ONLY_KEYS:
         plain.pop(key, None)
     return json.dumps(plain, sort_keys=True)
+
+
+def _is_finite(value) -> bool:
+    return not isinstance(value, float) or math.isfinite(value)
 
 
 def _history(path: Path) -> list[dict]:
@@ -342,6 +347,12 @@ def _train(cfg: DictConfig, env, run_dir: Path) -> dict:
             last_held = task.frozen(cfg.iterations) if task.frozen else None
             stalled = task.deterministic and step.size == 0 and step.reason in _STALLED
             stopped = stalled and _same(held, last_held)
+            if not torch.isfinite(params).all() or not _is_finite(exact_value):
+                raise RunError(
+                    f"the run diverged at iteration {k}: the parameters or the objective are not "
+                    f"finite after a step of {step.size:g} (step.name={cfg.step.name}); nothing "
+                    f"of iteration {k} was written, and {checkpoint_path} holds iteration {k - 1}"
+                )
             row = {
                 "iteration": k,
                 "seed/direction": int(direction_seeds[k - 1]),
@@ -350,6 +361,7 @@ def _train(cfg: DictConfig, env, run_dir: Path) -> dict:
                 **_record(stats, direction, step, exact_value, times, samples),
                 **({"stopped": step.reason} if stopped else {}),
             }
+            row = {t: v if _is_finite(v) else None for t, v in row.items()}  # e.g. condition inf
             state.update(
                 iteration=k,
                 params=params,
@@ -365,7 +377,7 @@ def _train(cfg: DictConfig, env, run_dir: Path) -> dict:
             save_checkpoint(checkpoint_path, state)
             row = {**row, "time/checkpoint": time.perf_counter() - saving}
             with open(history_path, "a") as handle:
-                handle.write(json.dumps(row) + "\n")
+                handle.write(json.dumps(row, allow_nan=False) + "\n")
             log.row(row)
             log.flush()
             shown = exact_value if exact_value is not None else stats.objective.item()

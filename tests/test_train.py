@@ -1,6 +1,7 @@
 """The trainer: determinism, kill-and-resume, shared seeds, config errors, TensorBoard output."""
 
 import json
+import math
 import os
 import subprocess
 import sys
@@ -13,7 +14,8 @@ from tensorboard.backend.event_processing.event_accumulator import EventAccumula
 
 import pgn.train
 from pgn.cli import CONFIG_DIR
-from pgn.config import ConfigError
+from pgn.checkpoint import CheckpointError
+from pgn.config import ConfigError, RunError
 from pgn.report import report
 from pgn.train import train
 
@@ -133,8 +135,13 @@ def test_every_optimiser_sees_the_same_seed_matrix(tmp_path):
     [
         ("env.gamma=1.5", r"env.gamma=1.5 is invalid: must lie in \[0, 1\)"),
         ("optimiser.name=adam", "optimiser.name='adam' is invalid"),
-        ("+env.colour=3", "env: Key 'colour' not in 'TabularEnvConfig'"),
-        ("env.n_states=many", "env: Value 'many' of type 'str' could not be converted to Integer"),
+        ("+env.colour=3", "env.colour is invalid: Key 'colour' not in 'TabularEnvConfig'"),
+        ("env.n_states=many", "env.n_states is invalid: Value 'many' of type 'str' could not"),
+        ("env.init_scale=inf", "env.init_scale=inf is invalid: must be finite"),
+        ("step.initial=inf", "step.initial=inf is invalid: must be finite"),
+        ("step.candidates=[1,nan]", r"step.candidates=\[1.0, nan\] is invalid: must be finite"),
+        ("threads=1000", r"threads=1000 is invalid: must lie in \[1, \d+\] \(the cores\)"),
+        ("env.n_features=100000", r"env.n_features=100000 is invalid: .* would need 3.58e\+03 GiB"),
         (
             "seeds.repetition=9",
             r"seeds.repetition=9 is invalid: must lie in \[0, seeds.n_experiments=8\)",
@@ -143,6 +150,7 @@ def test_every_optimiser_sees_the_same_seed_matrix(tmp_path):
     ],
 )
 def test_bad_config_values_are_named(tmp_path, override, message):
+    """Each is refused at start-up with its full key named (regression: inf passed `> 0`)."""
     with pytest.raises(ConfigError, match=message):
         train(config(override), tmp_path)
 
@@ -269,3 +277,27 @@ def test_checkpoints_do_not_grow_with_the_run_and_a_torn_history_line_is_repaire
     path.write_text(path.read_text() + '{"iteration": 3, "objec')
     train(config("iterations=12", "resume=true"), tmp_path / "torn")
     assert history(tmp_path / "torn") == rows
+
+
+@pytest.mark.parametrize(
+    "damage", [b"", b"\x00garbage\xff" * 50, "truncate"], ids=["empty", "random", "truncated"]
+)
+def test_a_damaged_checkpoint_is_named_with_a_way_out(tmp_path, monkeypatch, damage):
+    train_killed_after(2, config("iterations=5"), tmp_path, monkeypatch)
+    path = tmp_path / "checkpoint.pt"
+    path.write_bytes(path.read_bytes()[:200] if damage == "truncate" else damage)
+    with pytest.raises(CheckpointError, match=r"checkpoint\.pt is damaged .* new directory"):
+        train(config("iterations=5", "resume=true"), tmp_path)
+
+
+def test_a_diverging_run_stops_named_and_writes_no_non_finite_number(tmp_path, monkeypatch):
+    # regression: step.alpha=inf wrote -Infinity params and a NaN objective into history.jsonl;
+    # validation now refuses it, and a step that overflows all the same stops the run
+    from pgn.steps.base import Step
+
+    monkeypatch.setattr(pgn.train, "make_step", lambda step, n: lambda *a, **k: Step(math.inf))
+    with pytest.raises(RunError, match="diverged at iteration 1"):
+        train(config("iterations=3"), tmp_path)
+    text = (tmp_path / "history.jsonl").read_text()
+    rows = [json.loads(line, parse_constant=lambda c: pytest.fail(c)) for line in text.splitlines()]
+    assert [r["iteration"] for r in rows] == [0]
