@@ -13,8 +13,8 @@ from hydra import compose, initialize_config_dir
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
 import pgn.train
-from pgn.cli import CONFIG_DIR
 from pgn.checkpoint import CheckpointError
+from pgn.cli import CONFIG_DIR
 from pgn.config import ConfigError, RunError
 from pgn.report import report
 from pgn.train import train
