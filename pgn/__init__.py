@@ -3,6 +3,8 @@
 Data path: simulator -> estimator -> direction -> step -> trainer. See README.md.
 """
 
+from importlib import metadata
+
 from pgn import exact
 from pgn.directions import (
     approximate_newton,
@@ -20,7 +22,10 @@ from pgn.seeds import SeedPlan, generator
 from pgn.statistics import Direction, Statistics
 from pgn.steps import Evaluation, Fixed, InverseSqrt, LinearAnneal, LineSearch, Step, StepSet
 
+__version__ = metadata.version("pgn")  # the one version string: pyproject.toml's
+
 __all__ = [
+    "__version__",
     "Direction",
     "Evaluation",
     "Fixed",

@@ -4,17 +4,19 @@ pgn                                          one run with conf/config.yaml's def
 pgn optimiser=natural step=line_search       choose config-group options
 pgn -m optimiser=steepest,natural seeds.repetition=0,1 hydra/launcher=joblib
 pgn hydra.run.dir=runs/x resume=true         continue a killed run
+pgn resume runs/x [iterations=400]           the same, with the run's own saved config
 """
 
 from __future__ import annotations
 
 import sys
+from importlib import metadata
 from pathlib import Path
 
 import hydra
 from hydra.core.config_store import ConfigStore
 from hydra.core.hydra_config import HydraConfig
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from pgn.config import Config, RunError
 from pgn.train import train
@@ -25,13 +27,54 @@ ConfigStore.instance().store(name="base_config", node=Config)
 
 @hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="config")
 def _app(cfg: DictConfig) -> float | None:
+    run_dir = Path(HydraConfig.get().runtime.output_dir)
     try:
-        summary = train(cfg, Path(HydraConfig.get().runtime.output_dir))
+        summary = train(cfg, run_dir)
     except RunError as error:
         print(f"pgn: {error}", file=sys.stderr)
         raise SystemExit(2) from None
+    print(closing_line(run_dir, summary))
     return summary["objective"]
 
 
+def closing_line(run_dir: Path, summary: dict) -> str:
+    stopped = summary.get("stopped")
+    why = f", stopped early: {stopped['reason']}" if stopped else ""
+    return (
+        f"pgn: {run_dir}: objective {summary['objective']:.6g} after {summary['iterations']} "
+        f"iterations, {summary['seconds']:.1f} s{why}"
+    )
+
+
+def resume(args: list[str]) -> int:
+    """`pgn resume RUN_DIR [key=value ...]`: continue the run in RUN_DIR with the config it saved
+    (config.yaml), changed by the key=value pairs (those that change no number, or a larger
+    `iterations`). Returns the exit code."""
+    if not args or args[0].startswith("-"):
+        print("usage: pgn resume RUN_DIR [key=value ...]", file=sys.stderr)
+        return 2
+    run_dir = Path(args[0])
+    saved = run_dir / "config.yaml"
+    if not saved.exists():
+        print(
+            f"pgn: resume: {run_dir} holds no config.yaml: not a pgn run directory", file=sys.stderr
+        )
+        return 2
+    cfg = OmegaConf.merge(OmegaConf.load(saved), OmegaConf.from_dotlist(args[1:]))
+    cfg.resume = True
+    try:
+        summary = train(cfg, run_dir)
+    except RunError as error:
+        print(f"pgn: {error}", file=sys.stderr)
+        return 2
+    print(closing_line(run_dir, summary))
+    return 0
+
+
 def main() -> None:
+    if sys.argv[1:2] == ["--version"]:  # pgn's, not Hydra's
+        print(f"pgn {metadata.version('pgn')}")
+        return
+    if sys.argv[1:2] == ["resume"]:
+        raise SystemExit(resume(sys.argv[2:]))
     _app()

@@ -8,7 +8,17 @@ import sys
 from importlib import metadata
 from pathlib import Path
 
-PACKAGES = ("pgn", "torch", "numpy", "hydra-core", "omegaconf", "tensorboard", "matplotlib")
+PACKAGES = (
+    "pgn",
+    "torch",
+    "numpy",
+    "scipy",
+    "numba",
+    "hydra-core",
+    "omegaconf",
+    "tensorboard",
+    "matplotlib",
+)
 
 
 def _git(*args: str) -> str | None:

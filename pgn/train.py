@@ -32,7 +32,11 @@ from pgn.seeds import SeedPlan
 from pgn.steps import Fixed, InverseSqrt, LinearAnneal, LineSearch, StepSet
 from pgn.tasks import build_task
 
-_RUN_ONLY_KEYS = ("resume", "progress")  # may change between a run and its resumption
+_RUN_ONLY_KEYS = ("resume", "progress")  # left out of a run's identity
+# may differ between a run and its resumption: they change no number (Tetris games are seeded per
+# game, so the numba thread count changes no outcome, tested); `iterations` may grow, except under
+# a schedule that depends on it
+_HARMLESS = ("tensorboard", "threads", "env.threads")
 _NOT_SCALARS = ("iteration", "seed/direction", "seed/step", "params", "step/reason", "stopped")
 # a deterministic search that stopped for one of these with alpha = 0 would repeat itself exactly
 _STALLED = ("no_progress", "best_found", "not_ascent", "not_finite_start")
@@ -80,6 +84,39 @@ def _identity(cfg: DictConfig) -> str:
     for key in _RUN_ONLY_KEYS:
         plain.pop(key, None)
     return json.dumps(plain, sort_keys=True)
+
+
+def _flat(tree: dict, prefix: str = "") -> dict:
+    flat = {}
+    for key, value in tree.items():
+        if isinstance(value, dict):
+            flat.update(_flat(value, f"{prefix}{key}."))
+        else:
+            flat[f"{prefix}{key}"] = value
+    return flat
+
+
+def _check_resumable(saved: str, cfg: DictConfig, done: int, run_dir: Path) -> None:
+    """Refuse to resume a checkpoint under a config that would change its numbers, naming every
+    key that differs; harmless keys may differ, and `iterations` may grow past `done`."""
+    before, now = _flat(json.loads(saved)), _flat(json.loads(_identity(cfg)))
+    keys = sorted(k for k in before.keys() | now.keys() if before.get(k) != now.get(k))
+    extensible = cfg.step.name != "linear_anneal"  # its schedule is a function of iterations
+    changed = [k for k in keys if k not in _HARMLESS and not (k == "iterations" and extensible)]
+    if changed:
+        shown = ", ".join(
+            f"{k} (checkpoint {before.get(k)!r}, now {now.get(k)!r})" for k in changed
+        )
+        raise ConfigError(
+            f"config: the checkpoint in {run_dir} was written with another configuration: "
+            f"{shown}; resume with the checkpoint's values (`pgn resume {run_dir}` reads them), "
+            "or choose another hydra.run.dir"
+        )
+    if cfg.iterations < done:
+        raise ConfigError(
+            f"config: iterations={cfg.iterations} is below the {done} the checkpoint in "
+            f"{run_dir} has already run; resume with iterations >= {done}"
+        )
 
 
 def _is_finite(value) -> bool:
@@ -260,13 +297,11 @@ def _train(cfg: DictConfig, env, run_dir: Path) -> dict:
     resumed = checkpoint_path.exists()
     if resumed:
         state = load_checkpoint(checkpoint_path)
-        if state["identity"] != identity:
-            raise ConfigError(
-                f"config: the checkpoint in {run_dir} was written with another configuration; "
-                "resume with the same overrides, or choose another hydra.run.dir"
-            )
+        _check_resumable(state["identity"], cfg, state["iteration"], run_dir)
+        state["identity"] = identity  # an extended run resumes from its new length
     summary_path = run_dir / "summary.json"
-    if resumed and summary_path.exists():  # finished: nothing to run, nothing to log again
+    finished = resumed and (state["iteration"] >= cfg.iterations or state.get("stopped"))
+    if finished and summary_path.exists():  # nothing to run, nothing to log again
         return json.loads(summary_path.read_text())
     history_path = run_dir / "history.jsonl"
     if resumed:

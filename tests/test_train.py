@@ -3,6 +3,7 @@
 import json
 import math
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -12,6 +13,7 @@ import torch
 from hydra import compose, initialize_config_dir
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
+import pgn
 import pgn.train
 from pgn.checkpoint import CheckpointError
 from pgn.cli import CONFIG_DIR
@@ -116,8 +118,40 @@ def test_resume_refuses_a_different_config_and_fresh_runs_refuse_old_checkpoints
     train(config("iterations=2"), tmp_path)
     with pytest.raises(ConfigError, match="resume=False but .* already holds a checkpoint"):
         train(config("iterations=2"), tmp_path)
-    with pytest.raises(ConfigError, match="written with another configuration"):
-        train(config("iterations=2", "env.gamma=0.5", "resume=true"), tmp_path)
+    named = r"another configuration: env.gamma \(checkpoint 0.9, now 0.5\), optimiser.floor"
+    with pytest.raises(ConfigError, match=named):
+        train(
+            config("iterations=2", "env.gamma=0.5", "optimiser.floor=0.01", "resume=true"), tmp_path
+        )
+    # keys that change no number may differ
+    train(config("iterations=2", "tensorboard=false", "threads=1", "resume=true"), tmp_path)
+
+
+def test_a_finished_run_can_be_extended_to_the_longer_run(tmp_path):
+    train(config("iterations=3"), tmp_path / "extended")
+    train(config("iterations=6", "resume=true"), tmp_path / "extended")
+    train(config("iterations=6"), tmp_path / "straight")
+    assert history(tmp_path / "extended") == history(tmp_path / "straight")
+    with pytest.raises(ConfigError, match="iterations=4 is below the 6 the checkpoint"):
+        train(config("iterations=4", "resume=true"), tmp_path / "extended")
+    anneal = ["step=linear_anneal", "env.estimator=forward", "env.horizon=20"]
+    train(config("iterations=2", *anneal), tmp_path / "anneal")
+    with pytest.raises(ConfigError, match=r"iterations \(checkpoint 2, now 4\)"):
+        train(config("iterations=4", *anneal, "resume=true"), tmp_path / "anneal")
+
+
+def test_pgn_resume_reads_the_runs_own_config(tmp_path, monkeypatch):
+    overrides = ["iterations=5", *SAMPLED]
+    reference = train(config(*overrides), tmp_path / "reference")
+    train_killed_after(2, config(*overrides), tmp_path / "killed", monkeypatch)
+    done = subprocess.run(
+        [*PGN, "resume", str(tmp_path / "killed")], capture_output=True, text=True, cwd=ROOT
+    )
+    assert done.returncode == 0, done.stderr
+    summary = json.loads((tmp_path / "killed" / "summary.json").read_text())
+    assert summary["params"] == reference["params"]
+    missing = subprocess.run([*PGN, "resume", str(tmp_path)], capture_output=True, text=True)
+    assert missing.returncode == 2 and "holds no config.yaml" in missing.stderr
 
 
 def test_every_optimiser_sees_the_same_seed_matrix(tmp_path):
@@ -301,3 +335,19 @@ def test_a_diverging_run_stops_named_and_writes_no_non_finite_number(tmp_path, m
     text = (tmp_path / "history.jsonl").read_text()
     rows = [json.loads(line, parse_constant=lambda c: pytest.fail(c)) for line in text.splitlines()]
     assert [r["iteration"] for r in rows] == [0]
+
+
+def test_a_run_closes_with_one_line_and_the_version_is_pgns(tmp_path):
+    done = subprocess.run(
+        [*PGN, "iterations=2", "progress=false", f"hydra.run.dir={tmp_path}"],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
+    assert done.returncode == 0, done.stderr
+    assert re.search(
+        rf"pgn: {tmp_path}: objective [0-9.]+ after 2 iterations, [0-9.]+ s", done.stdout
+    )
+    version = subprocess.run([*PGN, "--version"], capture_output=True, text=True, cwd=ROOT)
+    assert version.stdout.strip() == f"pgn {pgn.__version__}" and "Hydra" not in version.stdout
+    assert json.loads((tmp_path / "provenance.json").read_text())["packages"]["numba"]
