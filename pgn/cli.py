@@ -33,6 +33,9 @@ def _app(cfg: DictConfig) -> float | None:
     except RunError as error:
         print(f"pgn: {error}", file=sys.stderr)
         raise SystemExit(2) from None
+    except KeyboardInterrupt:
+        print(f"pgn: interrupted; continue with: pgn resume {run_dir}", file=sys.stderr)
+        raise SystemExit(130) from None
     print(closing_line(run_dir, summary))
     return summary["objective"]
 

@@ -351,3 +351,23 @@ def test_a_run_closes_with_one_line_and_the_version_is_pgns(tmp_path):
     version = subprocess.run([*PGN, "--version"], capture_output=True, text=True, cwd=ROOT)
     assert version.stdout.strip() == f"pgn {pgn.__version__}" and "Hydra" not in version.stdout
     assert json.loads((tmp_path / "provenance.json").read_text())["packages"]["numba"]
+
+
+def test_ctrl_c_prints_the_command_that_resumes(tmp_path):
+    import signal
+    import time
+
+    run_dir = tmp_path / "run"
+    process = subprocess.Popen(
+        [*PGN, "iterations=2000", "progress=false", f"hydra.run.dir={run_dir}"],
+        cwd=ROOT,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.monotonic() + 120
+    while not (run_dir / "checkpoint.pt").exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=60)
+    assert process.returncode == 130
+    assert f"continue with: pgn resume {run_dir}" in stderr and "Traceback" not in stderr
