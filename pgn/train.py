@@ -17,8 +17,11 @@ import fcntl
 import json
 import math
 import time
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import torch
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
@@ -31,6 +34,7 @@ from pgn.provenance import as_markdown, provenance
 from pgn.seeds import SeedPlan
 from pgn.steps import Fixed, InverseSqrt, LinearAnneal, LineSearch, StepSet
 from pgn.tasks import build_task
+from pgn.tasks.task import Task
 
 _RUN_ONLY_KEYS = ("resume", "progress")  # left out of a run's identity
 # may differ between a run and its resumption: they change no number (Tetris games are seeded per
@@ -274,166 +278,220 @@ def _hold(run_dir: Path):
     return handle
 
 
-def _train(cfg: DictConfig, env, run_dir: Path) -> dict:
-    checkpoint_path = run_dir / "checkpoint.pt"
-    identity = _identity(cfg)
-    if checkpoint_path.exists() and not cfg.resume:
-        raise ConfigError(
-            f"config: resume=False but {run_dir} already holds a checkpoint; pass resume=true to "
-            "continue it, or choose another hydra.run.dir"
-        )
+@dataclass(frozen=True)
+class _Run:
+    """What one run's configuration fixes: its task, seeds, rules and files."""
+
+    cfg: DictConfig
+    env: object
+    run_dir: Path
+    task: Task
+    direction_seeds: np.ndarray  # (iterations,)
+    step_seeds: np.ndarray  # (iterations,)
+    evaluation_seed: int
+    choose_direction: Callable
+    step_rule: Callable
+
+    @property
+    def checkpoint(self) -> Path:
+        return self.run_dir / "checkpoint.pt"
+
+    @property
+    def history(self) -> Path:
+        return self.run_dir / "history.jsonl"
+
+    @property
+    def summary(self) -> Path:
+        return self.run_dir / "summary.json"
+
+
+def _bind(cfg: DictConfig, env, run_dir: Path) -> _Run:
     plan = SeedPlan(cfg.seeds.master, cfg.seeds.n_experiments, cfg.iterations)
     rep = cfg.seeds.repetition
-    direction_seeds, step_seeds = plan.matrix("direction")[rep], plan.matrix("step_search")[rep]
     task = build_task(
         env,
         plan.per_experiment("problem")[rep],
         plan.per_experiment("init")[rep],
         needs_hessian=cfg.optimiser.name == "newton",
     )
-    choose_direction = make_direction(cfg.optimiser)
-    step_rule = make_step(cfg.step, cfg.iterations)
+    return _Run(
+        cfg,
+        env,
+        run_dir,
+        task,
+        plan.matrix("direction")[rep],
+        plan.matrix("step_search")[rep],
+        int(plan.per_experiment("evaluation")[rep]),
+        make_direction(cfg.optimiser),
+        make_step(cfg.step, cfg.iterations),
+    )
 
-    resumed = checkpoint_path.exists()
+
+def _start(run: _Run) -> tuple[dict, bool]:
+    """The state to go on from, and whether it was resumed: a fresh state (history.jsonl,
+    provenance.json and config.yaml written), or the checkpoint's, checked against the config and
+    with history.jsonl repaired to it."""
+    cfg, task = run.cfg, run.task
+    resumed = run.checkpoint.exists()
+    if resumed and not cfg.resume:
+        raise ConfigError(
+            f"config: resume=False but {run.run_dir} already holds a checkpoint; pass resume=true "
+            "to continue it, or choose another hydra.run.dir"
+        )
     if resumed:
-        state = load_checkpoint(checkpoint_path)
-        _check_resumable(state["identity"], cfg, state["iteration"], run_dir)
-        state["identity"] = identity  # an extended run resumes from its new length
-    summary_path = run_dir / "summary.json"
-    finished = resumed and (state["iteration"] >= cfg.iterations or state.get("stopped"))
-    if finished and summary_path.exists():  # nothing to run, nothing to log again
-        return json.loads(summary_path.read_text())
-    history_path = run_dir / "history.jsonl"
-    if resumed:
-        _restore_history(history_path, state)
-    else:
-        first_row = {
-            "iteration": 0,
-            "objective/exact": task.exact(task.initial) if task.exact else None,
-            "samples/total": 0,
-            "params": task.initial.tolist(),
-        }
-        state = {
-            "identity": identity,
-            "iteration": 0,
-            "params": task.initial.clone(),
-            "previous_step": None,  # {"size", "start"} of the last step taken
-            "samples": 0,
-            "seconds": 0.0,  # the iterations' time so far
-            "stopped": None,  # {"iteration", "reason"} once a deterministic run cannot move
-            "last_row": first_row,  # history.jsonl's line for `iteration`
-        }
-        history_path.write_text(json.dumps(first_row) + "\n")
+        state = load_checkpoint(run.checkpoint)
+        _check_resumable(state["identity"], cfg, state["iteration"], run.run_dir)
+        state["identity"] = _identity(cfg)  # an extended run resumes from its new length
+        _restore_history(run.history, state)
+        return state, True
+    first_row = {
+        "iteration": 0,
+        "objective/exact": task.exact(task.initial) if task.exact else None,
+        "samples/total": 0,
+        "params": task.initial.tolist(),
+    }
+    state = {
+        "identity": _identity(cfg),
+        "iteration": 0,
+        "params": task.initial.clone(),
+        "previous_step": None,  # {"size", "start"} of the last step taken
+        "samples": 0,
+        "seconds": 0.0,  # the iterations' time so far
+        "stopped": None,  # {"iteration", "reason"} once a deterministic run cannot move
+        "last_row": first_row,  # history.jsonl's line for `iteration`
+    }
+    run.history.write_text(json.dumps(first_row) + "\n")
     record = provenance(OmegaConf.to_container(cfg, resolve=True))
-    if not resumed:
-        (run_dir / "provenance.json").write_text(json.dumps(record, indent=1))
-        (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+    (run.run_dir / "provenance.json").write_text(json.dumps(record, indent=1))
+    (run.run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+    return state, False
+
+
+def _iteration(run: _Run, state: dict, k: int) -> dict:
+    """Iteration k from `state`: estimate -> direction -> step -> update. Returns the new state,
+    whose last_row is the history row; writes nothing."""
+    task, params = run.task, state["params"]
+    started = time.perf_counter()
+    stats = task.estimate(params, int(run.direction_seeds[k - 1]))
+    estimated = time.perf_counter()
+    held = task.frozen(k) if task.frozen else None
+    direction = run.choose_direction(stats, params, held)
+    directed = time.perf_counter()
+    step = run.step_rule(
+        params,
+        direction,
+        task.evaluate,
+        iteration=k,
+        previous=state["previous_step"],
+        seed=int(run.step_seeds[k - 1]),
+        start=stats.objective.item() if task.deterministic else None,
+    )
+    stepped = time.perf_counter()
+    params = params + step.size * direction.vector
+    samples = state["samples"] + stats.samples + step.samples
+    if task.deterministic and step.objective is not None:
+        exact_value = step.objective  # U(w_k+1), evaluated bit for bit by the search
+    else:
+        exact_value = task.exact(params) if task.exact else None
+    if not torch.isfinite(params).all() or not _is_finite(exact_value):
+        raise RunError(
+            f"the run diverged at iteration {k}: the parameters or the objective are not finite "
+            f"after a step of {step.size:g} (step.name={run.cfg.step.name}); nothing of "
+            f"iteration {k} was written, and {run.checkpoint} holds iteration {k - 1}"
+        )
+    times = {
+        "estimate": estimated - started,
+        "direction": directed - estimated,
+        "step": stepped - directed,
+        "iteration": time.perf_counter() - started,
+    }
+    # a deterministic run whose search cannot move w would repeat this iteration exactly, unless
+    # the held parameters change later (two_phase): then it stops here
+    last_held = task.frozen(run.cfg.iterations) if task.frozen else None
+    stalled = task.deterministic and step.size == 0 and step.reason in _STALLED
+    stopped = stalled and _same(held, last_held)
+    row = {
+        "iteration": k,
+        "seed/direction": int(run.direction_seeds[k - 1]),
+        "seed/step": int(run.step_seeds[k - 1]),
+        "params": params.tolist(),
+        **_record(stats, direction, step, exact_value, times, samples),
+        **({"stopped": step.reason} if stopped else {}),
+    }
+    return {
+        **state,
+        "iteration": k,
+        "params": params,
+        "previous_step": {"size": step.size, "start": step.info.get("start")}
+        if step.size > 0
+        else state["previous_step"],
+        "samples": samples,
+        "seconds": state["seconds"] + times["iteration"],
+        "stopped": {"iteration": k, "reason": step.reason} if stopped else None,
+        "last_row": {t: v if _is_finite(v) else None for t, v in row.items()},  # condition inf
+    }
+
+
+def _finish(run: _Run, state: dict) -> dict:
+    """The summary: the final policy's objective (exact where known, else evaluated on fresh
+    seeds of the evaluation stream), written to summary.json."""
+    task, params = run.task, state["params"]
+    evaluated = task.final(params, run.evaluation_seed) if task.final is not None else {}
+    if task.exact:
+        objective = task.exact(params)
+    else:
+        objective = evaluated.get("objective", state["last_row"].get("objective/estimate"))
+    summary = {
+        "iterations": state["iteration"],
+        "objective": objective,
+        "evaluation": evaluated,
+        "params": params.tolist(),
+        "samples": state["samples"],
+        "seconds": state["seconds"],
+        "stopped": state.get("stopped"),
+    }
+    run.summary.write_text(json.dumps(summary, indent=1))
+    return summary
+
+
+def _train(cfg: DictConfig, env, run_dir: Path) -> dict:
+    run = _bind(cfg, env, run_dir)
+    state, resumed = _start(run)
+    finished = state["iteration"] >= cfg.iterations or state.get("stopped")
+    if resumed and finished and run.summary.exists():  # nothing to run, nothing to log again
+        return json.loads(run.summary.read_text())
     log = _Log(run_dir, cfg.tensorboard, _hparams(cfg, env))
-    log.header(json.loads((run_dir / "provenance.json").read_text()) if resumed else record)
-    for logged in _history(history_path):
+    log.header(json.loads((run_dir / "provenance.json").read_text()))
+    for logged in _history(run.history):
         log.row(logged)
     log.flush()
-
-    params = state["params"]
     bar = tqdm(
         range(state["iteration"] + 1, cfg.iterations + 1),
         initial=state["iteration"],
         total=cfg.iterations,
-        desc=f"{cfg.optimiser.name} rep {rep}",
+        desc=f"{cfg.optimiser.name} rep {cfg.seeds.repetition}",
         disable=not cfg.progress,
         leave=False,
     )
-    final = None
+    summary = None
     try:
         for k in bar:
             if state.get("stopped"):
                 break
-            started = time.perf_counter()
-            stats = task.estimate(params, int(direction_seeds[k - 1]))
-            estimated = time.perf_counter()
-            held = task.frozen(k) if task.frozen else None
-            direction = choose_direction(stats, params, held)
-            directed = time.perf_counter()
-            step = step_rule(
-                params,
-                direction,
-                task.evaluate,
-                iteration=k,
-                previous=state["previous_step"],
-                seed=int(step_seeds[k - 1]),
-                start=stats.objective.item() if task.deterministic else None,
-            )
-            stepped = time.perf_counter()
-            params = params + step.size * direction.vector
-            before = state["samples"]
-            samples = before + stats.samples + step.samples
-            if task.deterministic and step.objective is not None:
-                exact_value = step.objective  # U(w_k+1), evaluated bit for bit by the search
-            else:
-                exact_value = task.exact(params) if task.exact else None
-            times = {
-                "estimate": estimated - started,
-                "direction": directed - estimated,
-                "step": stepped - directed,
-                "iteration": time.perf_counter() - started,
-            }
-            # a deterministic run whose search cannot move w would repeat this iteration exactly,
-            # unless the held parameters change later (two_phase): then it stops here
-            last_held = task.frozen(cfg.iterations) if task.frozen else None
-            stalled = task.deterministic and step.size == 0 and step.reason in _STALLED
-            stopped = stalled and _same(held, last_held)
-            if not torch.isfinite(params).all() or not _is_finite(exact_value):
-                raise RunError(
-                    f"the run diverged at iteration {k}: the parameters or the objective are not "
-                    f"finite after a step of {step.size:g} (step.name={cfg.step.name}); nothing "
-                    f"of iteration {k} was written, and {checkpoint_path} holds iteration {k - 1}"
-                )
-            row = {
-                "iteration": k,
-                "seed/direction": int(direction_seeds[k - 1]),
-                "seed/step": int(step_seeds[k - 1]),
-                "params": params.tolist(),
-                **_record(stats, direction, step, exact_value, times, samples),
-                **({"stopped": step.reason} if stopped else {}),
-            }
-            row = {t: v if _is_finite(v) else None for t, v in row.items()}  # e.g. condition inf
-            state.update(
-                iteration=k,
-                params=params,
-                previous_step={"size": step.size, "start": step.info.get("start")}
-                if step.size > 0
-                else state["previous_step"],
-                samples=samples,
-                seconds=state["seconds"] + times["iteration"],
-                stopped={"iteration": k, "reason": step.reason} if stopped else None,
-                last_row=row,
-            )
+            state = _iteration(run, state, k)
             saving = time.perf_counter()
-            save_checkpoint(checkpoint_path, state)
-            row = {**row, "time/checkpoint": time.perf_counter() - saving}
-            with open(history_path, "a") as handle:
+            save_checkpoint(run.checkpoint, state)
+            row = {**state["last_row"], "time/checkpoint": time.perf_counter() - saving}
+            with open(run.history, "a") as handle:
                 handle.write(json.dumps(row, allow_nan=False) + "\n")
             log.row(row)
             log.flush()
-            shown = exact_value if exact_value is not None else stats.objective.item()
-            bar.set_postfix(objective=f"{shown:.4g}")
-        last = state["last_row"]
-        evaluated = {}
-        if task.final is not None:
-            evaluated = task.final(params, int(plan.per_experiment("evaluation")[rep]))
-        final = {
-            "iterations": state["iteration"],
-            "objective": task.exact(params)
-            if task.exact
-            else evaluated.get("objective", last.get("objective/estimate")),
-            "evaluation": evaluated,
-            "params": params.tolist(),
-            "samples": state["samples"],
-            "seconds": state["seconds"],
-            "stopped": state.get("stopped"),
-        }
-        summary_path.write_text(json.dumps(final, indent=1))
+            shown = row["objective/exact"]
+            bar.set_postfix(
+                objective=f"{shown if shown is not None else row['objective/estimate']:.4g}"
+            )
+        summary = _finish(run, state)
     finally:
         bar.close()
-        log.close(final, state["iteration"])
-    return final
+        log.close(summary, state["iteration"])
+    return summary
