@@ -124,16 +124,22 @@ class LineSearch:
             return (yield from self._wolfe(f0, g0, alpha))
         return (yield from self._armijo(f0, g0, alpha))
 
+    @staticmethod
+    def _trial(alpha: float, best: tuple[float, float]):
+        """Ask for phi at alpha: (f, f', the best (alpha, f) so far), or None if w did not move."""
+        trial = yield alpha
+        if trial is None:
+            return None
+        value, slope = trial
+        return value, slope, (alpha, value) if value < best[1] else best
+
     def _armijo(self, f0, g0, alpha) -> Search:
         best = (0.0, f0)
         older = None  # (alpha, f) of the trial before the last
         for _ in range(self.max_evaluations):
-            trial = yield alpha
-            if trial is None:
+            if (got := (yield from self._trial(alpha, best))) is None:
                 return (*best, "no_progress")
-            value, slope = trial
-            if value < best[1]:
-                best = (alpha, value)
+            value, slope, best = got
             if value <= f0 + self.c1 * alpha * g0:
                 return alpha, value, "armijo"
             if not math.isfinite(value) or self.method == "halving":
@@ -166,12 +172,9 @@ class LineSearch:
         best = (0.0, f0)
         previous = (0.0, f0, g0)
         for i in range(self.max_evaluations):
-            trial = yield alpha
-            if trial is None:
+            if (got := (yield from self._trial(alpha, best))) is None:
                 return (*best, "no_progress")
-            value, slope = trial
-            if value < best[1]:
-                best = (alpha, value)
+            value, slope, best = got
             current = (alpha, value, slope)
             if not math.isfinite(value) or not math.isfinite(slope):
                 current = (alpha, math.inf, math.nan)
@@ -209,12 +212,9 @@ class LineSearch:
                     trial = cubic
             if not low < trial < high:  # the bracket has collapsed in floating point
                 return (*best, "no_progress")
-            result = yield trial
-            if result is None:
+            if (got := (yield from self._trial(trial, best))) is None:
                 return (*best, "no_progress")
-            value, slope = result
-            if value < best[1]:
-                best = (trial, value)
+            value, slope, best = got
             if not (math.isfinite(value) and math.isfinite(slope)):
                 hi = (trial, math.inf, math.nan)
             elif value > f0 + self.c1 * trial * g0 or value >= lo[1]:
