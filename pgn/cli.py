@@ -21,7 +21,7 @@ from omegaconf import DictConfig, OmegaConf
 from pgn.config import Config, RunError
 from pgn.train import train
 
-CONFIG_DIR = str(Path(__file__).resolve().parent.parent / "conf")  # top-level conf/ of the checkout
+CONFIG_DIR = str(Path(__file__).resolve().parent / "conf")  # conf/, linked or shipped beside
 ConfigStore.instance().store(name="base_config", node=Config)
 
 
