@@ -36,5 +36,5 @@ lint: $(STAMP) ## ruff
 	$(VENV)/bin/ruff format --check pgn tests benches
 
 clean: ## remove the venv, caches and runs/
-	rm -rf $(VENV) runs .pytest_cache .ruff_cache .hypothesis *.egg-info
+	rm -rf $(VENV) runs dist build .pytest_cache .ruff_cache .hypothesis *.egg-info
 	find . -name __pycache__ -type d -prune -exec rm -rf {} +
