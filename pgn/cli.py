@@ -5,6 +5,8 @@ pgn optimiser=natural step=line_search       choose config-group options
 pgn -m optimiser=steepest,natural seeds.repetition=0,1 hydra/launcher=joblib
 pgn hydra.run.dir=runs/x resume=true         continue a killed run
 pgn resume runs/x [iterations=400]           the same, with the run's own saved config
+pgn evaluate runs/x [--episodes N]           the run's final policy on fresh seeds
+pgn export runs/sweep --csv out.csv          every history under a directory, one table
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from hydra.core.config_store import ConfigStore
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
+from pgn import runs
 from pgn.config import Config, RunError
 from pgn.train import train
 
@@ -78,6 +81,8 @@ def main() -> None:
     if sys.argv[1:2] == ["--version"]:  # pgn's, not Hydra's
         print(f"pgn {metadata.version('pgn')}")
         return
+    if sys.argv[1:2] in (["evaluate"], ["export"]):
+        raise SystemExit(runs.main(sys.argv[1], sys.argv[2:]))
     if sys.argv[1:2] == ["resume"]:
         raise SystemExit(resume(sys.argv[2:]))
     _app()

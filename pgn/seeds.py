@@ -3,9 +3,9 @@
 The master seed spawns named children in a fixed order, so adding a stream never changes the
 others: `direction` and `step_search` give n_experiments x n_iterations seed matrices (row =
 repetition, column = iteration), shared by every optimiser because the optimiser is not an input;
-`problem`, `init` and `evaluation` (the final policy's fresh games) give one seed per
-repetition (the problem instance and the initial
-parameters). A seed becomes a torch.Generator; no global RNG state is read or written.
+`problem`, `init`, `evaluation` (the final policy's fresh games) and `reevaluation` (those of
+`pgn evaluate`) give one seed per repetition. A seed becomes a torch.Generator; no global RNG
+state is read or written.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-STREAMS = ("direction", "step_search", "problem", "init", "evaluation")
+STREAMS = ("direction", "step_search", "problem", "init", "evaluation", "reevaluation")
 _MASK = (1 << 63) - 1
 
 
