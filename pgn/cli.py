@@ -28,8 +28,12 @@ CONFIG_DIR = str(Path(__file__).resolve().parent / "conf")  # conf/, linked or s
 ConfigStore.instance().store(name="base_config", node=Config)
 
 
+_entered = []  # set once Hydra has composed a config and handed it over
+
+
 @hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="config")
 def _app(cfg: DictConfig) -> float | None:
+    _entered.append(True)
     run_dir = Path(HydraConfig.get().runtime.output_dir)
     try:
         summary = train(cfg, run_dir)
@@ -77,6 +81,18 @@ def resume(args: list[str]) -> int:
     return 0
 
 
+def _writable_output(args: list[str]) -> str | None:
+    """The error for an output directory named on the command line that cannot be created."""
+    for arg in args:
+        key, _, value = arg.partition("=")
+        if key in ("hydra.run.dir", "hydra.sweep.dir") and value:
+            try:
+                Path(value).mkdir(parents=True, exist_ok=True)
+            except OSError as error:
+                return f"pgn: {key}={value}: the run directory cannot be created ({error.strerror})"
+    return None
+
+
 def main() -> None:
     if sys.argv[1:2] == ["--version"]:  # pgn's, not Hydra's
         print(f"pgn {metadata.version('pgn')}")
@@ -85,4 +101,15 @@ def main() -> None:
         raise SystemExit(runs.main(sys.argv[1], sys.argv[2:]))
     if sys.argv[1:2] == ["resume"]:
         raise SystemExit(resume(sys.argv[2:]))
-    _app()
+    if (problem := _writable_output(sys.argv[1:])) is not None:
+        print(problem, file=sys.stderr)
+        raise SystemExit(2)
+    multirun = any(a in ("-m", "--multirun") for a in sys.argv[1:])
+    try:
+        _app()
+    except SystemExit as done:
+        # Hydra printed why it refused the config (type, unknown key, missing option; the full
+        # key named) and exits 1: a config error exits 2, as pgn's own checks do
+        if done.code == 1 and not _entered and not multirun:
+            raise SystemExit(2) from None
+        raise

@@ -371,3 +371,20 @@ def test_ctrl_c_prints_the_command_that_resumes(tmp_path):
     _, stderr = process.communicate(timeout=60)
     assert process.returncode == 130
     assert f"continue with: pgn resume {run_dir}" in stderr and "Traceback" not in stderr
+
+
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        ("step.alpha=abc", "full_key: step.alpha"),
+        ("optimiser=adam", "Could not find 'optimiser/adam'"),
+        ("hydra.run.dir=/proc/no/run", "hydra.run.dir=/proc/no/run: the run directory cannot be"),
+    ],
+)
+def test_config_errors_that_hydra_catches_exit_2_too(tmp_path, override, message):
+    # regression: type errors, unknown options and an unwritable directory exited 1 (the last
+    # with a traceback)
+    where = [] if override.startswith("hydra.run.dir") else [f"hydra.run.dir={tmp_path}"]
+    done = subprocess.run([*PGN, override, *where], capture_output=True, text=True, cwd=ROOT)
+    assert done.returncode == 2 and message in done.stderr + done.stdout
+    assert "Traceback" not in done.stderr
