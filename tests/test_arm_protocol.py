@@ -70,8 +70,8 @@ def test_a_run_whose_search_cannot_move_stops_and_says_so(tmp_path):
              "step.max_evaluations=1"]  # fmt: skip
     summary = train(config(*stall, "env.noise=fixed"), tmp_path / "stops")
     history = rows(tmp_path / "stops")
-    assert summary["stopped"] == {"iteration": 1, "reason": "best_found"}
-    assert len(history) == 2 and history[1]["stopped"] == "best_found"
+    assert summary["stopped"] == {"iteration": 1, "reason": "no_progress"}
+    assert len(history) == 2 and history[1]["stopped"] == "no_progress"
     assert summary["iterations"] == 1 and history[1]["params"] == history[0]["params"]
     # before two_phase releases sigma the same stall is not final: the run goes on to it
     summary = train(config(*stall, "env.noise=two_phase", "env.noise_release=3"), tmp_path / "on")

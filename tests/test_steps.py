@@ -265,3 +265,17 @@ def test_wolfe_extrapolates_tenfold_where_bisection_doubles():
     capped = dict(max_evaluations=4, first_trial_max=None)
     assert trials(LineSearch(method="bisection", **capped), linear, d) == [1.0, 2.0, 4.0, 8.0]
     assert trials(LineSearch(method="wolfe", **capped), linear, d) == [1.0, 10.0, 100.0, 1000.0]
+
+
+@pytest.mark.parametrize("method", ["bisection", "wolfe"])
+def test_a_zoom_on_a_plateau_keeps_the_brackets_lower_end_as_minfunc_does(method):
+    # U is 1.0 in float64 everywhere along d, its slope 1e-30: alpha = 1 passes Armijo, fails the
+    # curvature condition, and the next trial's equal value brackets [1, 2] (or [1, 10]); the zoom
+    # cannot finish, and returns alpha = 1 (minFunc: the bracket's end with the lower f; ties to
+    # the first) rather than stopping the run
+    def plateau(params, seed=None):
+        return Evaluation(1.0, 0, torch.tensor([1e-30, 0.0], dtype=f64))
+
+    d = direction([1.0, 0.0], [1e-30, 0.0])
+    step = LineSearch(method=method)(torch.zeros(2, dtype=f64), d, plateau, iteration=1)
+    assert (step.size, step.reason, step.objective) == (1.0, "bracket", 1.0)

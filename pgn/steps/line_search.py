@@ -23,8 +23,9 @@ cap) caps every trial, extrapolations included.
 A search never raises on its objective: a non-finite value (or gradient) is rejected like a trial
 that fails the conditions, and a search that runs out of evaluations, or whose trials no longer
 move w in floating point, returns the best point it evaluated (alpha 0 if none beat phi(0)).
-Step.reason says why it stopped: armijo | wolfe | max_step | best_found | no_progress |
-not_ascent | not_finite_start.
+A strong-Wolfe zoom that cannot finish returns the end of its bracket with the lower value, as
+minFunc does. Step.reason says why a search stopped: armijo | wolfe | max_step | bracket |
+best_found | no_progress | not_ascent | not_finite_start.
 
 Each search is a generator that yields trial steps and is sent back (f, f') at each, or None when
 the trial point equals w in floating point; `drive` runs one search, `drive_lockstep` runs one per
@@ -199,6 +200,16 @@ class LineSearch:
             trial = high
         return self._capped(trial)
 
+    @staticmethod
+    def _settle(f0, lo, hi) -> tuple[float, float, str]:
+        """A zoom that ends without strong Wolfe returns the bracket's end with the lower f, as
+        minFunc does (ties go to lo, which satisfies Armijo): on a plateau, where f equals f(0)
+        in floating point, the run then moves on along it instead of stopping."""
+        alpha, value = min((lo[0], lo[1]), (hi[0], hi[1]), key=lambda end: end[1])
+        if alpha > 0 and value <= f0:
+            return alpha, value, "bracket"
+        return 0.0, f0, "no_progress"
+
     def _zoom(self, f0, g0, lo, hi, best, used) -> Search:
         """Shrink the bracket [lo, hi] (each (alpha, f, f'); lo has the lower f and satisfies
         Armijo) until a trial satisfies strong Wolfe."""
@@ -211,9 +222,9 @@ class LineSearch:
                 if cubic is not None and low + margin <= cubic <= high - margin:
                     trial = cubic
             if not low < trial < high:  # the bracket has collapsed in floating point
-                return (*best, "no_progress")
+                return self._settle(f0, lo, hi)
             if (got := (yield from self._trial(trial, best))) is None:
-                return (*best, "no_progress")
+                return self._settle(f0, lo, hi)
             value, slope, best = got
             if not (math.isfinite(value) and math.isfinite(slope)):
                 hi = (trial, math.inf, math.nan)
@@ -225,7 +236,7 @@ class LineSearch:
                 if slope * (hi[0] - lo[0]) >= 0:
                     hi = lo
                 lo = (trial, value, slope)
-        return (*best, "best_found")
+        return self._settle(f0, lo, hi)
 
     def __call__(
         self, params, direction, evaluate, *, iteration, previous=None, seed=None, start=None
