@@ -17,6 +17,9 @@ env:
   evaluation_trajectories: 200
 step:
   candidates: [0.03, 0.1, 0.3, 1.0, 3.0]
+  # this protocol's line search doubles the previous step without minFunc's bound of 1 (the
+  # arm's protocol keeps the bound): Gibbs policies need steps far above 1 as they turn greedy
+  first_trial_max: null
 seeds:
   n_experiments: 8
 hydra:
