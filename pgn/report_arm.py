@@ -13,7 +13,8 @@ both got there, Holm across the optimisers of one protocol (pgn.paired states th
 
 Tuning (`choose`): per optimiser, the (method, first trial) pair whose tuning runs reach 99% of
 their instance's best on the most tuning instances, then in the least median seconds, then with
-the highest mean normalised final U.
+the highest mean normalised final U, then in the least total seconds (so that, where every pair
+leaves U where it was, the cheapest is kept).
 """
 
 from __future__ import annotations
@@ -81,8 +82,10 @@ def choose(tuning: list[dict]) -> dict[str, dict]:
             reached = sum(np.isfinite(s) for s in seconds)
             final = float(np.mean([r["ratio"][-1] for r in runs]))
             median = float(np.median(seconds))
+            cost = float(np.mean([r["clock"][-1] for r in runs]))
             step = runs[0]["config"]["step"]
-            scored.append(((-reached, median, -final), search, step, reached, median, final, runs))
+            key = (-reached, median, -final, cost)
+            scored.append((key, search, step, reached, median, final, runs))
         scored.sort(key=lambda s: s[0])
         _, search, step, reached, median, final, runs = scored[0]
         choices[optimiser] = {

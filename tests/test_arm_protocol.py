@@ -78,12 +78,13 @@ def test_a_run_whose_search_cannot_move_stops_and_says_so(tmp_path):
     assert summary["stopped"]["iteration"] >= 3
 
 
-def tuned(optimiser, search, seconds, final):
+def tuned(optimiser, search, seconds, final, cost=1.0):
     return {
         "optimiser": optimiser,
         "search": search,
         "reach_seconds": seconds,
         "ratio": np.array([0.0, final]),
+        "clock": np.array([0.0, cost]),
         "config": {
             "step": dict(zip(("method", "initialisation"), search.split(", "), strict=True))
         },
@@ -98,6 +99,8 @@ def test_tuning_prefers_more_instances_reached_then_less_time_then_a_higher_u():
         *(tuned("natural", "cubic, double", s, 1.0) for s in (9.0, 9.0)),  # 2 of 2, slowest
         *(tuned("steepest", "halving, double", inf, 1e-9) for _ in range(2)),
         *(tuned("steepest", "bisection, quadratic", inf, 1e-7) for _ in range(2)),
+        *(tuned("diagonal_newton", "bisection, double", inf, 1e-9, 80.0) for _ in range(2)),
+        *(tuned("diagonal_newton", "halving, double", inf, 1e-9, 5.0) for _ in range(2)),
     ]
     choices = choose(runs)
     assert choices["natural"]["search"] == "halving, double"
@@ -106,6 +109,7 @@ def test_tuning_prefers_more_instances_reached_then_less_time_then_a_higher_u():
         "bisection",
         "quadratic",
     )
+    assert choices["diagonal_newton"]["search"] == "halving, double"  # a tie: the cheaper
 
 
 def test_the_report_tunes_evaluates_and_pairs_on_shared_instances(tmp_path):
