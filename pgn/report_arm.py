@@ -3,8 +3,9 @@ the evaluation of every optimiser under each noise protocol.
 
     python -m pgn.report_arm SWEEP_DIR OUT_PREFIX [--tuning TUNING_SWEEP_DIR] [--title T]
 
-Normalisation (the paper's): a run's exact U divided by the best U that any run reached on that
-instance, all optimisers and protocols together. A run that stopped early (its line search could
+Normalisation (the paper's): a run's exact U divided by the best U that any optimiser reached on
+that instance under the same noise protocol (each protocol is its own problem: with sigma fixed
+the optimum is lower). A run that stopped early (its line search could
 no longer move w) keeps its last value. Per noise protocol: the median and quartiles against
 iteration and against seconds; per optimiser the instances that reach 99% of the best and the
 median iterations and seconds they took; approximate Newton against every other optimiser, paired
@@ -38,17 +39,18 @@ def arm_runs(sweep: Path) -> list[dict]:
     runs = [r for r in load_runs(sweep) if r["summary"] is not None]
     best = defaultdict(lambda: -np.inf)
     for run in runs:
-        best[run["repetition"]] = max(best[run["repetition"]], np.nanmax(run["exact"]))
+        run["noise"] = run["config"]["env"]["noise"]
+        key = (run["repetition"], run["noise"])
+        best[key] = max(best[key], np.nanmax(run["exact"]))
     length = max((r["iterations"] + 1 for r in runs), default=0)
     for run in runs:
         step = run["config"]["step"]
-        run["noise"] = run["config"]["env"]["noise"]
         run["search"] = (
             f"{step['method']}, {step['initialisation']}"
             if run["step"] == "line_search"
             else run["step"]
         )
-        ratio = run["exact"] / best[run["repetition"]]
+        ratio = run["exact"] / best[(run["repetition"], run["noise"])]
         clock = np.cumsum(np.nan_to_num(run["seconds"]))
         pad = length - len(ratio)  # a stopped run keeps its last value
         run["ratio"] = np.concatenate([ratio, np.full(pad, ratio[-1])])
