@@ -140,6 +140,17 @@ class Config:
     tensorboard: bool = True  # write TensorBoard events to <run>/tb
 
 
+def flat_keys(tree: dict, prefix: str = "") -> dict:
+    """A nested config as {"dotted.key": value}."""
+    flat = {}
+    for key, value in tree.items():
+        if isinstance(value, dict):
+            flat.update(flat_keys(value, f"{prefix}{key}."))
+        else:
+            flat[f"{prefix}{key}"] = value
+    return flat
+
+
 def _fail(key: str, value, requirement: str):
     raise ConfigError(f"config: {key}={value!r} is invalid: {requirement}")
 

@@ -21,7 +21,7 @@ import torch
 from omegaconf import OmegaConf
 
 from pgn.checkpoint import load_checkpoint
-from pgn.config import RunError, validate
+from pgn.config import RunError, flat_keys, validate
 from pgn.seeds import SeedPlan
 from pgn.tasks import build_task
 
@@ -87,7 +87,7 @@ def export(root: Path, destination: Path) -> int:
     """Write every history under `root` to `destination` as CSV; returns the number of rows."""
     rows = []
     for history in sorted(root.rglob("history.jsonl")):
-        flat = _flat(OmegaConf.to_container(_config(history.parent), resolve=True))
+        flat = flat_keys(OmegaConf.to_container(_config(history.parent), resolve=True))
         keys = {key: flat.get(key) for key in IDENTITY if key in flat}
         for line in history.read_text().splitlines():
             row = {k: v for k, v in json.loads(line).items() if k != "params"}
@@ -100,16 +100,6 @@ def export(root: Path, destination: Path) -> int:
         writer.writeheader()
         writer.writerows(rows)
     return len(rows)
-
-
-def _flat(tree: dict, prefix: str = "") -> dict:
-    out = {}
-    for key, value in tree.items():
-        if isinstance(value, dict):
-            out.update(_flat(value, f"{prefix}{key}."))
-        else:
-            out[f"{prefix}{key}"] = value
-    return out
 
 
 def main(command: str, args: list[str]) -> int:

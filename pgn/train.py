@@ -28,7 +28,7 @@ from tqdm import tqdm
 
 from pgn import directions
 from pgn.checkpoint import load_checkpoint, save_checkpoint
-from pgn.config import ConfigError, RunError, validate
+from pgn.config import ConfigError, RunError, flat_keys, validate
 from pgn.directions.held import held_fixed
 from pgn.provenance import as_markdown, provenance
 from pgn.seeds import SeedPlan
@@ -90,20 +90,10 @@ def _identity(cfg: DictConfig) -> str:
     return json.dumps(plain, sort_keys=True)
 
 
-def _flat(tree: dict, prefix: str = "") -> dict:
-    flat = {}
-    for key, value in tree.items():
-        if isinstance(value, dict):
-            flat.update(_flat(value, f"{prefix}{key}."))
-        else:
-            flat[f"{prefix}{key}"] = value
-    return flat
-
-
 def _check_resumable(saved: str, cfg: DictConfig, done: int, run_dir: Path) -> None:
     """Refuse to resume a checkpoint under a config that would change its numbers, naming every
     key that differs; harmless keys may differ, and `iterations` may grow past `done`."""
-    before, now = _flat(json.loads(saved)), _flat(json.loads(_identity(cfg)))
+    before, now = flat_keys(json.loads(saved)), flat_keys(json.loads(_identity(cfg)))
     keys = sorted(k for k in before.keys() | now.keys() if before.get(k) != now.get(k))
     extensible = cfg.step.name != "linear_anneal"  # its schedule is a function of iterations
     changed = [k for k in keys if k not in _HARMLESS and not (k == "iterations" and extensible)]
