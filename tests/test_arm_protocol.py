@@ -133,6 +133,16 @@ def test_the_report_tunes_evaluates_and_pairs_on_shared_instances(tmp_path):
                 ]
                 train(config(*small, *args), tmp_path / "arm" / f"{noise}-{optimiser}-{rep}")
     text = report(tmp_path / "arm", tmp_path / "out" / "arm", "test", tmp_path / "tuning")
+    # each (instance, protocol) is normalised by its own best: the protocols' optima differ
+    runs = arm_runs(tmp_path / "arm")
+    tops = {(r["repetition"], r["noise"]): 0.0 for r in runs}
+    for r in runs:
+        key = (r["repetition"], r["noise"])
+        tops[key] = max(tops[key], float(np.nanmax(r["ratio"])))
+    assert set(tops.values()) == {1.0}
+    bests = {k: max(np.nanmax(r["exact"]) for r in runs if (r["repetition"], r["noise"]) == k)
+             for k in tops}  # fmt: skip
+    assert bests[(0, "learned")] != bests[(0, "fixed")]
     assert "| approximate_newton | wolfe, double | 2/2 |" in text
     assert "| fixed | em | fixed | 2 |" in text
     assert "| learned | natural | 2 |" in text and "| fixed | em | 2 |" in text
