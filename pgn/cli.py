@@ -34,17 +34,24 @@ _entered = []  # set once Hydra has composed a config and handed it over
 @hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="config")
 def _app(cfg: DictConfig) -> float | None:
     _entered.append(True)
-    run_dir = Path(HydraConfig.get().runtime.output_dir)
+    code, summary = _run(cfg, Path(HydraConfig.get().runtime.output_dir))
+    if code:
+        raise SystemExit(code)
+    return summary["objective"]
+
+
+def _run(cfg: DictConfig, run_dir: Path) -> tuple[int, dict | None]:
+    """Train, and say how it ended in one line: (exit code, summary or None)."""
     try:
         summary = train(cfg, run_dir)
     except RunError as error:
         print(f"pgn: {error}", file=sys.stderr)
-        raise SystemExit(2) from None
+        return 2, None
     except KeyboardInterrupt:
         print(f"pgn: interrupted; continue with: pgn resume {run_dir}", file=sys.stderr)
-        raise SystemExit(130) from None
+        return 130, None
     print(closing_line(run_dir, summary))
-    return summary["objective"]
+    return 0, summary
 
 
 def closing_line(run_dir: Path, summary: dict) -> str:
@@ -72,20 +79,14 @@ def resume(args: list[str]) -> int:
         return 2
     cfg = OmegaConf.merge(OmegaConf.load(saved), OmegaConf.from_dotlist(args[1:]))
     cfg.resume = True
-    try:
-        summary = train(cfg, run_dir)
-    except RunError as error:
-        print(f"pgn: {error}", file=sys.stderr)
-        return 2
-    print(closing_line(run_dir, summary))
-    return 0
+    return _run(cfg, run_dir)[0]
 
 
 def _writable_output(args: list[str]) -> str | None:
     """The error for an output directory named on the command line that cannot be created."""
     for arg in args:
         key, _, value = arg.partition("=")
-        if key in ("hydra.run.dir", "hydra.sweep.dir") and value:
+        if key in ("hydra.run.dir", "hydra.sweep.dir") and value and "${" not in value:
             try:
                 Path(value).mkdir(parents=True, exist_ok=True)
             except OSError as error:

@@ -64,8 +64,8 @@ def noise_frozen(env, iteration: int) -> torch.Tensor | None:
     sigma is held at its initial value (always for `fixed`, before env.noise_release for
     `two_phase`), else None."""
     held = env.noise == "fixed" or (env.noise == "two_phase" and iteration < env.noise_release)
-    d = env.links * 2 * env.links + env.links + 1
-    return torch.tensor([d - 1]) if held else None
+    rho = LinearGaussianPolicy(2 * env.links, env.links).n_params - 1
+    return torch.tensor([rho]) if held else None
 
 
 def arm_task(env, problem_seed: int, init_seed: int, needs_hessian: bool) -> Task:
