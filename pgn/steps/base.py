@@ -7,7 +7,6 @@ s the iteration's step-search seed (common random numbers; a deterministic objec
 and U the objective at params where the caller knows it exactly (else None; a line search then
 evaluates it). Rules hold no state;
 whatever carries over between iterations (`previous`) lives in the trainer's checkpoint.
-`lockstep` applies a rule to a batch of instances at once (the arm's lanes).
 """
 
 from __future__ import annotations
@@ -44,24 +43,3 @@ class Step:
     samples: int = 0
     info: dict = field(default_factory=dict)
     reason: str = ""
-
-
-def lockstep(rule, params, directions, evaluate, *, iteration, previous, seed=None, starts=None):
-    """Apply a step rule to each row of params (B, d) with its Direction; `evaluate(points (n, d),
-    seed) -> [Evaluation]` is batched. Rules that search (LineSearch) run their B searches in
-    lockstep; the others are called row by row. previous, starts: per row. -> B Steps."""
-    if hasattr(rule, "lockstep"):
-        return rule.lockstep(
-            params, directions, evaluate, previous=previous, seed=seed, starts=starts
-        )
-    return [
-        rule(
-            params[i],
-            d,
-            lambda point, s: evaluate(point[None], s)[0],
-            iteration=iteration,
-            previous=previous[i],
-            seed=seed,
-        )
-        for i, d in enumerate(directions)
-    ]
