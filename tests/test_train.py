@@ -388,3 +388,10 @@ def test_config_errors_that_hydra_catches_exit_2_too(tmp_path, override, message
     done = subprocess.run([*PGN, override, *where], capture_output=True, text=True, cwd=ROOT)
     assert done.returncode == 2 and message in done.stderr + done.stdout
     assert "Traceback" not in done.stderr
+
+
+def test_each_preset_keeps_its_own_first_trial_bound():
+    # the arm follows minFunc (first trial at most 1); the tabular protocol doubles unbounded:
+    # with the bound, approximate Newton's exact-statistics runs fell from 8/8 to 0/8 at 99%
+    assert config("experiment=arm_small").step.first_trial_max == 1.0
+    assert config("experiment=tabular_compare").step.first_trial_max is None
