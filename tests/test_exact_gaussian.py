@@ -10,6 +10,7 @@ from pgn.envs.linear_gaussian import LinearGaussianEnv
 from pgn.estimators import ForwardSampling
 from pgn.estimators.exact_gaussian import (
     LinearGaussianProblem,
+    compiled,
     gaussian,
     gaussian_batch,
     h1_prime,
@@ -115,6 +116,41 @@ def test_an_unstable_closed_loop_gives_finite_statistics():
     for name in ("objective", "gradient", "h2", "fisher", "hessian"):
         assert torch.isfinite(getattr(stats, name)).all(), name
     assert marginals(problem, POLICY, unstable)[1].abs().max() > 1e16
+
+
+def test_the_compiled_pass_equals_the_torch_program():
+    """pgn.estimators.gaussian_kernel (forward recursion, hand-written adjoint, moments) against
+    the torch program it replaces on the data path (doubling powers, autograd, the numpy
+    backward recursion), to 1e-10 of each quantity's scale: near the target, at the supplement's
+    flat random starts (U ~ 1e-20) and under a closed loop unstable enough that the later
+    rewards underflow. Under that loop the pair moments are posterior covariances formed as
+    differences of terms up to 1e102 (D_tau carries F'^k ... F^k), and the two routes (doubling
+    powers against a step-by-step recursion) keep different digits: 1e-3 there, as in the
+    batching test below. U alone and U with the gradient agree bit for bit (the deterministic
+    trainer hands one to the other)."""
+    problem, w = instance(seed=5, horizon=80)
+    gain, offset, rho = POLICY.unflatten(w)
+    cases = [instance(seed=s, horizon=80, near=s % 2 == 0) for s in range(4)]
+    cases.append((problem, POLICY.flatten(gain.abs() * 10, offset, rho)))
+    for i, (problem, w) in enumerate(cases):
+        loose = 1e-3 if i == 4 else 1e-10
+        leaf = w.clone().requires_grad_(True)
+        U = objective(problem, POLICY, leaf)
+        (expected_gradient,) = torch.autograd.grad(U, leaf)
+        means, covs, loop = marginals(problem, POLICY, w)
+        weight, first, second = reward_weighted_moments(problem, means, covs, loop)
+        parts = compiled(problem, w, with_moments=True)
+        within(parts["U"], U.detach())
+        within(parts["gradient"], expected_gradient)
+        within(parts["weight"], weight)
+        within(parts["first"], first, loose)
+        within(parts["second"], second, loose)
+        within(parts["state_mean"], means[:, :6].sum(0))
+        within(
+            parts["state_second"],
+            (covs[:, :6, :6] + means[:, :6, None] * means[:, None, :6]).sum(0),
+        )
+        assert compiled(problem, w, with_moments=False)["U"].item() == parts["U"].item()
 
 
 def test_initial_policies_are_stable_per_link():

@@ -26,11 +26,13 @@ one tensor program for B arms, which is what makes the paper's 100 instances aff
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import torch
 from torch.func import grad, jvp, vmap
 
+from pgn.estimators.gaussian_kernel import exact_batch
 from pgn.estimators.likelihood import WeightedLikelihood
 from pgn.policies.gaussian import LinearGaussianPolicy
 from pgn.statistics import Statistics
@@ -66,6 +68,24 @@ class LinearGaussianProblem:
         return LinearGaussianProblem(
             **{f: getattr(self, f)[i] for f in fields}, horizon=self.horizon
         )
+
+    @cached_property
+    def _arrays(self) -> tuple:
+        fields = [self.A, self.B, self.initial, self.noise, self.target]
+        fields += [torch.linalg.inv(self.precision), torch.logdet(self.precision)]
+        return tuple(x.detach().to(torch.float64).numpy() for x in fields)
+
+    def arrays(self, count: int) -> tuple:
+        """The compiled pass's inputs for `count` parameter rows: A, B, initial, noise, target,
+        P^-1 and log det P as float64 arrays with a leading dimension `count` (a batched problem
+        has one row per instance), then H."""
+        if self.A.dim() == 3 and self.A.shape[0] != count:
+            raise ValueError(
+                f"LinearGaussianProblem: {self.A.shape[0]} instances but {count} parameter rows"
+            )
+        rows = self._arrays if self.A.dim() == 3 else (x[None] for x in self._arrays)
+        out = tuple(np.ascontiguousarray(np.broadcast_to(x, (count, *x.shape[1:]))) for x in rows)
+        return (*out, self.horizon)
 
     @staticmethod
     def stack(problems: list[LinearGaussianProblem]) -> LinearGaussianProblem:
@@ -291,6 +311,31 @@ def h1_prime(problem, policy, params, means, covs, closed_loop) -> torch.Tensor:
     return W @ moments.reshape(ny * ny, ny * ny) @ W.T
 
 
+def compiled(problem: LinearGaussianProblem, params: torch.Tensor, with_moments: bool) -> dict:
+    """U (...) and its gradient (..., d) at params (..., d) from the compiled pass
+    (pgn.estimators.gaussian_kernel), and with_moments the reward-weighted pair moments (weight
+    (...), first (..., n_z), second (..., n_z, n_z)) and the state moments summed over t
+    (state_mean (..., n_s), state_second (..., n_s, n_s)). Raises ValueError where U or its
+    gradient is not finite (an unstable loop overflowing float64)."""
+    d = params.shape[-1]
+    flat = params.detach().reshape(-1, d).numpy().astype(np.float64, copy=True)
+    names = ("U", "gradient", "weight", "first", "second", "state_mean", "state_second")
+    *values, largest = exact_batch(*problem.arrays(len(flat)), flat, 2 if with_moments else 1)
+    shape = params.shape[:-1]
+    parts = {
+        n: torch.from_numpy(v).reshape(tuple(shape) + v.shape[1:]) for n, v in zip(names, values)
+    }
+    finite = np.isfinite(values[0]) & np.isfinite(values[1]).all(-1)
+    if not finite.all():
+        where = "" if params.dim() == 1 else f" (instances {np.flatnonzero(~finite).tolist()})"
+        raise ValueError(
+            f"exact_gaussian: U or its gradient is not finite at these parameters{where}"
+            f": the closed loop A + B K is so unstable (covariances up to "
+            f"{largest[~finite].max():.3g}) that float64 overflows; U is 0 to machine precision"
+        )
+    return parts
+
+
 def _hessians(total, params: torch.Tensor) -> torch.Tensor:
     """The Hessian of each instance's U at params (..., d): (..., d, d), from d Hessian-vector
     products (forward over reverse) of the batch's total U. The instances are independent, so the
@@ -311,29 +356,14 @@ def _exact(
     weights (the Fisher's), the Hessian (..., d, d) or None, and H1' (..., d, d) or None (an
     O(H^2) pass per instance: only for the Gauss-Newton methods)."""
     policy = LinearGaussianPolicy(problem.n_states, problem.n_actions)
-    # torch.autograd: 2.7x faster than torch.func.grad through this recursion (BENCHMARKS.md)
-    leaf = params.detach().clone().requires_grad_(True)
-    means, covs, closed_loop = marginals(problem, policy, leaf)
-    U = expected_rewards(problem, means, covs).sum(-1)  # (...)
-    (gradient,) = torch.autograd.grad(U.sum(), leaf)
-    U, means, covs, closed_loop = (x.detach() for x in (U, means, covs, closed_loop))
-    finite = torch.isfinite(U) & torch.isfinite(gradient).all(-1)
-    if not finite.all():
-        worst = covs.abs().amax((-3, -2, -1))[~finite].max().item()
-        where = "" if U.dim() == 0 else f" (instances {(~finite).nonzero()[:, 0].tolist()})"
-        raise ValueError(
-            f"exact_gaussian: U or its gradient is not finite at these parameters{where}"
-            f": the closed loop A + B K is so unstable (covariances up to {worst:.3g}) that "
-            "float64 overflows; U is 0 to machine precision here"
-        )
-    weight, first, second = reward_weighted_moments(problem, means, covs, closed_loop)
-    ns = problem.n_states
-    state_mean = means[..., :ns].sum(-2)
-    state_second = (covs[..., :ns, :ns] + means[..., :ns, None] * means[..., None, :ns]).sum(-3)
+    parts = compiled(problem, params, with_moments=True)
+    U, gradient = parts["U"], parts["gradient"]
+    weight, first, second = parts["weight"], parts["first"], parts["second"]
     horizon = torch.full_like(U, float(problem.horizon))
     total = lambda w: objective(problem, policy, w).sum()  # noqa: E731
     h1 = None
     if with_h1:  # one instance at a time: an O(H^2) pass each
+        means, covs, closed_loop = marginals(problem, policy, params)
         d, H, n = params.shape[-1], problem.horizon, means.shape[-1]
         rows = zip(
             params.reshape(-1, d),
@@ -349,7 +379,7 @@ def _exact(
         "U": U,
         "gradient": gradient,
         "pairs": _sigma_points(weight, first, second),  # (..., 2 n_z, n_z), (..., 2 n_z)
-        "states": _sigma_points(horizon, state_mean, state_second),
+        "states": _sigma_points(horizon, parts["state_mean"], parts["state_second"]),
         "hessian": _hessians(total, params) if with_hessian else None,
         "h1": h1,
     }

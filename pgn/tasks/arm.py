@@ -8,7 +8,7 @@ import math
 import torch
 
 from pgn.envs.arm import double_integrator
-from pgn.estimators.exact_gaussian import LinearGaussianProblem, gaussian, objective
+from pgn.estimators.exact_gaussian import LinearGaussianProblem, compiled, gaussian
 from pgn.policies.gaussian import LinearGaussianPolicy
 from pgn.seeds import generator
 from pgn.steps.base import Evaluation
@@ -75,10 +75,8 @@ def arm_task(
     policy = LinearGaussianPolicy(2 * env.links, env.links)
 
     def evaluate(params, seed):
-        leaf = params.detach().clone().requires_grad_(True)
-        value = objective(problem, policy, leaf)  # as in gaussian(): the same U, bit for bit
-        (slope,) = torch.autograd.grad(value, leaf)
-        return Evaluation(value.item(), 0, slope)
+        parts = compiled(problem, params, with_moments=False)  # gaussian()'s U, bit for bit
+        return Evaluation(parts["U"].item(), 0, parts["gradient"])
 
     return Task(
         initial=initial_policy(env, generator(init_seed)),
