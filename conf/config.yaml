@@ -14,6 +14,8 @@ threads: 1
 resume: false
 progress: true
 tensorboard: true
+checkpoint_every: 1
+history: full
 
 hydra:
   callbacks:
@@ -33,4 +35,4 @@ hydra:
       override_dirname:
         kv_sep: "="
         item_sep: /
-        exclude_keys: [resume, progress, tensorboard, threads]
+        exclude_keys: [resume, progress, tensorboard, threads, checkpoint_every, history]

@@ -41,12 +41,14 @@ def _app(cfg: DictConfig) -> float | None:
     code, summary = _run(cfg, Path(HydraConfig.get().runtime.output_dir), sweep_bar)
     if code:
         raise SystemExit(code)
-    return summary["objective"]
+    summaries = summary if isinstance(summary, list) else [summary]
+    return sum(s["objective"] for s in summaries) / len(summaries)
 
 
-def _run(cfg: DictConfig, run_dir: Path, sweep_bar: bool = False) -> tuple[int, dict | None]:
-    """Train, and say how it ended in one line: (exit code, summary or None). Under a sweep's
-    bar on a terminal, the line first clears the bar's line (the bar redraws below it)."""
+def _run(cfg: DictConfig, run_dir: Path, sweep_bar: bool = False):
+    """Train, and say how it ended in one line per lane: (exit code, summary, a list of them for
+    lanes, or None). Under a sweep's bar on a terminal, the line first clears the bar's line (the
+    bar redraws below it)."""
     try:
         summary = train(cfg, run_dir)
     except RunError as error:
@@ -56,7 +58,15 @@ def _run(cfg: DictConfig, run_dir: Path, sweep_bar: bool = False) -> tuple[int, 
         print(f"pgn: interrupted; continue with: pgn resume {run_dir}", file=sys.stderr)
         return 130, None
     clear = "\r\x1b[K" if sweep_bar and sys.stdout.isatty() else ""
-    print(clear + closing_line(run_dir, summary))
+    if isinstance(summary, list):
+        first = cfg.seeds.repetition
+        lines = [
+            closing_line(run_dir / f"seeds.repetition={first + i}", s)
+            for i, s in enumerate(summary)
+        ]
+    else:
+        lines = [closing_line(run_dir, summary)]
+    print(clear + "\n".join(lines))
     return 0, summary
 
 

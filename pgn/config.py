@@ -126,6 +126,9 @@ class SeedsConfig:
     master: int = 0  # the one seed every random stream derives from
     n_experiments: int = 8  # rows of the seed matrices (repetitions)
     repetition: int = 0  # which row this run uses
+    # rows repetition .. repetition + lanes - 1 run side by side in one process (pgn.train), each
+    # in RUN_DIR/seeds.repetition=K, each bit for bit the run it would be alone
+    lanes: int = 1
     tuning: int = 0  # the last `tuning` rows are tuning instances, disjoint from the evaluated ones
 
 
@@ -141,6 +144,10 @@ class Config:
     resume: bool = False  # continue the checkpoint in the run directory
     progress: bool = True  # tqdm progress bar on stderr
     tensorboard: bool = True  # write TensorBoard events to <run>/tb
+    checkpoint_every: int = 1  # iterations between checkpoints (always after the last one)
+    # history.jsonl rows: full (every diagnostic and the parameters) or compact (the objective,
+    # the step and the time: 10x smaller, for 10,000-iteration runs by the hundred)
+    history: str = "full"
     # an experiment preset's sweeps for pgn.experiments.reproduce, {optimiser: {step: rule,
     # alpha: [scales]}}: the paper's grids live in the presets; no effect on a single run
     sweeps: dict[str, Any] = field(default_factory=dict)
@@ -227,6 +234,16 @@ def validate(cfg: DictConfig):
         0 <= cfg.seeds.repetition < cfg.seeds.n_experiments,
         f"must lie in [0, seeds.n_experiments={cfg.seeds.n_experiments})",
     )
+    last = cfg.seeds.repetition + cfg.seeds.lanes
+    _check(
+        cfg,
+        "seeds.lanes",
+        cfg.seeds.lanes >= 1 and last <= cfg.seeds.n_experiments,
+        f"must be >= 1 with seeds.repetition + seeds.lanes <= seeds.n_experiments="
+        f"{cfg.seeds.n_experiments}",
+    )
+    _check(cfg, "checkpoint_every", cfg.checkpoint_every >= 1, "must be >= 1")
+    _check(cfg, "history", cfg.history in ("full", "compact"), "full or compact")
     _check(
         cfg,
         "seeds.tuning",

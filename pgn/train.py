@@ -5,6 +5,13 @@ matrices); Hydra multirun sweeps optimisers and repetitions. Iteration k (1-base
 seed direction[rep, k-1] and searches steps with seed step_search[rep, k-1], so every optimiser
 sees the same random numbers, and a resumed run repeats an uninterrupted one bit for bit.
 
+Lanes (seeds.lanes > 1): one process runs repetitions repetition .. repetition + lanes - 1 side by
+side, each in its own directory RUN_DIR/seeds.repetition=K with the config it would have alone
+(seeds.lanes = 1), so `pgn resume` works on a lane and every lane equals its run alone, bit for
+bit (tested). Their statistics and line-search trials are evaluated together (pgn.tasks.batch:
+the arm's instances in one compiled pass); a lane's time is its share of the batch's (the
+estimate split evenly, the search by evaluations). A lane that stops waits for the rest.
+
 Run directory: provenance.json, config.yaml, checkpoint.pt (atomic, every iteration; only what a
 resume needs, so its size does not grow with the run), history.jsonl (one line per iteration,
 appended after the checkpoint; on resume cut back to, or completed from, the checkpoint),
@@ -38,14 +45,28 @@ from pgn.linalg import NonFiniteCurvature
 from pgn.provenance import as_markdown, provenance
 from pgn.seeds import SeedPlan
 from pgn.steps import Fixed, InverseSqrt, LinearAnneal, LineSearch, StepSet
-from pgn.tasks import build_task
+from pgn.tasks import build_batch, build_task
+from pgn.tasks.batch import Batch
 from pgn.tasks.task import Task
 
 _RUN_ONLY_KEYS = ("resume", "progress", "sweeps")  # left out of a run's identity
 # may differ between a run and its resumption: they change no number (Tetris games are seeded per
 # game, so the numba thread count changes no outcome, tested); `iterations` may grow, except under
 # a schedule that depends on it
-_HARMLESS = ("tensorboard", "threads", "env.threads")
+_HARMLESS = ("tensorboard", "threads", "env.threads", "checkpoint_every", "history")
+# a compact history row (history=compact) keeps only these
+_COMPACT = (
+    "iteration",
+    "objective/exact",
+    "objective/estimate",
+    "objective/after_step",
+    "step/size",
+    "step/evaluations",
+    "step/reason",
+    "time/iteration",
+    "samples/total",
+    "stopped",
+)
 _NOT_SCALARS = ("iteration", "seed/direction", "seed/step", "params", "step/reason", "stopped")
 # a deterministic search that stopped for one of these with alpha = 0 would repeat itself exactly
 _STALLED = ("no_progress", "best_found", "not_ascent", "not_finite_start")
@@ -246,16 +267,38 @@ def _record(stats, direction, step, exact_value, times, samples) -> dict:
     }
 
 
-def train(cfg: DictConfig, run_dir: Path) -> dict:
-    """Run (or resume) one training run in `run_dir`; returns the summary."""
+def train(cfg: DictConfig, run_dir: Path) -> dict | list[dict]:
+    """Run (or resume) one training run in `run_dir`, or with seeds.lanes > 1 one per lane in
+    run_dir/seeds.repetition=K; returns the summary (a list of them for lanes)."""
     env = validate(cfg)
     torch.set_num_threads(cfg.threads)
-    run_dir.mkdir(parents=True, exist_ok=True)
-    lock = _hold(run_dir)
+    lanes = _lanes(cfg, run_dir)
+    if cfg.seeds.lanes > 1:  # `pgn resume RUN_DIR` reads it
+        run_dir.mkdir(parents=True, exist_ok=True)
+        (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
+    locks = []
     try:
-        return _train(cfg, env, run_dir)
+        for _, lane_dir in lanes:
+            lane_dir.mkdir(parents=True, exist_ok=True)
+            locks.append(_hold(lane_dir))
+        summaries = _train(cfg, env, lanes)
     finally:
-        lock.close()
+        for lock in locks:
+            lock.close()
+    return summaries[0] if cfg.seeds.lanes == 1 else summaries
+
+
+def _lanes(cfg: DictConfig, run_dir: Path) -> list[tuple[DictConfig, Path]]:
+    """(config, directory) of each lane: the run itself, or each repetition of seeds.lanes with
+    the config it would have alone."""
+    if cfg.seeds.lanes == 1:
+        return [(cfg, run_dir)]
+    lanes = []
+    for rep in range(cfg.seeds.repetition, cfg.seeds.repetition + cfg.seeds.lanes):
+        lane = cfg.copy()
+        lane.seeds.repetition, lane.seeds.lanes = rep, 1
+        lanes.append((lane, run_dir / f"seeds.repetition={rep}"))
+    return lanes
 
 
 def _hold(run_dir: Path):
@@ -300,28 +343,36 @@ class _Run:
         return self.run_dir / "summary.json"
 
 
-def _bind(cfg: DictConfig, env, run_dir: Path) -> _Run:
+def _bind(lanes: list[tuple[DictConfig, Path]], env) -> tuple[list[_Run], Batch]:
+    """Each lane's _Run, and the Batch that estimates and evaluates them together."""
+    cfg = lanes[0][0]
     plan = SeedPlan(cfg.seeds.master, cfg.seeds.n_experiments, cfg.iterations)
-    rep = cfg.seeds.repetition
-    task = build_task(
-        env,
-        plan.per_experiment("problem")[rep],
-        plan.per_experiment("init")[rep],
-        needs_hessian=cfg.optimiser.name == "newton",
-        progress=cfg.progress,
-        needs_h1=cfg.optimiser.name in GAUSS_NEWTON,
-    )
-    return _Run(
-        cfg,
-        env,
-        run_dir,
-        task,
-        plan.matrix("direction")[rep],
-        plan.matrix("step_search")[rep],
-        int(plan.per_experiment("evaluation")[rep]),
-        make_direction(cfg.optimiser),
-        make_step(cfg.step, cfg.iterations),
-    )
+    needs_hessian, needs_h1 = cfg.optimiser.name == "newton", cfg.optimiser.name in GAUSS_NEWTON
+    runs = []
+    for lane, run_dir in lanes:
+        rep = lane.seeds.repetition
+        task = build_task(
+            env,
+            plan.per_experiment("problem")[rep],
+            plan.per_experiment("init")[rep],
+            needs_hessian=needs_hessian,
+            progress=lane.progress,
+            needs_h1=needs_h1,
+        )
+        runs.append(
+            _Run(
+                lane,
+                env,
+                run_dir,
+                task,
+                plan.matrix("direction")[rep],
+                plan.matrix("step_search")[rep],
+                int(plan.per_experiment("evaluation")[rep]),
+                make_direction(lane.optimiser),
+                make_step(lane.step, lane.iterations),
+            )
+        )
+    return runs, build_batch(env, [run.task for run in runs], needs_hessian, needs_h1)
 
 
 def _start(run: _Run) -> tuple[dict, bool]:
@@ -364,35 +415,84 @@ def _start(run: _Run) -> tuple[dict, bool]:
     return state, False
 
 
-def _iteration(run: _Run, state: dict, k: int) -> dict:
-    """Iteration k from `state`: estimate -> direction -> step -> update. Returns the new state,
-    whose last_row is the history row; writes nothing."""
-    task, params = run.task, state["params"]
+def _iteration(runs: list[_Run], batch: Batch, lanes: list[int], states: list[dict], k: int):
+    """Iteration k of the lanes `lanes` (each at k - 1; runs and states are theirs): estimate ->
+    direction -> step -> update. Returns the lanes' new states, whose last_row is the history
+    row; writes nothing."""
     started = time.perf_counter()
-    stats = task.estimate(params, int(run.direction_seeds[k - 1]))
-    estimated = time.perf_counter()
-    held = task.frozen(k) if task.frozen else None
-    try:
-        direction = run.choose_direction(stats, params, held)
-    except NonFiniteCurvature as error:
-        if not task.deterministic:
-            raise RunError(
-                f"iteration {k}: {error} (optimiser.name={run.cfg.optimiser.name})"
-            ) from None
-        # the same statistics would come back at every try: the run ends at iteration k - 1
-        return {**state, "stopped": {"iteration": k - 1, "reason": "curvature_not_finite"}}
-    directed = time.perf_counter()
-    step = run.step_rule(
-        params,
-        direction,
-        task.evaluate,
-        iteration=k,
-        previous=state["previous_step"],
-        seed=int(run.step_seeds[k - 1]),
-        start=stats.objective.item() if task.deterministic else None,
+    params = torch.stack([state["params"] for state in states])  # (n, d)
+    seeds = [int(run.direction_seeds[k - 1]) for run in runs]
+    all_stats = batch.estimate(lanes, params, seeds)
+    share = (time.perf_counter() - started) / len(runs)
+    chosen, out = [], list(states)
+    for j, (run, stats) in enumerate(zip(runs, all_stats, strict=True)):
+        begun = time.perf_counter()
+        held = run.task.frozen(k) if run.task.frozen else None
+        try:
+            direction = run.choose_direction(stats, params[j], held)
+        except NonFiniteCurvature as error:
+            if not run.task.deterministic:
+                raise RunError(
+                    f"iteration {k}: {error} (optimiser.name={run.cfg.optimiser.name})"
+                ) from None
+            # the same statistics would come back at every try: the run ends at iteration k - 1
+            stopped = {"iteration": k - 1, "reason": "curvature_not_finite"}
+            out[j] = {**states[j], "stopped": stopped}
+            continue
+        chosen.append((j, direction, held, time.perf_counter() - begun))
+    steps, step_times = _steps(runs, batch, lanes, params, all_stats, chosen, states, k)
+    for (j, direction, held, direction_time), step, step_time in zip(
+        chosen, steps, step_times, strict=True
+    ):
+        times = {"estimate": share, "direction": direction_time, "step": step_time}
+        out[j] = _advance(runs[j], states[j], all_stats[j], direction, held, step, times, k)
+    return out
+
+
+def _steps(runs, batch, lanes, params, all_stats, chosen, states, k):
+    """Each chosen lane's step and the seconds it took: a line search runs every lane's search in
+    lockstep (one batched evaluation per round; time shared by evaluations), any other rule lane
+    by lane."""
+    rule, deterministic = runs[0].step_rule, runs[0].task.deterministic
+    if not chosen:
+        return [], []
+    if not isinstance(rule, LineSearch):
+        steps, times = [], []
+        for j, direction, _, _ in chosen:
+            begun = time.perf_counter()
+            steps.append(
+                rule(
+                    params[j],
+                    direction,
+                    runs[j].task.evaluate,
+                    iteration=k,
+                    previous=states[j]["previous_step"],
+                    seed=int(runs[j].step_seeds[k - 1]),
+                    start=all_stats[j].objective.item() if deterministic else None,
+                )
+            )
+            times.append(time.perf_counter() - begun)
+        return steps, times
+    rows = [j for j, *_ in chosen]
+    seeds = [int(runs[j].step_seeds[k - 1]) for j in rows]
+    begun = time.perf_counter()
+    steps = rule.lockstep(
+        params[rows],
+        [direction for _, direction, _, _ in chosen],
+        lambda at, points: batch.evaluate(
+            [lanes[rows[i]] for i in at], points, [seeds[i] for i in at]
+        ),
+        previous=[states[j]["previous_step"] for j in rows],
+        starts=[all_stats[j].objective.item() if deterministic else None for j in rows],
     )
-    stepped = time.perf_counter()
-    params = params + step.size * direction.vector
+    seconds = time.perf_counter() - begun
+    used = sum(step.evaluations for step in steps) or 1
+    return steps, [seconds * step.evaluations / used for step in steps]
+
+
+def _advance(run: _Run, state: dict, stats, direction, held, step, times: dict, k: int) -> dict:
+    """One lane's state after iteration k's step: the update, its checks and its history row."""
+    task, params = run.task, state["params"] + step.size * direction.vector
     samples = state["samples"] + stats.samples + step.samples
     if task.deterministic and step.objective is not None:
         exact_value = step.objective  # U(w_k+1), evaluated bit for bit by the search
@@ -404,12 +504,7 @@ def _iteration(run: _Run, state: dict, k: int) -> dict:
             f"after a step of {step.size:g} (step.name={run.cfg.step.name}); nothing of "
             f"iteration {k} was written, and {run.checkpoint} holds iteration {k - 1}"
         )
-    times = {
-        "estimate": estimated - started,
-        "direction": directed - estimated,
-        "step": stepped - directed,
-        "iteration": time.perf_counter() - started,
-    }
+    times["iteration"] = times["estimate"] + times["direction"] + times["step"]
     # a deterministic run whose search cannot move w would repeat this iteration exactly, unless
     # the held parameters change later (two_phase): then it stops here
     last_held = task.frozen(run.cfg.iterations) if task.frozen else None
@@ -425,6 +520,8 @@ def _iteration(run: _Run, state: dict, k: int) -> dict:
         **agreeing,
         **({"stopped": step.reason} if stopped else {}),
     }
+    if run.cfg.history == "compact":
+        row = {t: v for t, v in row.items() if t in _COMPACT}
     return {
         **state,
         "iteration": k,
@@ -490,48 +587,77 @@ class _Interrupt:
         return False
 
 
-def _train(cfg: DictConfig, env, run_dir: Path) -> dict:
-    run = _bind(cfg, env, run_dir)
-    state, resumed = _start(run)
-    finished = state["iteration"] >= cfg.iterations or state.get("stopped")
-    if resumed and finished and run.summary.exists():  # nothing to run, nothing to log again
-        return json.loads(run.summary.read_text())
-    log = _Log(run_dir, cfg.tensorboard, _hparams(cfg, env))
-    log.header(json.loads((run_dir / "provenance.json").read_text()))
-    for logged in _history(run.history):
-        log.row(logged)
-    log.flush()
+def _train(cfg: DictConfig, env, lanes: list[tuple[DictConfig, Path]]) -> list[dict]:
+    runs, batch = _bind(lanes, env)
+    started = [_start(run) for run in runs]
+    states = [state for state, _ in started]
+
+    def finished(state):
+        return state["iteration"] >= cfg.iterations or bool(state.get("stopped"))
+
+    done = all(resumed and finished(st) for st, resumed in started)
+    if done and all(run.summary.exists() for run in runs):  # nothing to run, nothing to log again
+        return [json.loads(run.summary.read_text()) for run in runs]
+    logs = []
+    for run in runs:
+        log = _Log(run.run_dir, cfg.tensorboard, _hparams(run.cfg, env))
+        log.header(json.loads((run.run_dir / "provenance.json").read_text()))
+        for logged in _history(run.history):
+            log.row(logged)
+        log.flush()
+        logs.append(log)
+    first = min(state["iteration"] for state in states)
+    reps = [run.cfg.seeds.repetition for run in runs]
     bar = tqdm(
-        range(state["iteration"] + 1, cfg.iterations + 1),
-        initial=state["iteration"],
+        range(first + 1, cfg.iterations + 1),
+        initial=first,
         total=cfg.iterations,
-        desc=f"{cfg.optimiser.name} rep {cfg.seeds.repetition}",
+        desc=f"{cfg.optimiser.name} rep {reps[0]}" + (f"-{reps[-1]}" if len(reps) > 1 else ""),
         disable=not cfg.progress,
     )
-    summary = None
+    summaries = None
     with _Interrupt() as interrupt:
         try:
             for k in bar:
-                if state.get("stopped"):
+                if all(finished(state) for state in states):
                     break
-                state = _iteration(run, state, k)
-                saving = time.perf_counter()
-                save_checkpoint(run.checkpoint, state)
-                if state["iteration"] < k:  # stopped before iteration k could be taken: no row
-                    break
-                row = {**state["last_row"], "time/checkpoint": time.perf_counter() - saving}
-                with open(run.history, "a") as handle:
-                    handle.write(json.dumps(row, allow_nan=False) + "\n")
-                log.row(row)
-                log.flush()
-                shown = row["objective/exact"]
-                bar.set_postfix(
-                    objective=f"{shown if shown is not None else row['objective/estimate']:.4g}"
-                )
+                due = [
+                    i
+                    for i, state in enumerate(states)
+                    if state["iteration"] == k - 1 and not state.get("stopped")
+                ]
+                new = _iteration([runs[i] for i in due], batch, due, [states[i] for i in due], k)
+                for i, state in zip(due, new, strict=True):
+                    states[i] = state
+                    _write(runs[i], logs[i], state, k)
+                if len(runs) == 1 and states[0]["iteration"] == k:
+                    row = states[0]["last_row"]
+                    shown = row.get("objective/exact")
+                    shown = shown if shown is not None else row["objective/estimate"]
+                    bar.set_postfix(objective=f"{shown:.4g}")
                 interrupt.check()
             bar.set_postfix_str("final evaluation", refresh=True)
-            summary = _finish(run, state)
+            summaries = [_finish(run, state) for run, state in zip(runs, states, strict=True)]
         finally:
             bar.close()
-            log.close(summary, state["iteration"])
-    return summary
+            for i, log in enumerate(logs):
+                log.close(summaries[i] if summaries else None, states[i]["iteration"])
+    return summaries
+
+
+def _write(run: _Run, log: _Log, state: dict, k: int) -> None:
+    """After iteration k of one lane: its checkpoint (every checkpoint_every iterations, and when
+    the run ends), then its history row and TensorBoard scalars (none if it stopped before k)."""
+    saving = time.perf_counter()
+    ended = state["iteration"] >= run.cfg.iterations or bool(state.get("stopped"))
+    if ended or k % run.cfg.checkpoint_every == 0:
+        save_checkpoint(run.checkpoint, state)
+    if state["iteration"] < k:  # stopped before iteration k could be taken: no row
+        return
+    row = dict(state["last_row"])
+    if run.cfg.history == "full":
+        row["time/checkpoint"] = time.perf_counter() - saving
+    with open(run.history, "a") as handle:
+        handle.write(json.dumps(row, allow_nan=False) + "\n")
+    log.row(row)
+    log.flush()

@@ -193,8 +193,11 @@ def test_lockstep_equals_one_search_at_a_time(method):
     rule = LineSearch(method=method, initialisation="quadratic")
     calls = []
 
-    def batched(points, seed):
+    def batched(rows, points):
         calls.append(points.shape[0])
+        for point, i in zip(points, rows, strict=True):  # each point lies on its own row's line
+            offset, vector = point - starts[i], directions[i].vector
+            assert abs(offset[0] * vector[1] - offset[1] * vector[0]) < 1e-12
         return [known(p) for p in points]
 
     together = rule.lockstep(starts, directions, batched, previous=previous)

@@ -87,6 +87,13 @@ class LinearGaussianProblem:
         out = tuple(np.ascontiguousarray(np.broadcast_to(x, (count, *x.shape[1:]))) for x in rows)
         return (*out, self.horizon)
 
+    def rows(self, index: list[int]) -> LinearGaussianProblem:
+        """The instances `index` of a batched problem, as a batched problem."""
+        fields = ("A", "B", "initial", "noise", "target", "precision")
+        return LinearGaussianProblem(
+            **{f: getattr(self, f)[index] for f in fields}, horizon=self.horizon
+        )
+
     @staticmethod
     def stack(problems: list[LinearGaussianProblem]) -> LinearGaussianProblem:
         """B instances of one shape and horizon as one batched problem."""
@@ -311,22 +318,25 @@ def h1_prime(problem, policy, params, means, covs, closed_loop) -> torch.Tensor:
     return W @ moments.reshape(ny * ny, ny * ny) @ W.T
 
 
-def compiled(problem: LinearGaussianProblem, params: torch.Tensor, with_moments: bool) -> dict:
+def compiled(
+    problem: LinearGaussianProblem, params: torch.Tensor, with_moments: bool, check: bool = True
+) -> dict:
     """U (...) and its gradient (..., d) at params (..., d) from the compiled pass
     (pgn.estimators.gaussian_kernel), and with_moments the reward-weighted pair moments (weight
     (...), first (..., n_z), second (..., n_z, n_z)) and the state moments summed over t
-    (state_mean (..., n_s), state_second (..., n_s, n_s)). Raises ValueError where U or its
-    gradient is not finite (an unstable loop overflowing float64)."""
+    (state_mean (..., n_s), state_second (..., n_s, n_s)). With check, raises ValueError where U
+    or its gradient is not finite (an unstable loop overflowing float64)."""
     d = params.shape[-1]
     flat = params.detach().reshape(-1, d).numpy().astype(np.float64, copy=True)
     names = ("U", "gradient", "weight", "first", "second", "state_mean", "state_second")
     *values, largest = exact_batch(*problem.arrays(len(flat)), flat, 2 if with_moments else 1)
     shape = params.shape[:-1]
     parts = {
-        n: torch.from_numpy(v).reshape(tuple(shape) + v.shape[1:]) for n, v in zip(names, values)
+        n: torch.from_numpy(v).reshape(tuple(shape) + v.shape[1:])
+        for n, v in zip(names, values, strict=True)
     }
     finite = np.isfinite(values[0]) & np.isfinite(values[1]).all(-1)
-    if not finite.all():
+    if check and not finite.all():
         where = "" if params.dim() == 1 else f" (instances {np.flatnonzero(~finite).tolist()})"
         raise ValueError(
             f"exact_gaussian: U or its gradient is not finite at these parameters{where}"

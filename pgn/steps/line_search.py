@@ -28,8 +28,8 @@ minFunc does. Step.reason says why a search stopped: armijo | wolfe | max_step |
 best_found | no_progress | not_ascent | not_finite_start.
 
 Each search is a generator that yields trial steps and is sent back (f, f') at each, or None when
-the trial point equals w in floating point; `drive` runs one search, `drive_lockstep` runs one per
-instance of a batch, evaluating every pending trial in one batched call.
+the trial point equals w in floating point; calling a LineSearch runs one search, `lockstep` runs
+one per row of a batch, evaluating every pending trial in one batched call.
 """
 
 from __future__ import annotations
@@ -246,23 +246,23 @@ class LineSearch:
         (step,) = self.lockstep(
             params[None],
             [direction],
-            lambda points, s: [evaluate(p, s) for p in points],
+            lambda rows, points: [evaluate(p, seed) for p in points],
             previous=[previous],
-            seed=seed,
             starts=[start],
         )
         return step
 
-    def lockstep(self, params, directions, evaluate, *, previous, seed=None, starts=None):
+    def lockstep(self, params, directions, evaluate, *, previous, starts=None):
         """One search per row of params (B, d), run in lockstep: every round evaluates all the
-        pending trials of the batch in one call `evaluate(points (n, d), seed) -> [Evaluation]`.
+        pending trials of the batch in one call `evaluate(rows, points (n, d)) -> [Evaluation]`,
+        rows naming the row of params each point belongs to (each row may be its own problem).
         directions: B Directions; previous, starts: per row (None: unknown). -> B Steps."""
         count = params.shape[0]
         starts = list(starts) if starts is not None else [None] * count
         used, samples = [0] * count, [0] * count
         unknown = [i for i in range(count) if starts[i] is None and directions[i].slope > 0]
         if unknown:
-            for i, result in zip(unknown, evaluate(params[unknown], seed), strict=True):
+            for i, result in zip(unknown, evaluate(unknown, params[unknown]), strict=True):
                 used[i], samples[i] = 1, result.samples
                 starts[i] = result.score if math.isfinite(result.score) else None
         steps: list[Step | None] = [None] * count
@@ -282,7 +282,8 @@ class LineSearch:
             vectors = torch.stack([directions[i].vector for i in rows])
             points = params[rows] + alphas[:, None] * vectors  # (n, d)
             moved = (points != params[rows]).any(1).tolist()
-            results = iter(evaluate(points[[m for m in range(len(rows)) if moved[m]]], seed))
+            trials = [m for m in range(len(rows)) if moved[m]]
+            results = iter(evaluate([rows[m] for m in trials], points[trials]))
             for m, i in enumerate(rows):
                 trial = None
                 if moved[m]:

@@ -8,10 +8,16 @@ import math
 import torch
 
 from pgn.envs.arm import double_integrator
-from pgn.estimators.exact_gaussian import LinearGaussianProblem, compiled, gaussian
+from pgn.estimators.exact_gaussian import (
+    LinearGaussianProblem,
+    compiled,
+    gaussian,
+    gaussian_batch,
+)
 from pgn.policies.gaussian import LinearGaussianPolicy
 from pgn.seeds import generator
 from pgn.steps.base import Evaluation
+from pgn.tasks.batch import Batch
 from pgn.tasks.task import Task
 
 f64 = torch.float64
@@ -72,11 +78,10 @@ def arm_task(
     env, problem_seed: int, init_seed: int, needs_hessian: bool, needs_h1: bool = False
 ) -> Task:
     problem = random_problem(env, generator(problem_seed))
-    policy = LinearGaussianPolicy(2 * env.links, env.links)
 
     def evaluate(params, seed):
-        parts = compiled(problem, params, with_moments=False)  # gaussian()'s U, bit for bit
-        return Evaluation(parts["U"].item(), 0, parts["gradient"])
+        (evaluation,) = _evaluations(problem, params[None])
+        return evaluation
 
     return Task(
         initial=initial_policy(env, generator(init_seed)),
@@ -87,4 +92,27 @@ def arm_task(
         exact=lambda params: evaluate(params, None).score,
         frozen=lambda iteration: noise_frozen(env, iteration),
         deterministic=True,
+        instance=problem,
     )
+
+
+def _evaluations(problem: LinearGaussianProblem, points: torch.Tensor) -> list[Evaluation]:
+    """U and its gradient at each row of points (n, d) on the n instances of `problem` (batched,
+    or one shared), from the compiled pass: gaussian()'s U, bit for bit. A non-finite value is
+    returned, for the step rule to reject."""
+    parts = compiled(problem, points, with_moments=False, check=False)
+    return [Evaluation(u.item(), 0, g) for u, g in zip(parts["U"], parts["gradient"], strict=True)]
+
+
+def arm_batch(tasks: list[Task], needs_hessian: bool, needs_h1: bool) -> Batch:
+    """The lanes' arm instances evaluated in one compiled pass (gaussian_batch)."""
+    problems = LinearGaussianProblem.stack([task.instance for task in tasks])
+
+    def estimate(lanes, params, seeds):
+        rows = problems.rows(lanes)
+        return gaussian_batch(rows, params, with_hessian=needs_hessian, with_h1=needs_h1)
+
+    def evaluate(lanes, points, seeds):
+        return _evaluations(problems.rows(lanes), points)
+
+    return Batch(tuple(tasks), estimate, evaluate)

@@ -11,6 +11,7 @@ deterministic  estimate's objective and evaluate's score are exact and bitwise e
            seed: the trainer hands U(w_k) to the step rule and takes U(w_k+1) from it
 diagnose   log how the directions agree on each iteration's statistics
            (pgn.directions.agreement: angles, -H2 against the Fisher)
+instance   the problem instance, for tasks whose lanes batch (pgn.tasks.batch), else None
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ class Task:
     frozen: Callable[[int], torch.Tensor | None] | None = None
     deterministic: bool = False
     diagnose: bool = False
+    instance: object | None = None
 
 
 def build_task(
@@ -65,3 +67,15 @@ def build_task(
 
         return tetris_task(env_config, progress)
     raise ValueError(f"no task for env.name={env_config.name!r}")
+
+
+def build_batch(env_config, tasks: list[Task], needs_hessian: bool, needs_h1: bool = False):
+    """The lanes' tasks as one Batch (pgn.tasks.batch): the arm's instances in one compiled
+    pass, any other task lane by lane."""
+    from pgn.tasks.batch import Batch
+
+    if env_config.name == "arm":
+        from pgn.tasks.arm import arm_batch
+
+        return arm_batch(tasks, needs_hessian, needs_h1)
+    return Batch.of(tasks)

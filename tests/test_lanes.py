@@ -1,0 +1,93 @@
+"""Lanes (seeds.lanes > 1): repetitions side by side in one process, each bit for bit the run it
+would be alone, resumable like one, with compact histories and sparse checkpoints."""
+
+import dataclasses
+import json
+
+import pytest
+import torch
+
+import pgn.train
+from pgn.cli import resume
+from pgn.train import train
+from tests.test_train import config, history, train_killed_after
+
+ARM = ["experiment=arm_small", "env.horizon=30", "iterations=12", "tensorboard=false"]
+
+
+def same_runs(lane_dir, alone_dir):
+    assert history(lane_dir) == history(alone_dir)
+    lane, alone = (json.loads((d / "summary.json").read_text()) for d in (lane_dir, alone_dir))
+    assert {k: v for k, v in lane.items() if k != "seconds"} == {
+        k: v for k, v in alone.items() if k != "seconds"
+    }
+
+
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        [*ARM, "optimiser=approximate_newton", "step.method=wolfe", "env.noise=two_phase",
+         "env.noise_release=5"],
+        [*ARM, "optimiser=newton", "step.method=halving"],
+        [*ARM, "optimiser=em", "step=fixed"],
+        ["iterations=5", "env.estimator=forward", "step=step_set", "env.n_trajectories=20",
+         "env.horizon=20"],
+    ],
+    ids=["arm-approximate-newton", "arm-newton", "arm-em", "tabular-sampled"],
+)  # fmt: skip
+def test_each_lane_equals_its_run_alone(tmp_path, overrides):
+    """The arm's lanes share one compiled pass and one lockstep search; the sampled tabular
+    task's lanes run one after another: either way a lane is its run alone, bit for bit."""
+    summaries = train(config(*overrides, "seeds.repetition=1", "seeds.lanes=3"), tmp_path / "job")
+    assert len(summaries) == 3
+    for rep in (1, 2, 3):
+        alone = tmp_path / f"alone{rep}"
+        train(config(*overrides, f"seeds.repetition={rep}"), alone)
+        same_runs(tmp_path / "job" / f"seeds.repetition={rep}", alone)
+
+
+def test_a_killed_lanes_job_with_sparse_checkpoints_resumes_to_the_same_runs(
+    tmp_path, monkeypatch
+):
+    """checkpoint_every=4: a job killed at its second round of checkpoints (lanes at iteration
+    8, one lane's checkpoint written, the others at 4) resumes, by `pgn resume JOB_DIR`, to the
+    uninterrupted runs; its compact histories (no parameters, no diagnostics) are cut back to
+    each lane's checkpoint."""
+    overrides = [*ARM, "optimiser=natural", "step.method=interpolation", "history=compact",
+                 "checkpoint_every=4", "seeds.lanes=3"]  # fmt: skip
+    train(config(*overrides), tmp_path / "reference")
+    train_killed_after(4, config(*overrides), tmp_path / "job", monkeypatch)
+    saved = [
+        torch.load(tmp_path / "job" / f"seeds.repetition={r}" / "checkpoint.pt")["iteration"]
+        for r in range(3)
+    ]
+    assert saved == [8, 4, 4]
+    monkeypatch.chdir(tmp_path)
+    assert resume(["job", "progress=false"]) == 0
+    for r in range(3):
+        lane = tmp_path / "job" / f"seeds.repetition={r}"
+        same_runs(lane, tmp_path / "reference" / f"seeds.repetition={r}")
+        rows = history(lane)
+        assert len(rows) == 13 and "params" not in rows[5] and "direction/norm" not in rows[5]
+
+
+def test_lanes_beyond_the_seed_matrix_are_refused():
+    from pgn.config import ConfigError, validate
+
+    with pytest.raises(ConfigError, match=r"seeds.lanes=9 is invalid"):
+        validate(config("seeds.repetition=0", "seeds.lanes=9"))
+
+
+def test_lanes_that_stop_early_wait_for_the_rest(tmp_path, monkeypatch):
+    """A lane whose search cannot move w stops (summary `stopped`) while the others go on."""
+    real = pgn.train._advance
+
+    def stall_lane_0(run, state, stats, direction, held, step, times, k):
+        if run.cfg.seeds.repetition == 0 and k >= 3:
+            step = dataclasses.replace(step, size=0.0, objective=None, reason="no_progress")
+        return real(run, state, stats, direction, held, step, times, k)
+
+    monkeypatch.setattr(pgn.train, "_advance", stall_lane_0)
+    summaries = train(config(*ARM, "optimiser=steepest", "seeds.lanes=2"), tmp_path / "job")
+    assert summaries[0]["stopped"] == {"iteration": 3, "reason": "no_progress"}
+    assert summaries[1]["stopped"] is None and summaries[1]["iterations"] == 12
