@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import platform
 import subprocess
 import sys
@@ -36,6 +37,12 @@ def _git(*args: str) -> str | None:
 
 
 def provenance(resolved_config: dict) -> dict:
+    return {"config": resolved_config, **_process(), "command": sys.argv}
+
+
+@functools.cache
+def _process() -> dict:
+    """What is the same for every run of this process (a lanes job writes it once per lane)."""
     status = _git("status", "--porcelain", "--untracked-files=no")
     versions = {}
     for name in PACKAGES:
@@ -44,13 +51,11 @@ def provenance(resolved_config: dict) -> dict:
         except metadata.PackageNotFoundError:
             versions[name] = None
     return {
-        "config": resolved_config,
         "git_commit": _git("rev-parse", "HEAD"),
         "git_dirty": None if status is None else bool(status),
         "python": sys.version.split()[0],
         "platform": platform.platform(),
         "packages": versions,
-        "command": sys.argv,
     }
 
 

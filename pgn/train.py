@@ -329,6 +329,10 @@ class _Run:
     evaluation_seed: int
     choose_direction: Callable
     step_rule: Callable
+    # plain copies of the keys read every iteration (a DictConfig lookup costs ~30 us)
+    iterations: int
+    history_kind: str
+    checkpoint_every: int
 
     @property
     def checkpoint(self) -> Path:
@@ -348,13 +352,16 @@ def _bind(lanes: list[tuple[DictConfig, Path]], env) -> tuple[list[_Run], Batch]
     cfg = lanes[0][0]
     plan = SeedPlan(cfg.seeds.master, cfg.seeds.n_experiments, cfg.iterations)
     needs_hessian, needs_h1 = cfg.optimiser.name == "newton", cfg.optimiser.name in GAUSS_NEWTON
+    direction_seeds, step_seeds = plan.matrix("direction"), plan.matrix("step_search")
+    problem_seeds, init_seeds = plan.per_experiment("problem"), plan.per_experiment("init")
+    evaluation_seeds = plan.per_experiment("evaluation")
     runs = []
     for lane, run_dir in lanes:
         rep = lane.seeds.repetition
         task = build_task(
             env,
-            plan.per_experiment("problem")[rep],
-            plan.per_experiment("init")[rep],
+            problem_seeds[rep],
+            init_seeds[rep],
             needs_hessian=needs_hessian,
             progress=lane.progress,
             needs_h1=needs_h1,
@@ -365,11 +372,14 @@ def _bind(lanes: list[tuple[DictConfig, Path]], env) -> tuple[list[_Run], Batch]
                 env,
                 run_dir,
                 task,
-                plan.matrix("direction")[rep],
-                plan.matrix("step_search")[rep],
-                int(plan.per_experiment("evaluation")[rep]),
+                direction_seeds[rep],
+                step_seeds[rep],
+                int(evaluation_seeds[rep]),
                 make_direction(lane.optimiser),
                 make_step(lane.step, lane.iterations),
+                lane.iterations,
+                lane.history,
+                lane.checkpoint_every,
             )
         )
     return runs, build_batch(env, [run.task for run in runs], needs_hessian, needs_h1)
@@ -507,7 +517,7 @@ def _advance(run: _Run, state: dict, stats, direction, held, step, times: dict, 
     times["iteration"] = times["estimate"] + times["direction"] + times["step"]
     # a deterministic run whose search cannot move w would repeat this iteration exactly, unless
     # the held parameters change later (two_phase): then it stops here
-    last_held = task.frozen(run.cfg.iterations) if task.frozen else None
+    last_held = task.frozen(run.iterations) if task.frozen else None
     stalled = task.deterministic and step.size == 0 and step.reason in _STALLED
     stopped = stalled and _same(held, last_held)
     agreeing = {f"agreement/{t}": v for t, v in agreement(stats).items()} if task.diagnose else {}
@@ -520,7 +530,7 @@ def _advance(run: _Run, state: dict, stats, direction, held, step, times: dict, 
         **agreeing,
         **({"stopped": step.reason} if stopped else {}),
     }
-    if run.cfg.history == "compact":
+    if run.history_kind == "compact":
         row = {t: v for t, v in row.items() if t in _COMPACT}
     return {
         **state,
@@ -649,13 +659,13 @@ def _write(run: _Run, log: _Log, state: dict, k: int) -> None:
     """After iteration k of one lane: its checkpoint (every checkpoint_every iterations, and when
     the run ends), then its history row and TensorBoard scalars (none if it stopped before k)."""
     saving = time.perf_counter()
-    ended = state["iteration"] >= run.cfg.iterations or bool(state.get("stopped"))
-    if ended or k % run.cfg.checkpoint_every == 0:
+    ended = state["iteration"] >= run.iterations or bool(state.get("stopped"))
+    if ended or k % run.checkpoint_every == 0:
         save_checkpoint(run.checkpoint, state)
     if state["iteration"] < k:  # stopped before iteration k could be taken: no row
         return
     row = dict(state["last_row"])
-    if run.cfg.history == "full":
+    if run.history_kind == "full":
         row["time/checkpoint"] = time.perf_counter() - saving
     with open(run.history, "a") as handle:
         handle.write(json.dumps(row, allow_nan=False) + "\n")

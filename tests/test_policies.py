@@ -162,3 +162,26 @@ def test_bad_parameter_shape_is_named():
         policy.check_params(torch.zeros(3, dtype=f64))
     with pytest.raises(ValueError, match="sigma_eps > 0, got -1"):
         PerturbationPolicy(2, -1)
+
+
+def test_gaussian_curvatures_from_moments_equal_the_per_sample_sums():
+    """LinearGaussianPolicy.expected_hessian / expected_fisher (the arm's fast path: H2 and the
+    Fisher from a mixture's first two moments) against the per-sample closed forms summed with
+    the weights, on a random weighted sample and batched over two parameter vectors."""
+    policy, g = LinearGaussianPolicy(6, 3), torch.Generator().manual_seed(4)
+    params = torch.randn(2, 22, generator=g, dtype=torch.float64)
+    z = torch.randn(18, 9, generator=g, dtype=torch.float64)
+    weights = torch.rand(18, generator=g, dtype=torch.float64)
+    obs, actions = z[:, :6], z[:, 6:]
+    moments = lambda x: (  # noqa: E731
+        torch.stack([weights.sum()] * 2),
+        torch.stack([(weights[:, None] * x).sum(0)] * 2),
+        torch.stack([torch.einsum("n,ni,nj->ij", weights, x, x)] * 2),
+    )
+    h2 = policy.expected_hessian(params, *moments(z))
+    fisher = policy.expected_fisher(params, *moments(obs))
+    for i in range(2):
+        per_sample = torch.einsum("n,nij->ij", weights, policy.hessians(params[i], obs, actions))
+        torch.testing.assert_close(h2[i], per_sample, rtol=1e-12, atol=1e-12)
+        per_sample = torch.einsum("n,nij->ij", weights, policy.fisher(params[i], obs))
+        torch.testing.assert_close(fisher[i], per_sample, rtol=1e-12, atol=1e-12)

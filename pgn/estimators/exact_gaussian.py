@@ -362,14 +362,16 @@ def _exact(
     problem: LinearGaussianProblem, params: torch.Tensor, with_hessian: bool, with_h1: bool
 ) -> dict:
     """Every exact quantity at params (..., d), batched as params is: U (...), gradient (..., d),
-    the reward-weighted sigma points of (s, a) and their weights, the state sigma points and
-    weights (the Fisher's), the Hessian (..., d, d) or None, and H1' (..., d, d) or None (an
-    O(H^2) pass per instance: only for the Gauss-Newton methods)."""
+    H2 and the Fisher (..., d, d) in closed form from the moments, the reward-weighted sigma
+    points of (s, a) and their weights (EM's objective), the Hessian (..., d, d) or None, and
+    H1' (..., d, d) or None (an O(H^2) pass per instance: only for the Gauss-Newton methods)."""
     policy = LinearGaussianPolicy(problem.n_states, problem.n_actions)
     parts = compiled(problem, params, with_moments=True)
     U, gradient = parts["U"], parts["gradient"]
     weight, first, second = parts["weight"], parts["first"], parts["second"]
     horizon = torch.full_like(U, float(problem.horizon))
+    h2 = policy.expected_hessian(params, weight, first, second)
+    fisher = policy.expected_fisher(params, horizon, parts["state_mean"], parts["state_second"])
     total = lambda w: objective(problem, policy, w).sum()  # noqa: E731
     h1 = None
     if with_h1:  # one instance at a time: an O(H^2) pass each
@@ -388,19 +390,18 @@ def _exact(
     return {
         "U": U,
         "gradient": gradient,
+        "h2": h2,
+        "fisher": fisher,
         "pairs": _sigma_points(weight, first, second),  # (..., 2 n_z, n_z), (..., 2 n_z)
-        "states": _sigma_points(horizon, parts["state_mean"], parts["state_second"]),
         "hessian": _hessians(total, params) if with_hessian else None,
         "h1": h1,
     }
 
 
-def _statistics(policy: LinearGaussianPolicy, params, U, gradient, pairs, states, hessian, h1):
+def _statistics(policy: LinearGaussianPolicy, U, gradient, h2, fisher, pairs, hessian, h1):
     """One instance's Statistics from its entries of _exact."""
     points, weights = pairs
     obs, actions = points[:, : policy.n_states], points[:, policy.n_states :]
-    h2 = torch.einsum("n,nij->ij", weights, policy.hessians(params, obs, actions))
-    fisher = torch.einsum("n,nij->ij", states[1], policy.fisher(params, states[0]))
     return Statistics(
         objective=U,
         gradient=gradient,
@@ -419,7 +420,7 @@ def gaussian(
     """Exact Statistics of U at params (d,), the policy LinearGaussianPolicy(n_s, n_a)."""
     policy = LinearGaussianPolicy(problem.n_states, problem.n_actions)
     policy.check_params(params)
-    return _statistics(policy, params, **_exact(problem, params, with_hessian, with_h1))
+    return _statistics(policy, **_exact(problem, params, with_hessian, with_h1))
 
 
 def gaussian_batch(
@@ -438,11 +439,12 @@ def gaussian_batch(
             f"got {tuple(params.shape)}"
         )
     parts = _exact(problem, params, with_hessian, with_h1)
-    rows = lambda x: None if x is None else x[i]  # noqa: E731
-    out = []
-    for i in range(params.shape[0]):
-        pairs, states = tuple(x[i] for x in parts["pairs"]), tuple(x[i] for x in parts["states"])
-        U, gradient = parts["U"][i], parts["gradient"][i]
-        hessian, h1 = rows(parts["hessian"]), rows(parts["h1"])
-        out.append(_statistics(policy, params[i], U, gradient, pairs, states, hessian, h1))
-    return out
+    row = lambda x, i: None if x is None else x[i]  # noqa: E731
+    return [
+        _statistics(
+            policy,
+            **{name: row(value, i) for name, value in parts.items() if name != "pairs"},
+            pairs=tuple(x[i] for x in parts["pairs"]),
+        )
+        for i in range(params.shape[0])
+    ]

@@ -99,6 +99,69 @@ class LinearGaussianPolicy(Policy):
         out[:, -1, -1] = 2.0 * self.n_actions
         return out
 
+    def _blocks(self, weight, first, second):
+        """E[y y^T] (..., n_s+1, n_s+1) of y = (s, 1) and E[a y^T] (..., n_a, n_s+1) from the
+        total weight (...), first (..., n_z) and second (..., n_z, n_z) moments of z = (s, a)
+        (sums of weights times z and z z^T)."""
+        ns = self.n_states
+        top = torch.cat([second[..., :ns, :ns], first[..., :ns, None]], -1)
+        bottom = torch.cat([first[..., None, :ns], weight[..., None, None]], -1)
+        return torch.cat([top, bottom], -2), torch.cat(
+            [second[..., ns:, :ns], first[..., ns:, None]], -1
+        )
+
+    def _flat_mean_block(self, gram, precision):
+        """precision (delta_ik gram_jl) over (K, m) in the flat order: (..., d-1, d-1)."""
+        na, ns = self.n_actions, self.n_states
+        eye = torch.eye(na, dtype=gram.dtype)
+        scale = precision[..., None, None, None, None]
+        block = torch.einsum("ik,...jl->...ijkl", eye, gram) * scale
+        order = [i * (ns + 1) + j for i in range(na) for j in range(ns)]
+        order += [i * (ns + 1) + ns for i in range(na)]
+        flat = block.reshape(*gram.shape[:-2], na * (ns + 1), na * (ns + 1))
+        return flat[..., order, :][..., :, order], order
+
+    def expected_hessian(self, params, weight, first, second):
+        """sum_n w_n grad grad^T log pi(a_n|s_n) for any weighted set of z = (s, a) with total
+        weight (...), first moment sum w z (..., n_z) and second sum w z z^T (..., n_z, n_z):
+        (..., d, d), exactly (the Hessian is quadratic in z; `hessians` summed over samples with
+        these moments gives the same). params (..., d)."""
+        gain, offset, rho = self.unflatten(params)
+        theta = torch.cat([gain, offset[..., None]], -1)  # (..., n_a, n_s+1)
+        precision = torch.exp(-2 * rho)
+        gram, action_moment = self._blocks(weight, first, second)
+        cross = action_moment - theta @ gram  # E[eps y^T]
+        ns = self.n_states
+        squared = (
+            torch.diagonal(second[..., ns:, ns:], dim1=-2, dim2=-1).sum(-1)
+            - 2 * (theta * action_moment).sum((-2, -1))
+            + (theta @ gram * theta).sum((-2, -1))
+        )  # E|eps|^2
+        mean_block, order = self._flat_mean_block(gram, precision)
+        out = torch.zeros(*params.shape, params.shape[-1], dtype=params.dtype)
+        out[..., :-1, :-1] = -mean_block
+        column = (-2 * precision[..., None] * cross.flatten(-2))[..., order]
+        out[..., :-1, -1] = column
+        out[..., -1, :-1] = column
+        out[..., -1, -1] = -2 * precision * squared
+        return out
+
+    def expected_fisher(self, params, weight, first, second):
+        """sum_n w_n E_{a ~ pi(.|s_n)}[grad log pi grad^T log pi] from the states' total weight
+        (...), first (..., n_s) and second (..., n_s, n_s) moments: (..., d, d), exactly (the
+        same as `fisher` summed over samples with these moments). params (..., d)."""
+        precision = torch.exp(-2 * self.unflatten(params)[2])
+        no_actions = torch.zeros(*first.shape[:-1], self.n_actions, dtype=first.dtype)
+        z_first = torch.cat([first, no_actions], -1)
+        z_second = torch.zeros(*second.shape[:-2], *[self.n_states + self.n_actions] * 2)
+        z_second = z_second.to(second.dtype)
+        z_second[..., : self.n_states, : self.n_states] = second
+        gram, _ = self._blocks(weight, z_first, z_second)
+        out = torch.zeros(*params.shape, params.shape[-1], dtype=params.dtype)
+        out[..., :-1, :-1] = self._flat_mean_block(gram, precision)[0]
+        out[..., -1, -1] = 2.0 * self.n_actions * weight
+        return out
+
     def m_step(self, obs, actions, weights):
         """Weighted least squares for (K, m), then sigma^2 = weighted mean squared residual."""
         z = self._augmented(obs)  # (N, n_s + 1)
