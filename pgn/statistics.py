@@ -35,13 +35,15 @@ class Statistics:
         likelihood the EM objective Q(w, w_k) of eq. (10)-(11), None where the estimator
                    keeps no samples (streamed estimators)
         info       estimator diagnostics (floats), logged by the trainer
+    An estimator told what a direction needs (`needs`) may leave the curvatures it does not
+    need as None; `require` names what is missing.
     """
 
     objective: torch.Tensor
     gradient: torch.Tensor
-    h2: torch.Tensor
-    d2: torch.Tensor
-    fisher: torch.Tensor
+    h2: torch.Tensor | None = None
+    d2: torch.Tensor | None = None
+    fisher: torch.Tensor | None = None
     hessian: torch.Tensor | None = None
     h1: torch.Tensor | None = None
     stderr: Statistics | None = None
@@ -58,13 +60,39 @@ class Statistics:
             objective=self.objective,
             gradient=self.gradient[free],
             h2=block(self.h2),
-            d2=self.d2[free],
+            d2=None if self.d2 is None else self.d2[free],
             fisher=block(self.fisher),
             hessian=block(self.hessian),
             h1=block(self.h1),
             samples=self.samples,
             info=self.info,
         )
+
+    def require(self, who: str, *fields: str) -> None:
+        """Raise a ValueError naming the fields that `who` needs and this record lacks."""
+        missing = [f for f in fields if getattr(self, f) is None]
+        if missing:
+            raise ValueError(
+                f"{who} needs Statistics.{', Statistics.'.join(missing)}, which this estimator "
+                "did not compute; choose another optimiser"
+            )
+
+
+CURVATURES = ("h2", "d2", "fisher", "hessian", "h1", "likelihood")
+
+
+def needs(*fields: str):
+    """Declare the Statistics fields (of CURVATURES) a direction reads, as its `needs`
+    attribute: the trainer asks the estimator for those alone."""
+    unknown = set(fields) - set(CURVATURES)
+    if unknown:
+        raise ValueError(f"needs: unknown Statistics fields {sorted(unknown)}")
+
+    def declare(direction):
+        direction.needs = frozenset(fields)
+        return direction
+
+    return declare
 
 
 @dataclass(frozen=True)

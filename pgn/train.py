@@ -38,12 +38,13 @@ from tqdm import tqdm
 
 from pgn import directions
 from pgn.checkpoint import load_checkpoint, save_checkpoint
-from pgn.config import GAUSS_NEWTON, ConfigError, RunError, flat_keys, validate
+from pgn.config import ConfigError, RunError, flat_keys, validate
 from pgn.directions.agreement import agreement
 from pgn.directions.held import held_fixed
 from pgn.linalg import NonFiniteCurvature
 from pgn.provenance import as_markdown, provenance
 from pgn.seeds import SeedPlan
+from pgn.statistics import CURVATURES
 from pgn.steps import Fixed, InverseSqrt, LinearAnneal, LineSearch, StepSet
 from pgn.tasks import build_batch, build_task
 from pgn.tasks.batch import Batch
@@ -351,7 +352,8 @@ def _bind(lanes: list[tuple[DictConfig, Path]], env) -> tuple[list[_Run], Batch]
     """Each lane's _Run, and the Batch that estimates and evaluates them together."""
     cfg = lanes[0][0]
     plan = SeedPlan(cfg.seeds.master, cfg.seeds.n_experiments, cfg.iterations)
-    needs_hessian, needs_h1 = cfg.optimiser.name == "newton", cfg.optimiser.name in GAUSS_NEWTON
+    needs = getattr(directions, cfg.optimiser.name).needs
+    needs_hessian, needs_h1 = "hessian" in needs, "h1" in needs
     direction_seeds, step_seeds = plan.matrix("direction"), plan.matrix("step_search")
     problem_seeds, init_seeds = plan.per_experiment("problem"), plan.per_experiment("init")
     evaluation_seeds = plan.per_experiment("evaluation")
@@ -382,7 +384,11 @@ def _bind(lanes: list[tuple[DictConfig, Path]], env) -> tuple[list[_Run], Batch]
                 lane.checkpoint_every,
             )
         )
-    return runs, build_batch(env, [run.task for run in runs], needs_hessian, needs_h1)
+    rule = runs[0].step_rule
+    needs_slope = not isinstance(rule, LineSearch) or rule.needs_slope
+    if runs[0].task.diagnose:  # the agreement diagnostics compare every curvature
+        needs = frozenset(CURVATURES)
+    return runs, build_batch(env, [run.task for run in runs], needs, needs_slope)
 
 
 def _start(run: _Run) -> tuple[dict, bool]:

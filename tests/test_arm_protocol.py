@@ -166,6 +166,7 @@ def test_a_curvature_that_overflows_ends_a_deterministic_run_and_names_it(tmp_pa
             raise NonFiniteCurvature("safeguarded_solve: the curvature matrix is not finite")
         return real(stats, floor)
 
+    overflowing.needs = real.needs
     monkeypatch.setattr(directions, "approximate_newton", overflowing)
     exact = config(*SHORT, "optimiser=approximate_newton", "iterations=6", "env.noise=fixed")
     summary = train(exact, tmp_path / "exact")

@@ -137,10 +137,10 @@ def test_well_conditioned_curvature_is_untouched():
 
 def test_missing_inputs_are_named():
     stats = statistics(torch.ones(2, dtype=f64), -torch.eye(2, dtype=f64))
-    with pytest.raises(ValueError, match="stats.likelihood is None"):
+    with pytest.raises(ValueError, match=r"em needs Statistics\.likelihood"):
         directions.em(stats, torch.zeros(2, dtype=f64))
     no_hessian = Statistics(**{**stats.__dict__, "hessian": None})
-    with pytest.raises(ValueError, match="stats.hessian is None"):
+    with pytest.raises(ValueError, match=r"newton needs Statistics\.hessian"):
         directions.newton(no_hessian)
     with pytest.raises(ValueError, match="not finite"):
         safeguarded_solve(
@@ -208,3 +208,21 @@ def test_agreement_measures_angles_and_how_far_h2_is_from_a_multiple_of_the_fish
     apart = agreement(stats(-torch.eye(2, dtype=f64)))  # -H2 = I: not a multiple of G
     assert apart["h2_fisher_residual"] > 0.3
     assert apart["angle/steepest-approximate_newton"] < 1e-6
+
+
+@pytest.mark.parametrize("name", sorted(CLOSED_FORMS))
+def test_each_direction_declares_exactly_what_it_reads(mdp_and_features, name):
+    """With only its declared `needs` (pgn.statistics.needs) the direction gives the same vector
+    as with every statistic; without any one of them it names the missing field. So an
+    estimator that computes only the declared needs (the arm's) cannot change a direction."""
+    import dataclasses
+
+    mdp, features = mdp_and_features
+    full = exact.tabular(mdp, features, DISTINCT)
+    direction = getattr(directions, name)
+    kept = {f: getattr(full, f) for f in direction.needs}
+    bare = Statistics(objective=full.objective, gradient=full.gradient, **kept)
+    torch.testing.assert_close(direction(bare).vector, direction(full).vector, rtol=0, atol=0)
+    for field in direction.needs:
+        with pytest.raises(ValueError, match=rf"{name} needs Statistics\.{field}"):
+            direction(dataclasses.replace(bare, **{field: None}))

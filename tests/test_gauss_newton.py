@@ -116,5 +116,5 @@ def test_without_h1_the_directions_say_so():
         fisher=torch.eye(2, dtype=torch.float64),
     )
     for direction in (gauss_newton, diagonal_gauss_newton):
-        with pytest.raises(ValueError, match="needs H1'"):
+        with pytest.raises(ValueError, match=r"needs Statistics\.h1"):
             direction(stats)

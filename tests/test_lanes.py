@@ -46,9 +46,7 @@ def test_each_lane_equals_its_run_alone(tmp_path, overrides):
         same_runs(tmp_path / "job" / f"seeds.repetition={rep}", alone)
 
 
-def test_a_killed_lanes_job_with_sparse_checkpoints_resumes_to_the_same_runs(
-    tmp_path, monkeypatch
-):
+def test_a_killed_lanes_job_with_sparse_checkpoints_resumes_to_the_same_runs(tmp_path, monkeypatch):
     """checkpoint_every=4: a job killed at its second round of checkpoints (lanes at iteration
     8, one lane's checkpoint written, the others at 4) resumes, by `pgn resume JOB_DIR`, to the
     uninterrupted runs; its compact histories (no parameters, no diagnostics) are cut back to

@@ -6,14 +6,12 @@ negative (diag H1' >= 0 can outweigh diag H2 <= 0) and is reported."""
 import torch
 
 from pgn.linalg import safeguarded_divide
-from pgn.statistics import Direction, Statistics
+from pgn.statistics import Direction, Statistics, needs
 
 
+@needs("h1", "d2")
 def diagonal_gauss_newton(stats: Statistics, floor: float = 1e-8) -> Direction:
-    if stats.h1 is None:
-        raise ValueError(
-            "diagonal_gauss_newton needs H1' (Statistics.h1); this estimator does not give it"
-        )
+    stats.require("diagonal_gauss_newton", "h1", "d2")
     curvature = torch.diagonal(stats.h1) + stats.d2
     p, diagnostics = safeguarded_divide(-curvature, stats.gradient, floor)
     return Direction(p, (stats.gradient @ p).item(), "diagonal_gauss_newton", diagnostics)

@@ -2,9 +2,11 @@
 O(d) per iteration and invariant to a rescaling of each parameter (supplement 6.4)."""
 
 from pgn.linalg import safeguarded_divide
-from pgn.statistics import Direction, Statistics
+from pgn.statistics import Direction, Statistics, needs
 
 
+@needs("d2")
 def diagonal_newton(stats: Statistics, floor: float = 1e-8) -> Direction:
+    stats.require("diagonal_newton", "d2")
     p, diagnostics = safeguarded_divide(-stats.d2, stats.gradient, floor)
     return Direction(p, (stats.gradient @ p).item(), "diagonal_newton", diagnostics)

@@ -6,15 +6,12 @@ Gibbs (concave). When log pi is quadratic in w this is the approximate Newton st
 
 import torch
 
-from pgn.statistics import Direction, Statistics
+from pgn.statistics import Direction, Statistics, needs
 
 
+@needs("likelihood")
 def em(stats: Statistics, params: torch.Tensor) -> Direction:
-    if stats.likelihood is None:
-        raise ValueError(
-            "em: this estimator keeps no samples (stats.likelihood is None), so the M-step "
-            "objective Q(w, w_k) is unavailable; choose another optimiser"
-        )
+    stats.require("em", "likelihood")  # the M-step's objective Q(w, w_k)
     target, diagnostics = stats.likelihood.maximise(params)
     p = target - params
     return Direction(p, (stats.gradient @ p).item(), "em", diagnostics)

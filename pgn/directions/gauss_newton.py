@@ -7,11 +7,11 @@ consistent. Unlike -H2, -(H1' + H2) need not be positive definite (H1' >= 0 offs
 the safeguard of pgn.linalg makes it an ascent direction and says when it acted."""
 
 from pgn.linalg import safeguarded_solve
-from pgn.statistics import Direction, Statistics
+from pgn.statistics import Direction, Statistics, needs
 
 
+@needs("h1", "h2")
 def gauss_newton(stats: Statistics, floor: float = 1e-8) -> Direction:
-    if stats.h1 is None:
-        raise ValueError("gauss_newton needs H1' (Statistics.h1); this estimator does not give it")
+    stats.require("gauss_newton", "h1", "h2")
     p, diagnostics = safeguarded_solve(-(stats.h1 + stats.h2), stats.gradient, floor)
     return Direction(p, (stats.gradient @ p).item(), "gauss_newton", diagnostics)

@@ -3,14 +3,11 @@ indefinite in general (paper-notes 4.2): the safeguard flips negative curvature,
 stays an ascent direction, and the diagnostics count the flips."""
 
 from pgn.linalg import safeguarded_solve
-from pgn.statistics import Direction, Statistics
+from pgn.statistics import Direction, Statistics, needs
 
 
+@needs("hessian")
 def newton(stats: Statistics, floor: float = 1e-8) -> Direction:
-    if stats.hessian is None:
-        raise ValueError(
-            "newton: this estimator provides no Hessian (stats.hessian is None); "
-            "choose another optimiser or an estimator that estimates H"
-        )
+    stats.require("newton", "hessian")
     p, diagnostics = safeguarded_solve(-stats.hessian, stats.gradient, floor)
     return Direction(p, (stats.gradient @ p).item(), "newton", diagnostics)

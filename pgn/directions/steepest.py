@@ -1,8 +1,9 @@
 """Steepest gradient ascent: p = grad U (eq. (4))."""
 
-from pgn.statistics import Direction, Statistics
+from pgn.statistics import Direction, Statistics, needs
 
 
+@needs()
 def steepest(stats: Statistics) -> Direction:
     g = stats.gradient
     return Direction(g.clone(), (g @ g).item(), "steepest")

@@ -319,23 +319,30 @@ def h1_prime(problem, policy, params, means, covs, closed_loop) -> torch.Tensor:
 
 
 def compiled(
-    problem: LinearGaussianProblem, params: torch.Tensor, with_moments: bool, check: bool = True
+    problem: LinearGaussianProblem,
+    params: torch.Tensor,
+    *,
+    with_gradient: bool = True,
+    with_moments: bool = False,
+    check: bool = True,
 ) -> dict:
-    """U (...) and its gradient (..., d) at params (..., d) from the compiled pass
-    (pgn.estimators.gaussian_kernel), and with_moments the reward-weighted pair moments (weight
-    (...), first (..., n_z), second (..., n_z, n_z)) and the state moments summed over t
-    (state_mean (..., n_s), state_second (..., n_s, n_s)). With check, raises ValueError where U
-    or its gradient is not finite (an unstable loop overflowing float64)."""
+    """From the compiled pass (pgn.estimators.gaussian_kernel) at params (..., d): U (...), the
+    state moments summed over t (state_mean (..., n_s), state_second (..., n_s, n_s)), with_gradient
+    the gradient (..., d) (else None), and with_moments (which implies the gradient) the
+    reward-weighted pair moments (weight (...), first (..., n_z), second (..., n_z, n_z); else
+    None). With check, raises ValueError where U or its gradient is not finite (an unstable loop
+    overflowing float64)."""
     d = params.shape[-1]
     flat = params.detach().reshape(-1, d).numpy().astype(np.float64, copy=True)
+    want = 2 if with_moments else 1 if with_gradient else 0
     names = ("U", "gradient", "weight", "first", "second", "state_mean", "state_second")
-    *values, largest = exact_batch(*problem.arrays(len(flat)), flat, 2 if with_moments else 1)
-    shape = params.shape[:-1]
+    *values, largest = exact_batch(*problem.arrays(len(flat)), flat, want)
+    shape = tuple(params.shape[:-1])
     parts = {
-        n: torch.from_numpy(v).reshape(tuple(shape) + v.shape[1:])
+        n: torch.from_numpy(v).reshape(shape + v.shape[1:])
         for n, v in zip(names, values, strict=True)
     }
-    finite = np.isfinite(values[0]) & np.isfinite(values[1]).all(-1)
+    finite = np.isfinite(values[0]) & (np.isfinite(values[1]).all(-1) | (want == 0))
     if check and not finite.all():
         where = "" if params.dim() == 1 else f" (instances {np.flatnonzero(~finite).tolist()})"
         raise ValueError(
@@ -343,6 +350,10 @@ def compiled(
             f": the closed loop A + B K is so unstable (covariances up to "
             f"{largest[~finite].max():.3g}) that float64 overflows; U is 0 to machine precision"
         )
+    if want == 0:
+        parts["gradient"] = None
+    if want < 2:
+        parts.update(weight=None, first=None, second=None)
     return parts
 
 
@@ -358,23 +369,23 @@ def _hessians(total, params: torch.Tensor) -> torch.Tensor:
     return columns.movedim(0, -1)
 
 
-def _exact(
-    problem: LinearGaussianProblem, params: torch.Tensor, with_hessian: bool, with_h1: bool
-) -> dict:
-    """Every exact quantity at params (..., d), batched as params is: U (...), gradient (..., d),
-    H2 and the Fisher (..., d, d) in closed form from the moments, the reward-weighted sigma
-    points of (s, a) and their weights (EM's objective), the Hessian (..., d, d) or None, and
-    H1' (..., d, d) or None (an O(H^2) pass per instance: only for the Gauss-Newton methods)."""
+def _exact(problem: LinearGaussianProblem, params: torch.Tensor, needs: frozenset) -> dict:
+    """The exact quantities `needs` asks for (of pgn.statistics.CURVATURES) at params (..., d),
+    batched as params is, each None if not asked for: U (...) and the gradient (..., d) always,
+    H2 and its diagonal, the Fisher (..., d, d) in closed form from the moments, the
+    reward-weighted sigma points of (s, a) and their weights (EM's objective), the Hessian and
+    H1' (..., d, d) (an O(H^2) pass per instance: only for the Gauss-Newton methods)."""
     policy = LinearGaussianPolicy(problem.n_states, problem.n_actions)
-    parts = compiled(problem, params, with_moments=True)
-    U, gradient = parts["U"], parts["gradient"]
-    weight, first, second = parts["weight"], parts["first"], parts["second"]
-    horizon = torch.full_like(U, float(problem.horizon))
-    h2 = policy.expected_hessian(params, weight, first, second)
-    fisher = policy.expected_fisher(params, horizon, parts["state_mean"], parts["state_second"])
-    total = lambda w: objective(problem, policy, w).sum()  # noqa: E731
+    pair_moments = bool(needs & {"h2", "d2", "likelihood", "h1"})
+    parts = compiled(problem, params, with_moments=pair_moments)
+    moments = parts["weight"], parts["first"], parts["second"]
+    h2 = policy.expected_hessian(params, *moments) if pair_moments else None
+    fisher = None
+    if "fisher" in needs:
+        horizon = torch.full_like(parts["U"], float(problem.horizon))
+        fisher = policy.expected_fisher(params, horizon, parts["state_mean"], parts["state_second"])
     h1 = None
-    if with_h1:  # one instance at a time: an O(H^2) pass each
+    if "h1" in needs:  # one instance at a time: an O(H^2) pass each
         means, covs, closed_loop = marginals(problem, policy, params)
         d, H, n = params.shape[-1], problem.horizon, means.shape[-1]
         rows = zip(
@@ -387,31 +398,44 @@ def _exact(
         h1 = torch.stack(
             [h1_prime(problem.instance(i), policy, *row) for i, row in enumerate(rows)]
         ).reshape(*params.shape, d)
+    total = lambda w: objective(problem, policy, w).sum()  # noqa: E731
     return {
-        "U": U,
-        "gradient": gradient,
+        "U": parts["U"],
+        "gradient": parts["gradient"],
         "h2": h2,
+        "d2": None if h2 is None else torch.diagonal(h2, dim1=-2, dim2=-1).clone(),
         "fisher": fisher,
-        "pairs": _sigma_points(weight, first, second),  # (..., 2 n_z, n_z), (..., 2 n_z)
-        "hessian": _hessians(total, params) if with_hessian else None,
+        # (..., 2 n_z, n_z), (..., 2 n_z)
+        "pairs": _sigma_points(*moments) if "likelihood" in needs else None,
+        "hessian": _hessians(total, params) if "hessian" in needs else None,
         "h1": h1,
     }
 
 
-def _statistics(policy: LinearGaussianPolicy, U, gradient, h2, fisher, pairs, hessian, h1):
+def _statistics(policy: LinearGaussianPolicy, U, gradient, h2, d2, fisher, pairs, hessian, h1):
     """One instance's Statistics from its entries of _exact."""
-    points, weights = pairs
-    obs, actions = points[:, : policy.n_states], points[:, policy.n_states :]
+    likelihood = None
+    if pairs is not None:
+        points, weights = pairs
+        obs, actions = points[:, : policy.n_states], points[:, policy.n_states :]
+        likelihood = WeightedLikelihood(policy, obs, actions, weights)
     return Statistics(
         objective=U,
         gradient=gradient,
         h2=h2,
-        d2=torch.diagonal(h2).clone(),
+        d2=d2,
         fisher=fisher,
         hessian=hessian,
         h1=h1,
-        likelihood=WeightedLikelihood(policy, obs, actions, weights),
+        likelihood=likelihood,
     )
+
+
+def _needs(with_hessian: bool, with_h1: bool) -> frozenset:
+    """Everything but the two costly curvatures, and those as asked."""
+    return frozenset({"h2", "d2", "fisher", "likelihood"}) | {
+        name for name, wanted in (("hessian", with_hessian), ("h1", with_h1)) if wanted
+    }
 
 
 def gaussian(
@@ -420,7 +444,7 @@ def gaussian(
     """Exact Statistics of U at params (d,), the policy LinearGaussianPolicy(n_s, n_a)."""
     policy = LinearGaussianPolicy(problem.n_states, problem.n_actions)
     policy.check_params(params)
-    return _statistics(policy, **_exact(problem, params, with_hessian, with_h1))
+    return _statistics(policy, **_exact(problem, params, _needs(with_hessian, with_h1)))
 
 
 def gaussian_batch(
@@ -429,22 +453,26 @@ def gaussian_batch(
     *,
     with_hessian: bool = True,
     with_h1: bool = False,
+    needs: frozenset | None = None,
 ) -> list[Statistics]:
     """Exact Statistics of U for each row of params (B, d), as one batched tensor program;
-    `problem` is batched (B instances, LinearGaussianProblem.stack) or shared by every row."""
+    `problem` is batched (B instances, LinearGaussianProblem.stack) or shared by every row.
+    needs (pgn.statistics.CURVATURES) limits the curvatures computed (the others are None);
+    None: all but the Hessian and H1', and those as with_hessian and with_h1 say."""
     policy = LinearGaussianPolicy(problem.n_states, problem.n_actions)
     if params.dim() != 2 or params.shape[1] != policy.n_params:
         raise ValueError(
             f"gaussian_batch expects params of shape (B, {policy.n_params}), "
             f"got {tuple(params.shape)}"
         )
-    parts = _exact(problem, params, with_hessian, with_h1)
+    parts = _exact(problem, params, _needs(with_hessian, with_h1) if needs is None else needs)
     row = lambda x, i: None if x is None else x[i]  # noqa: E731
+    pairs = parts.pop("pairs")
     return [
         _statistics(
             policy,
-            **{name: row(value, i) for name, value in parts.items() if name != "pairs"},
-            pairs=tuple(x[i] for x in parts["pairs"]),
+            **{name: row(value, i) for name, value in parts.items()},
+            pairs=None if pairs is None else tuple(x[i] for x in pairs),
         )
         for i in range(params.shape[0])
     ]

@@ -118,9 +118,9 @@ def _mv(X, v, out, scale, accumulate, transpose):
 
 @njit(cache=True, error_model="numpy", fastmath={"contract", "reassoc"})
 def _instance(A, B, S0, Sigma, target, covariance, log_det_p, H, K, m, variance, want):
-    """One instance (module docstring). want: 0 U only, 1 with the gradient, 2 with the gradient
-    and the moments. Returns (U, gradient (d,), weight, first (n_z,), second (n_z, n_z),
-    state_mean (n_s,), state_second (n_s, n_s), largest |C_t| entry)."""
+    """One instance (module docstring). want: 0 U and the state moments, 1 with the gradient, 2
+    with the reward-weighted pair moments too. Returns (U, gradient (d,), weight, first (n_z,),
+    second (n_z, n_z), state_mean (n_s,), state_second (n_s, n_s), largest |C_t| entry)."""
     ns, na = B.shape
     nz = ns + na
     L = A.copy()
@@ -142,12 +142,17 @@ def _instance(A, B, S0, Sigma, target, covariance, log_det_p, H, K, m, variance,
     factor = np.empty((nz, nz))
     gap = np.empty(nz)
     KS = np.empty((na, ns))
+    state_mean, state_second = np.zeros(ns), np.zeros((ns, ns))
     S[0] = S0
     mu[0] = 0.0
     largest = 0.0
     U = 0.0
     for t in range(H):
         St, mt, Ct = S[t], mu[t], C[t]
+        for i in range(ns):
+            state_mean[i] += mt[i]
+            for j in range(ns):
+                state_second[i, j] += St[i, j] + mt[i] * mt[j]
         _mul(K, St, KS, 1.0, False)
         Ct[:ns, :ns] = St
         Ct[ns:, :ns] = KS
@@ -187,7 +192,6 @@ def _instance(A, B, S0, Sigma, target, covariance, log_det_p, H, K, m, variance,
     d = na * ns + na + 1
     gradient = np.zeros(d)
     weight, first, second = 0.0, np.zeros(nz), np.zeros((nz, nz))
-    state_mean, state_second = np.zeros(ns), np.zeros((ns, ns))
     if want == 0:
         return U, gradient, weight, first, second, state_mean, state_second, largest
     # the adjoint pass: S_bar, mu_bar are the adjoints of S_{t+1}, mu_{t+1}
@@ -256,10 +260,6 @@ def _instance(A, B, S0, Sigma, target, covariance, log_det_p, H, K, m, variance,
         b, b_new = b_new, b
         D, D_new = D_new, D
         total += r[t]
-        for i in range(ns):
-            state_mean[i] += mu[t, i]
-            for j in range(ns):
-                state_second[i, j] += S[t, i, j] + mu[t, i] * mu[t, j]
         if total > 0:
             _mv(Ct, b, shift, 1.0, False, False)
             _mul(D, Ct, DF, 1.0, False)

@@ -96,23 +96,27 @@ def arm_task(
     )
 
 
-def _evaluations(problem: LinearGaussianProblem, points: torch.Tensor) -> list[Evaluation]:
-    """U and its gradient at each row of points (n, d) on the n instances of `problem` (batched,
-    or one shared), from the compiled pass: gaussian()'s U, bit for bit. A non-finite value is
-    returned, for the step rule to reject."""
-    parts = compiled(problem, points, with_moments=False, check=False)
-    return [Evaluation(u.item(), 0, g) for u, g in zip(parts["U"], parts["gradient"], strict=True)]
+def _evaluations(
+    problem: LinearGaussianProblem, points: torch.Tensor, with_gradient: bool = True
+) -> list[Evaluation]:
+    """U and its gradient (or None) at each row of points (n, d) on the n instances of `problem`
+    (batched, or one shared), from the compiled pass: gaussian()'s U, bit for bit. A non-finite
+    value is returned, for the step rule to reject."""
+    parts = compiled(problem, points, with_gradient=with_gradient, check=False)
+    gradients = parts["gradient"] if with_gradient else [None] * len(points)
+    return [Evaluation(u.item(), 0, g) for u, g in zip(parts["U"], gradients, strict=True)]
 
 
-def arm_batch(tasks: list[Task], needs_hessian: bool, needs_h1: bool) -> Batch:
-    """The lanes' arm instances evaluated in one compiled pass (gaussian_batch)."""
+def arm_batch(tasks: list[Task], needs: frozenset, needs_slope: bool) -> Batch:
+    """The lanes' arm instances in one compiled pass (gaussian_batch), computing only the
+    curvatures the direction needs, and gradients at line-search trials only where the search
+    uses slopes."""
     problems = LinearGaussianProblem.stack([task.instance for task in tasks])
 
     def estimate(lanes, params, seeds):
-        rows = problems.rows(lanes)
-        return gaussian_batch(rows, params, with_hessian=needs_hessian, with_h1=needs_h1)
+        return gaussian_batch(problems.rows(lanes), params, needs=needs)
 
     def evaluate(lanes, points, seeds):
-        return _evaluations(problems.rows(lanes), points)
+        return _evaluations(problems.rows(lanes), points, with_gradient=needs_slope)
 
     return Batch(tuple(tasks), estimate, evaluate)

@@ -69,13 +69,14 @@ def build_task(
     raise ValueError(f"no task for env.name={env_config.name!r}")
 
 
-def build_batch(env_config, tasks: list[Task], needs_hessian: bool, needs_h1: bool = False):
+def build_batch(env_config, tasks: list[Task], needs: frozenset, needs_slope: bool = True):
     """The lanes' tasks as one Batch (pgn.tasks.batch): the arm's instances in one compiled
-    pass, any other task lane by lane."""
+    pass, computing only what the direction needs (pgn.statistics.needs) and slopes at
+    line-search trials only if the search uses them; any other task lane by lane."""
     from pgn.tasks.batch import Batch
 
     if env_config.name == "arm":
         from pgn.tasks.arm import arm_batch
 
-        return arm_batch(tasks, needs_hessian, needs_h1)
+        return arm_batch(tasks, needs, needs_slope)
     return Batch.of(tasks)
