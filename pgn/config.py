@@ -148,8 +148,9 @@ class Config:
     # history.jsonl rows: full (every diagnostic and the parameters) or compact (the objective,
     # the step and the time: 10x smaller, for 10,000-iteration runs by the hundred)
     history: str = "full"
-    # an experiment preset's sweeps for pgn.experiments.reproduce, {optimiser: {step: rule,
-    # alpha: [scales]}}: the paper's grids live in the presets; no effect on a single run
+    # an experiment preset's sweeps for pgn.experiments.reproduce (the paper's grids live in the
+    # presets; no effect on a single run): nonlinear {optimiser: {step: rule, alpha: [scales]}},
+    # arm {tuning_iterations: n, optimisers: [the line-search optimisers]}
     sweeps: dict[str, Any] = field(default_factory=dict)
 
 

@@ -78,20 +78,21 @@ def test_a_run_whose_search_cannot_move_stops_and_says_so(tmp_path):
     assert summary["stopped"]["iteration"] >= 3
 
 
-def tuned(optimiser, search, seconds, final, cost=1.0):
+def tuned(optimiser, search, evaluations, final, cost=1.0):
     return {
         "optimiser": optimiser,
         "search": search,
-        "reach_seconds": seconds,
+        "reach_evaluations": evaluations,
+        "total_evaluations": cost,
+        "reach_seconds": 1.0,  # seconds do not enter the choice
         "ratio": np.array([0.0, final]),
-        "clock": np.array([0.0, cost]),
         "config": {
             "step": dict(zip(("method", "initialisation"), search.split(", "), strict=True))
         },
     }
 
 
-def test_tuning_prefers_more_instances_reached_then_less_time_then_a_higher_u():
+def test_tuning_prefers_more_instances_reached_then_fewer_evaluations_then_a_higher_u():
     inf = math.inf
     runs = [
         *(tuned("natural", "wolfe, double", s, 1.0) for s in (5.0, inf)),  # 1 of 2 reached
@@ -104,7 +105,7 @@ def test_tuning_prefers_more_instances_reached_then_less_time_then_a_higher_u():
     ]
     choices = choose(runs)
     assert choices["natural"]["search"] == "halving, double"
-    assert choices["natural"]["reached"] == "2/2" and choices["natural"]["seconds"] == 8.5
+    assert choices["natural"]["reached"] == "2/2" and choices["natural"]["evaluations"] == 8.5
     assert (choices["steepest"]["method"], choices["steepest"]["initialisation"]) == (
         "bisection",
         "quadratic",

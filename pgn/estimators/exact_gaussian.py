@@ -84,15 +84,20 @@ class LinearGaussianProblem:
                 f"LinearGaussianProblem: {self.A.shape[0]} instances but {count} parameter rows"
             )
         rows = self._arrays if self.A.dim() == 3 else (x[None] for x in self._arrays)
-        out = tuple(np.ascontiguousarray(np.broadcast_to(x, (count, *x.shape[1:]))) for x in rows)
+        # fresh, writeable, contiguous copies: one array type for the compiled pass (a read-only
+        # view would compile it again)
+        out = tuple(np.array(np.broadcast_to(x, (count, *x.shape[1:]))) for x in rows)
         return (*out, self.horizon)
 
     def rows(self, index: list[int]) -> LinearGaussianProblem:
-        """The instances `index` of a batched problem, as a batched problem."""
+        """The instances `index` of a batched problem, as a batched problem (sharing the compiled
+        pass's inputs, which are computed once)."""
         fields = ("A", "B", "initial", "noise", "target", "precision")
-        return LinearGaussianProblem(
+        rows = LinearGaussianProblem(
             **{f: getattr(self, f)[index] for f in fields}, horizon=self.horizon
         )
+        rows.__dict__["_arrays"] = tuple(x[index] for x in self._arrays)  # the cached_property
+        return rows
 
     @staticmethod
     def stack(problems: list[LinearGaussianProblem]) -> LinearGaussianProblem:

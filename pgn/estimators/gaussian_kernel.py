@@ -15,7 +15,8 @@ Adjoint: with G_t = V_t^-1 and u_t = -G_t d_t, dr_t/dmean_t = r_t u_t and dr_t/d
 Moments: exact_gaussian.reward_weighted_moments's backward recursion, from the same G_t, u_t.
 
 Where V_t cannot be factorised (covariances overflowing under an unstable closed loop) r_t is
-taken as 0 with no gradient, as in the torch program.
+taken as 0 with no gradient, as in the torch program; the adjoint pass starts at the last t with
+r_t > 0, so the gradient stays finite where the torch program's is 0 * inf.
 """
 
 from __future__ import annotations
@@ -147,6 +148,7 @@ def _instance(A, B, S0, Sigma, target, covariance, log_det_p, H, K, m, variance,
     mu[0] = 0.0
     largest = 0.0
     U = 0.0
+    last = -1  # the last t with r_t > 0: after it every adjoint is 0
     for t in range(H):
         St, mt, Ct = S[t], mu[t], C[t]
         for i in range(ns):
@@ -180,6 +182,8 @@ def _instance(A, B, S0, Sigma, target, covariance, log_det_p, H, K, m, variance,
                 squared += gap[i] * gap[i]
             r[t] = math.exp(-0.5 * log_det - 0.5 * squared)
             U += r[t]
+            if r[t] > 0:
+                last = t
             if want > 0:
                 _inverse_from_cholesky(factor, G[t])
                 _mv(G[t], target - mean[t], u[t], 1.0, False, False)
@@ -205,7 +209,9 @@ def _instance(A, B, S0, Sigma, target, covariance, log_det_p, H, K, m, variance,
     C_bar, z_bar = np.empty((nz, nz)), np.empty(nz)
     lifted, SL = np.empty((nz, ns)), np.empty((ns, ns))
     variance_bar = 0.0
-    for t in range(H - 1, -1, -1):
+    # from `last` on the adjoints vanish; starting there also keeps 0 * inf (covariances that
+    # overflowed under an unstable loop, where r_t = 0) out of the gradient
+    for t in range(last, -1, -1):
         St, mt = S[t], mu[t]
         for i in range(nz):
             z_bar[i] = r[t] * u[t, i]

@@ -13,9 +13,11 @@ on instances: a sign test on seconds to 99% (never = inf), the Wilcoxon test on 
 both got there, Holm across the optimisers of one protocol (pgn.paired states the verdict rule).
 
 Tuning (`choose`): per optimiser, the (method, first trial) pair whose tuning runs reach 99% of
-their instance's best on the most tuning instances, then in the least median seconds, then with
-the highest mean normalised final U, then in the least total seconds (so that, where every pair
-leaves U where it was, the cheapest is kept).
+their instance's best on the most tuning instances, then with the fewest objective evaluations
+(estimates and line-search trials) to get there (median), then with the highest mean normalised
+final U, then with the fewest evaluations in all (so that, where every pair leaves U where it
+was, the cheapest is kept). Evaluations, not seconds: the choice is the same on every run and
+machine, as the runs' numbers are.
 """
 
 from __future__ import annotations
@@ -53,12 +55,15 @@ def arm_runs(sweep: Path) -> list[dict]:
         )
         ratio = run["exact"] / best[(run["repetition"], run["noise"])]
         clock = np.cumsum(np.nan_to_num(run["seconds"]))
+        evaluations = np.cumsum(run["evaluations"])
         pad = length - len(ratio)  # a stopped run keeps its last value
         run["ratio"] = np.concatenate([ratio, np.full(pad, ratio[-1])])
         run["clock"] = np.concatenate([clock, np.full(pad, clock[-1])])
         hits = np.nonzero(ratio >= TARGET)[0]
         run["reach_iteration"] = float(hits[0]) if hits.size else np.inf
         run["reach_seconds"] = float(clock[hits[0]]) if hits.size else np.inf
+        run["reach_evaluations"] = float(evaluations[hits[0]]) if hits.size else np.inf
+        run["total_evaluations"] = float(evaluations[-1])
         run["stopped"] = run["summary"].get("stopped")
     return runs
 
@@ -76,18 +81,19 @@ def _median(values, fmt: str = ".0f") -> str:
 
 
 def choose(tuning: list[dict]) -> dict[str, dict]:
-    """optimiser -> {"method", "initialisation", "search", "reached", "seconds", "final"}."""
+    """optimiser -> {"method", "initialisation", "search", "reached", "evaluations", "final",
+    "all"}."""
     choices = {}
     for (optimiser,), group in _by(tuning, "optimiser").items():
         scored = []
         for (search,), runs in _by(group, "search").items():
-            seconds = [r["reach_seconds"] for r in runs]
-            reached = sum(np.isfinite(s) for s in seconds)
+            evaluations = [r["reach_evaluations"] for r in runs]
+            reached = sum(np.isfinite(e) for e in evaluations)
             final = float(np.mean([r["ratio"][-1] for r in runs]))
-            median = float(np.median(seconds))
-            cost = float(np.mean([r["clock"][-1] for r in runs]))
+            median = float(np.median(evaluations))
+            cost = float(np.sum([r["total_evaluations"] for r in runs]))
             step = runs[0]["config"]["step"]
-            key = (-reached, median, -final, cost)
+            key = (-reached, median, -final, cost, search)
             scored.append((key, search, step, reached, median, final, runs))
         scored.sort(key=lambda s: s[0])
         _, search, step, reached, median, final, runs = scored[0]
@@ -96,7 +102,7 @@ def choose(tuning: list[dict]) -> dict[str, dict]:
             "initialisation": step["initialisation"],
             "search": search,
             "reached": f"{reached}/{len(runs)}",
-            "seconds": median,
+            "evaluations": median,
             "final": final,
             "all": [(s[1], s[3], len(s[6]), s[4], s[5]) for s in scored],
         }
@@ -106,13 +112,13 @@ def choose(tuning: list[dict]) -> dict[str, dict]:
 def tuning_table(choices: dict[str, dict]) -> str:
     lines = [
         "| optimiser | line search, first trial | reached 99% (tuning instances) "
-        "| median seconds to 99% | mean final U / best | chosen |",
+        "| median evaluations to 99% | mean final U / best | chosen |",
         "|---|---|---|---|---|---|",
     ]
     for optimiser in (o for o in OPTIMISERS if o in choices):
-        for search, reached, n, seconds, final in choices[optimiser]["all"]:
+        for search, reached, n, evaluations, final in choices[optimiser]["all"]:
             chosen = "**yes**" if search == choices[optimiser]["search"] else ""
-            shown = f"{seconds:.1f}" if np.isfinite(seconds) else "never"
+            shown = f"{evaluations:.0f}" if np.isfinite(evaluations) else "never"
             lines.append(
                 f"| {optimiser} | {search} | {reached}/{n} | {shown} | {final:.3g} | {chosen} |"
             )

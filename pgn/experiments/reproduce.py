@@ -1,6 +1,6 @@
 """`make reproduce`: run the main job's sweeps through the `pgn` CLI, then report them.
 
-    python -m pgn.experiments.reproduce --scale small|paper --out runs/reproduce
+    python -m pgn.experiments.reproduce --scale small|paper --out runs/reproduce [--only PART]
 
 The figures and tables are copied to docs/results/ (docs/results/paper/ at the paper's scale).
 
@@ -92,29 +92,38 @@ def preset_rows(experiment: str) -> tuple[str, str]:
     return f"range(0,{evaluated})", f"range({evaluated},{seeds.n_experiments})"
 
 
+def preset_lanes(experiment: str) -> tuple[list[str], list[str]]:
+    """The preset's evaluated and tuning rows as lanes of one job each (seeds.lanes)."""
+    seeds = preset(experiment).seeds
+    evaluated = seeds.n_experiments - seeds.tuning
+    return (
+        ["seeds.repetition=0", f"seeds.lanes={evaluated}"],
+        [f"seeds.repetition={evaluated}", f"seeds.lanes={seeds.tuning}"],
+    )
+
+
 def arm_tuning_sweep(scale: dict, sweeps: Path) -> list[str]:
-    """Every gradient optimiser with every (line search, first trial) pair of supplement 6.7, on
-    the tuning instances, sigma learned."""
+    """Every gradient optimiser of the preset with every (line search, first trial) pair of
+    supplement 6.7, on the tuning instances (one job's lanes), sigma learned."""
     experiment = f"arm_{scale['preset']}"
+    grid = preset(experiment).sweeps
     return _sweep(
         experiment,
         sweeps / "arm_tuning",
-        f"optimiser={ALL_BUT_EM}",
+        f"optimiser={','.join(grid.optimisers)}",
         f"step.method={','.join(METHODS)}",
         f"step.initialisation={','.join(INITIALISATIONS)}",
         "env.noise=learned",
-        f"seeds.repetition={preset_rows(experiment)[1]}",
+        f"iterations={grid.tuning_iterations}",
+        *preset_lanes(experiment)[1],
     )
 
 
 def arm_sweeps(scale: dict, sweeps: Path, choices: dict[str, dict]) -> list[list[str]]:
-    """Each optimiser with its tuned line search (EM with its M-step) on the evaluated instances,
-    under the three noise protocols."""
+    """Each optimiser with its tuned line search (EM with its M-step) on the evaluated instances
+    (one job's lanes), under the three noise protocols."""
     experiment = f"arm_{scale['preset']}"
-    common = [
-        f"env.noise={','.join(NOISE_PROTOCOLS)}",
-        f"seeds.repetition={preset_rows(experiment)[0]}",
-    ]
+    common = [f"env.noise={','.join(NOISE_PROTOCOLS)}", *preset_lanes(experiment)[0]]
     tuned = [
         _sweep(
             experiment,
@@ -164,6 +173,43 @@ def nonlinear_sweeps(scale: dict, sweeps: Path, best: dict[str, float]) -> list[
     return [*tuned, _sweep(experiment, sweeps / "nonlinear", "optimiser=em", "step=fixed", rows)]
 
 
+def reproduce_tabular(scale: dict, sweeps: Path, out: Path) -> None:
+    for overrides in tabular_sweeps(scale, sweeps):
+        run_sweep(overrides)
+    title = (
+        f"Random tabular MDPs ({scale['repetitions']} instances, {scale['iterations']} iterations)"
+    )
+    print(report(sweeps / "tabular", out / "tabular", title))
+
+
+def reproduce_tetris(scale: dict, sweeps: Path, out: Path) -> None:
+    for overrides in tetris_sweeps(scale, sweeps):
+        run_sweep(overrides)
+    title = f"Tetris 10 x 20, tetris_{scale['preset']}"
+    print(report_tetris.report(sweeps / "tetris", out / "tetris", title))
+
+
+def reproduce_arm(scale: dict, sweeps: Path, out: Path) -> None:
+    run_sweep(arm_tuning_sweep(scale, sweeps))
+    choices = report_arm.choose(report_arm.arm_runs(sweeps / "arm_tuning"))
+    for overrides in arm_sweeps(scale, sweeps, choices):
+        run_sweep(overrides)
+    title = f"3-link arm, arm_{scale['preset']}: exact statistics"
+    print(report_arm.report(sweeps / "arm", out / "arm", title, sweeps / "arm_tuning"))
+
+
+def reproduce_nonlinear(scale: dict, sweeps: Path, out: Path) -> None:
+    for overrides in nonlinear_tuning_sweeps(scale, sweeps):
+        run_sweep(overrides)
+    tuning = [r for r in load_runs(sweeps / "nonlinear") if r["summary"] is not None]
+    for overrides in nonlinear_sweeps(scale, sweeps, report_nonlinear.best_scales(tuning)):
+        run_sweep(overrides)
+    print(report_nonlinear.report(sweeps / "nonlinear", out / "nonlinear"))
+
+
+PARTS = ("tabular", "tetris", "arm", "nonlinear")
+
+
 def run_sweep(overrides: list[str]) -> None:
     command = [sys.executable, "-m", "pgn", "-m", *overrides]
     print("+ pgn -m " + " ".join(shlex.quote(o) for o in overrides), flush=True)
@@ -175,32 +221,17 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scale", choices=sorted(SCALES), default="small")
     parser.add_argument("--out", type=Path, default=Path("runs/reproduce"))
+    parser.add_argument(
+        "--only", choices=PARTS, action="append", help="run only these experiments (repeatable)"
+    )
     args = parser.parse_args()
     scale = SCALES[args.scale]
     sweeps = args.out / "sweeps" / args.scale
     started = time.perf_counter()
-    for overrides in tabular_sweeps(scale, sweeps):
-        run_sweep(overrides)
-    title = (
-        f"Random tabular MDPs ({scale['repetitions']} instances, {scale['iterations']} iterations)"
-    )
-    print(report(sweeps / "tabular", args.out / "tabular", title))
-    for overrides in tetris_sweeps(scale, sweeps):
-        run_sweep(overrides)
-    title = f"Tetris 10 x 20, tetris_{scale['preset']}"
-    print(report_tetris.report(sweeps / "tetris", args.out / "tetris", title))
-    run_sweep(arm_tuning_sweep(scale, sweeps))
-    choices = report_arm.choose(report_arm.arm_runs(sweeps / "arm_tuning"))
-    for overrides in arm_sweeps(scale, sweeps, choices):
-        run_sweep(overrides)
-    title = f"3-link arm, arm_{scale['preset']}: exact statistics"
-    print(report_arm.report(sweeps / "arm", args.out / "arm", title, sweeps / "arm_tuning"))
-    for overrides in nonlinear_tuning_sweeps(scale, sweeps):
-        run_sweep(overrides)
-    tuning = [r for r in load_runs(sweeps / "nonlinear") if r["summary"] is not None]
-    for overrides in nonlinear_sweeps(scale, sweeps, report_nonlinear.best_scales(tuning)):
-        run_sweep(overrides)
-    print(report_nonlinear.report(sweeps / "nonlinear", args.out / "nonlinear"))
+    for part in args.only or PARTS:
+        begun = time.perf_counter()
+        globals()[f"reproduce_{part}"](scale, sweeps, args.out)
+        print(f"pgn reproduce: {part} took {time.perf_counter() - begun:.0f} s", flush=True)
     claims.report(sweeps, args.out / "claims.md")
     print(f"pgn reproduce: claims written to {args.out / 'claims.md'}")
     published = Path("docs/results") if args.scale == "small" else Path("docs/results/paper")

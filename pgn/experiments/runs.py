@@ -34,6 +34,11 @@ def load_runs(sweep: Path) -> list[dict]:
                 "estimate": _curve(rows, "objective/estimate"),
                 "exact": np.array([r["objective/exact"] for r in rows], dtype=float),
                 "seconds": np.array([r.get("time/iteration", 0.0) for r in rows], dtype=float),
+                # objective evaluations per row: the estimate and the step's trials
+                "evaluations": np.array(
+                    [(1 if r["iteration"] else 0) + r.get("step/evaluations", 0) for r in rows],
+                    dtype=float,
+                ),
                 "samples": np.array([r["samples/total"] for r in rows], dtype=float),
                 "safeguarded": sum(r.get("direction/safeguarded", 0.0) for r in rows),
                 "complete": len(rows) == config["iterations"] + 1,
