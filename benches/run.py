@@ -18,6 +18,7 @@ def main() -> None:
         ("Estimators", estimators.run()),
         ("Exact Gaussian inference for the arm (median of 5 interleaved runs)", arm.run()),
         ("The arm's instances batched (median of 3 interleaved runs)", arm.batched(100)),
+        ("The arm's training runs as lanes (one job for many instances)", arm.lanes(20, 100)),
         (
             "Tetris simulator (numba kernel; median of 5 interleaved runs of 400 games)",
             tetris.run(),

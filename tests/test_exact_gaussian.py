@@ -26,6 +26,7 @@ from pgn.tasks.arm import initial_policy, random_problem
 
 f64 = torch.float64
 POLICY = LinearGaussianPolicy(6, 3)
+EYE = torch.eye(22, dtype=f64)
 
 
 def instance(seed=0, horizon=100, near=True):
@@ -151,6 +152,21 @@ def test_the_compiled_pass_equals_the_torch_program():
             (covs[:, :6, :6] + means[:, :6, None] * means[:, None, :6]).sum(0),
         )
         assert compiled(problem, w, with_moments=False)["U"].item() == parts["U"].item()
+
+
+def test_the_compiled_gradient_stays_finite_where_the_covariances_overflow():
+    """Gains 1000 times too large: the later covariances overflow to inf, where the torch
+    program's gradient is 0 * inf = nan. The compiled adjoint starts at the last nonzero reward,
+    so its gradient is finite and matches central differences of U (to 1e-5, U ~ 1e-25)."""
+    problem, w = instance(horizon=100)
+    gain, offset, rho = POLICY.unflatten(w)
+    unstable = POLICY.flatten(gain.abs() * 1000, offset, rho)
+    assert not torch.isfinite(marginals(problem, POLICY, unstable)[1]).all()
+    gradient = compiled(problem, unstable)["gradient"]
+    U = lambda v: compiled(problem, v, with_gradient=False)["U"]  # noqa: E731
+    eps = 1e-6
+    fd = torch.stack([(U(unstable + eps * e) - U(unstable - eps * e)) / (2 * eps) for e in EYE])
+    within(gradient, fd, 1e-5)
 
 
 def test_initial_policies_are_stable_per_link():
