@@ -30,7 +30,6 @@ from functools import cached_property
 
 import numpy as np
 import torch
-from torch.func import grad, jvp, vmap
 
 from pgn.estimators.gaussian_kernel import exact_batch
 from pgn.estimators.likelihood import WeightedLikelihood
@@ -362,16 +361,29 @@ def compiled(
     return parts
 
 
-def _hessians(total, params: torch.Tensor) -> torch.Tensor:
-    """The Hessian of each instance's U at params (..., d): (..., d, d), from d Hessian-vector
-    products (forward over reverse) of the batch's total U. The instances are independent, so the
-    Hessian of the total is block diagonal, and one tangent e_j in every row gives column j of all
-    B Hessians at once (torch.func.hessian of the total would take B d products)."""
+def compiled_hessian(problem: LinearGaussianProblem, params: torch.Tensor) -> torch.Tensor:
+    """The Hessian of U at params (..., d): (..., d, d), by complex steps through the compiled
+    gradient: column j is Im grad U(w + i h e_j) / h, exact to rounding (no difference is taken,
+    so h can be tiny; Squire & Trapp 1998). d complex gradients per instance, in one pass; the
+    torch program's Hessian (forward over reverse) is its test oracle. h = 1e-200: h times every
+    intermediate's derivative must stay far below the intermediate itself (1e-100 failed under
+    an unstable loop, whose covariances reach 1e127 with derivatives far larger), and h times the
+    Hessian's entries must stay above float64's subnormal range (1e-308): entries down to ~1e-90
+    keep full precision, against U ~ 1e-20 to 1e-30 at the supplement's flat starts."""
     d = params.shape[-1]
-    tangents = torch.eye(d, dtype=params.dtype).reshape(d, *[1] * (params.dim() - 1), d)
-    tangents = tangents.expand(d, *params.shape)
-    columns = vmap(lambda t: jvp(grad(total), (params,), (t,))[1])(tangents)  # (d, ..., d)
-    return columns.movedim(0, -1)
+    flat = params.detach().reshape(-1, d).numpy().astype(np.complex128)
+    n = len(flat)
+    *fields, horizon = problem.arrays(n)
+    steps = (flat[:, None, :] + 1j * _COMPLEX_STEP * np.eye(d)).reshape(n * d, d)
+    repeated = [np.repeat(x, d, axis=0) for x in fields]
+    gradients = exact_batch(*repeated, horizon, steps, 1)[1]  # (n d, d): row (i, j) is column j
+    columns = gradients.imag.reshape(n, d, d) / _COMPLEX_STEP
+    return torch.from_numpy(np.ascontiguousarray(columns.transpose(0, 2, 1))).reshape(
+        *params.shape, d
+    )
+
+
+_COMPLEX_STEP = 1e-200
 
 
 def _exact(problem: LinearGaussianProblem, params: torch.Tensor, needs: frozenset) -> dict:
@@ -403,7 +415,6 @@ def _exact(problem: LinearGaussianProblem, params: torch.Tensor, needs: frozense
         h1 = torch.stack(
             [h1_prime(problem.instance(i), policy, *row) for i, row in enumerate(rows)]
         ).reshape(*params.shape, d)
-    total = lambda w: objective(problem, policy, w).sum()  # noqa: E731
     return {
         "U": parts["U"],
         "gradient": parts["gradient"],
@@ -412,7 +423,7 @@ def _exact(problem: LinearGaussianProblem, params: torch.Tensor, needs: frozense
         "fisher": fisher,
         # (..., 2 n_z, n_z), (..., 2 n_z)
         "pairs": _sigma_points(*moments) if "likelihood" in needs else None,
-        "hessian": _hessians(total, params) if "hessian" in needs else None,
+        "hessian": compiled_hessian(problem, params) if "hessian" in needs else None,
         "h1": h1,
     }
 

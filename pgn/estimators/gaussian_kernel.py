@@ -36,9 +36,9 @@ def _cholesky(V, out):
         total = V[j, j]
         for k in range(j):
             total -= out[j, k] * out[j, k]
-        if not (total > 0.0) or not math.isfinite(total):
+        if not (total.real > 0.0) or not math.isfinite(total.real):
             return False
-        pivot = math.sqrt(total)
+        pivot = np.sqrt(total)
         out[j, j] = pivot
         for i in range(j + 1, n):
             total = V[i, j]
@@ -54,7 +54,7 @@ def _cholesky(V, out):
 def _inverse_from_cholesky(factor, out):
     """V^-1 (n, n) from V's lower Cholesky factor: invert the factor, then (L^-1)^T L^-1."""
     n = factor.shape[0]
-    inverse = np.zeros((n, n))
+    inverse = np.zeros((n, n), dtype=factor.dtype)
     for j in range(n):
         inverse[j, j] = 1.0 / factor[j, j]
         for i in range(j + 1, n):
@@ -124,30 +124,31 @@ def _instance(A, B, S0, Sigma, target, covariance, log_det_p, H, K, m, variance,
     second (n_z, n_z), state_mean (n_s,), state_second (n_s, n_s), largest |C_t| entry)."""
     ns, na = B.shape
     nz = ns + na
-    L = A.copy()
+    dtype = K.dtype  # float64, or complex128 for complex-step Hessians
+    L = A + np.zeros((ns, ns), dtype=dtype)
     _mul(B, K, L, 1.0, True)  # A + B K
-    BBt = np.empty((ns, ns))
+    BBt = np.empty((ns, ns), dtype=dtype)
     _mul_nt(B, B, BBt, 1.0, False)
     Q = variance * BBt + Sigma
-    Bm = np.empty(ns)
+    Bm = np.empty(ns, dtype=dtype)
     _mv(B, m, Bm, 1.0, False, False)
-    S = np.empty((H, ns, ns))
-    LS = np.empty((H, ns, ns))  # L S_t, for the adjoint
-    mu = np.empty((H, ns))
-    r = np.zeros(H)
-    u = np.zeros((H, nz))
-    G = np.zeros((H, nz, nz))
-    C = np.empty((H, nz, nz))
-    mean = np.empty((H, nz))
-    V = np.empty((nz, nz))
-    factor = np.empty((nz, nz))
-    gap = np.empty(nz)
-    KS = np.empty((na, ns))
-    state_mean, state_second = np.zeros(ns), np.zeros((ns, ns))
+    S = np.empty((H, ns, ns), dtype=dtype)
+    LS = np.empty((H, ns, ns), dtype=dtype)  # L S_t, for the adjoint
+    mu = np.empty((H, ns), dtype=dtype)
+    r = np.zeros(H, dtype=dtype)
+    u = np.zeros((H, nz), dtype=dtype)
+    G = np.zeros((H, nz, nz), dtype=dtype)
+    C = np.empty((H, nz, nz), dtype=dtype)
+    mean = np.empty((H, nz), dtype=dtype)
+    V = np.empty((nz, nz), dtype=dtype)
+    factor = np.empty((nz, nz), dtype=dtype)
+    gap = np.empty(nz, dtype=dtype)
+    KS = np.empty((na, ns), dtype=dtype)
+    state_mean, state_second = np.zeros(ns, dtype=dtype), np.zeros((ns, ns), dtype=dtype)
     S[0] = S0
     mu[0] = 0.0
     largest = 0.0
-    U = 0.0
+    U = variance * 0.0
     last = -1  # the last t with r_t > 0: after it every adjoint is 0
     for t in range(H):
         St, mt, Ct = S[t], mu[t], C[t]
@@ -168,11 +169,11 @@ def _instance(A, B, S0, Sigma, target, covariance, log_det_p, H, K, m, variance,
         for i in range(nz):
             for j in range(nz):
                 V[i, j] = Ct[i, j] + covariance[i, j]
-                largest = max(largest, abs(Ct[i, j]))
+                largest = max(largest, abs(Ct[i, j].real))
         if _cholesky(V, factor):
             log_det = log_det_p
             for i in range(nz):
-                log_det += 2.0 * math.log(factor[i, i])
+                log_det += 2.0 * np.log(factor[i, i])
             squared = 0.0
             for i in range(nz):  # forward substitution: factor^-1 d
                 total = mean[t, i] - target[i]
@@ -180,9 +181,9 @@ def _instance(A, B, S0, Sigma, target, covariance, log_det_p, H, K, m, variance,
                     total -= factor[i, k] * gap[k]
                 gap[i] = total / factor[i, i]
                 squared += gap[i] * gap[i]
-            r[t] = math.exp(-0.5 * log_det - 0.5 * squared)
+            r[t] = np.exp(-0.5 * log_det - 0.5 * squared)
             U += r[t]
-            if r[t] > 0:
+            if r[t].real > 0:
                 last = t
             if want > 0:
                 _inverse_from_cholesky(factor, G[t])
@@ -194,21 +195,25 @@ def _instance(A, B, S0, Sigma, target, covariance, log_det_p, H, K, m, variance,
             _mv(L, mt, mu[t + 1], 1.0, False, False)
             mu[t + 1] += Bm
     d = na * ns + na + 1
-    gradient = np.zeros(d)
-    weight, first, second = 0.0, np.zeros(nz), np.zeros((nz, nz))
+    gradient = np.zeros(d, dtype=dtype)
+    weight, first, second = U * 0.0, np.zeros(nz, dtype=dtype), np.zeros((nz, nz), dtype=dtype)
     if want == 0:
         return U, gradient, weight, first, second, state_mean, state_second, largest
     # the adjoint pass: S_bar, mu_bar are the adjoints of S_{t+1}, mu_{t+1}
     S_bar, mu_bar, S_new, mu_new = (
-        np.zeros((ns, ns)),
-        np.zeros(ns),
-        np.empty((ns, ns)),
-        np.empty(ns),
+        np.zeros((ns, ns), dtype=dtype),
+        np.zeros(ns, dtype=dtype),
+        np.empty((ns, ns), dtype=dtype),
+        np.empty(ns, dtype=dtype),
     )
-    K_bar, m_bar, L_bar = np.zeros((na, ns)), np.zeros(na), np.zeros((ns, ns))
-    C_bar, z_bar = np.empty((nz, nz)), np.empty(nz)
-    lifted, SL = np.empty((nz, ns)), np.empty((ns, ns))
-    variance_bar = 0.0
+    K_bar, m_bar, L_bar = (
+        np.zeros((na, ns), dtype=dtype),
+        np.zeros(na, dtype=dtype),
+        np.zeros((ns, ns), dtype=dtype),
+    )
+    C_bar, z_bar = np.empty((nz, nz), dtype=dtype), np.empty(nz, dtype=dtype)
+    lifted, SL = np.empty((nz, ns), dtype=dtype), np.empty((ns, ns), dtype=dtype)
+    variance_bar = U * 0.0
     # from `last` on the adjoints vanish; starting there also keeps 0 * inf (covariances that
     # overflowed under an unstable loop, where r_t = 0) out of the gradient
     for t in range(last, -1, -1):
@@ -249,11 +254,16 @@ def _instance(A, B, S0, Sigma, target, covariance, log_det_p, H, K, m, variance,
     if want == 1:
         return U, gradient, weight, first, second, state_mean, state_second, largest
     # the reward-weighted moments (exact_gaussian.reward_weighted_moments): b, D over tau = H..1
-    F = np.empty((nz, nz))
+    F = np.empty((nz, nz), dtype=dtype)
     F[:ns, :ns], F[:ns, ns:] = A, B
     _mul(K, F[:ns], F[ns:], 1.0, False)
-    b, D, total = np.zeros(nz), np.zeros((nz, nz)), 0.0
-    b_new, D_new, DF, shift = np.empty(nz), np.empty((nz, nz)), np.empty((nz, nz)), np.empty(nz)
+    b, D, total = np.zeros(nz, dtype=dtype), np.zeros((nz, nz), dtype=dtype), U * 0.0
+    b_new, D_new, DF, shift = (
+        np.empty(nz, dtype=dtype),
+        np.empty((nz, nz), dtype=dtype),
+        np.empty((nz, nz), dtype=dtype),
+        np.empty(nz, dtype=dtype),
+    )
     for t in range(H - 1, -1, -1):
         Ct, mt = C[t], mean[t]
         _mv(F, b, b_new, 1.0, False, True)
@@ -266,7 +276,7 @@ def _instance(A, B, S0, Sigma, target, covariance, log_det_p, H, K, m, variance,
         b, b_new = b_new, b
         D, D_new = D_new, D
         total += r[t]
-        if total > 0:
+        if total.real > 0:
             _mv(Ct, b, shift, 1.0, False, False)
             _mul(D, Ct, DF, 1.0, False)
             _mul(Ct, DF, second, 1.0, True)
@@ -287,16 +297,21 @@ def exact_batch(A, B, S0, Sigma, target, covariance, log_det_p, H, params, want)
     weight (n,), first (n, n_z), second (n, n_z, n_z), state_mean (n, n_s), state_second (n,
     n_s, n_s), largest (n,); want as in _instance."""
     n, d = params.shape
+    dtype = params.dtype
     ns, na = B.shape[1], B.shape[2]
     nz = ns + na
-    U, gradient, weight = np.empty(n), np.empty((n, d)), np.empty(n)
-    first, second = np.empty((n, nz)), np.empty((n, nz, nz))
-    state_mean, state_second = np.empty((n, ns)), np.empty((n, ns, ns))
+    U, gradient, weight = (
+        np.empty(n, dtype=dtype),
+        np.empty((n, d), dtype=dtype),
+        np.empty(n, dtype=dtype),
+    )
+    first, second = np.empty((n, nz), dtype=dtype), np.empty((n, nz, nz), dtype=dtype)
+    state_mean, state_second = np.empty((n, ns), dtype=dtype), np.empty((n, ns, ns), dtype=dtype)
     largest = np.empty(n)
     for i in range(n):
         K = params[i, : na * ns].copy().reshape(na, ns)
         m = params[i, na * ns : na * ns + na].copy()
-        variance = math.exp(2.0 * params[i, -1])
+        variance = np.exp(2.0 * params[i, -1])
         out = _instance(
             A[i], B[i], S0[i], Sigma[i], target[i], covariance[i], log_det_p[i], H, K, m,
             variance, want,
