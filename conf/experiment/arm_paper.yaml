@@ -5,7 +5,8 @@
 # (`make reproduce SCALE=paper`, or `python -m pgn.experiments.reproduce --scale paper --only
 # arm`), with each job's 100 (or 10) instances side by side in one process (seeds.lanes).
 # Departures from the paper's protocol, for the 2-hour budget of 2 cores (README):
-#   - tuning runs are 2,000 iterations long (every pair that reaches 99% does so well before);
+#   - tuning runs are 500 iterations long, as arm_small's (the pairs that reach 99% there do
+#     so within 50-250 iterations; the others stay below 1e-3 of the best whatever their length);
 #   - the Gauss-Newton methods (pgn's additions) run at the small scale only: their H1' is an
 #     O(H^2) torch pass per instance, 10 ms an iteration;
 #   - histories are compact (the objective, step and time per iteration, no parameters),
@@ -25,5 +26,5 @@ history: compact
 checkpoint_every: 100
 tensorboard: false
 sweeps:
-  tuning_iterations: 2000
+  tuning_iterations: 500
   optimisers: [steepest, natural, approximate_newton, diagonal_newton, newton]
