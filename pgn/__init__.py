@@ -17,7 +17,13 @@ from pgn.directions import (
 from pgn.envs import TabularMDP, gibbs_observer, random_mdp
 from pgn.estimators import ForwardSampling, RecurrentState, WeightedLikelihood
 from pgn.linalg import safeguarded_divide, safeguarded_solve
-from pgn.policies import GibbsPolicy, LinearGaussianPolicy, PerturbationPolicy, Policy
+from pgn.policies import (
+    GibbsPolicy,
+    LinearGaussianPolicy,
+    PerturbationPolicy,
+    Policy,
+    TorchPolicy,
+)
 from pgn.seeds import SeedPlan, generator
 from pgn.statistics import Direction, Statistics
 from pgn.steps import Evaluation, Fixed, InverseSqrt, LinearAnneal, LineSearch, Step, StepSet
@@ -37,6 +43,7 @@ __all__ = [
     "LinearGaussianPolicy",
     "PerturbationPolicy",
     "Policy",
+    "TorchPolicy",
     "RecurrentState",
     "SeedPlan",
     "Statistics",
