@@ -133,9 +133,15 @@ def arm_sweeps(scale: dict, sweeps: Path, choices: dict[str, dict]) -> list[list
             f"step.initialisation={choice['initialisation']}",
             *common,
         )
-        for optimiser, choice in choices.items()
+        for optimiser, choice in sorted(choices.items(), key=lambda item: _arm_order(item[0]))
     ]
     return [*tuned, _sweep(experiment, sweeps / "arm", "optimiser=em", "step=fixed", *common)]
+
+
+def _arm_order(optimiser: str) -> tuple[int, str]:
+    """Approximate Newton and Newton's method first: they stop early, and the claims turn on
+    their seconds, which a long run should measure before anything else shares the cores."""
+    return (0 if optimiser in ("approximate_newton", "newton") else 1, optimiser)
 
 
 def nonlinear_tuning_sweeps(scale: dict, sweeps: Path) -> list[list[str]]:
