@@ -73,35 +73,13 @@ def _inverse_from_cholesky(factor, out):
 
 @njit(cache=True, error_model="numpy", fastmath={"contract", "reassoc"})
 def _mul(X, Y, out, scale, accumulate):
-    """out (+)= scale X Y. The kernel's small products are plain loops: a BLAS call per 9 x 9
-    product costs more than its arithmetic."""
+    """out (+)= scale X Y (X^T Y and X Y^T by passing the transposed views). The kernel's small
+    products are plain loops: a BLAS call per 9 x 9 product costs more than its arithmetic."""
     for i in range(X.shape[0]):
         for j in range(Y.shape[1]):
             total = 0.0
             for k in range(X.shape[1]):
                 total += X[i, k] * Y[k, j]
-            out[i, j] = out[i, j] + scale * total if accumulate else scale * total
-
-
-@njit(cache=True, error_model="numpy", fastmath={"contract", "reassoc"})
-def _mul_tn(X, Y, out, scale, accumulate):
-    """out (+)= scale X^T Y."""
-    for i in range(X.shape[1]):
-        for j in range(Y.shape[1]):
-            total = 0.0
-            for k in range(X.shape[0]):
-                total += X[k, i] * Y[k, j]
-            out[i, j] = out[i, j] + scale * total if accumulate else scale * total
-
-
-@njit(cache=True, error_model="numpy", fastmath={"contract", "reassoc"})
-def _mul_nt(X, Y, out, scale, accumulate):
-    """out (+)= scale X Y^T."""
-    for i in range(X.shape[0]):
-        for j in range(Y.shape[0]):
-            total = 0.0
-            for k in range(X.shape[1]):
-                total += X[i, k] * Y[j, k]
             out[i, j] = out[i, j] + scale * total if accumulate else scale * total
 
 
@@ -128,7 +106,7 @@ def _instance(A, B, S0, Sigma, target, covariance, log_det_p, H, K, m, variance,
     L = A + np.zeros((ns, ns), dtype=dtype)
     _mul(B, K, L, 1.0, True)  # A + B K
     BBt = np.empty((ns, ns), dtype=dtype)
-    _mul_nt(B, B, BBt, 1.0, False)
+    _mul(B, B.T, BBt, 1.0, False)
     Q = variance * BBt + Sigma
     Bm = np.empty(ns, dtype=dtype)
     _mv(B, m, Bm, 1.0, False, False)
@@ -160,7 +138,7 @@ def _instance(A, B, S0, Sigma, target, covariance, log_det_p, H, K, m, variance,
         Ct[:ns, :ns] = St
         Ct[ns:, :ns] = KS
         Ct[:ns, ns:] = KS.T
-        _mul_nt(KS, K, Ct[ns:, ns:], 1.0, False)
+        _mul(KS, K.T, Ct[ns:, ns:], 1.0, False)
         for i in range(na):
             Ct[ns + i, ns + i] += variance
         mean[t, :ns] = mt
@@ -190,7 +168,7 @@ def _instance(A, B, S0, Sigma, target, covariance, log_det_p, H, K, m, variance,
                 _mv(G[t], target - mean[t], u[t], 1.0, False, False)
         _mul(L, St, LS[t], 1.0, False)
         if t + 1 < H:
-            _mul_nt(LS[t], L, S[t + 1], 1.0, False)
+            _mul(LS[t], L.T, S[t + 1], 1.0, False)
             S[t + 1] += Q
             _mv(L, mt, mu[t + 1], 1.0, False, False)
             mu[t + 1] += Bm
@@ -239,15 +217,15 @@ def _instance(A, B, S0, Sigma, target, covariance, log_det_p, H, K, m, variance,
             for j in range(ns):
                 K_bar[i, j] += z_bar[ns + i] * mt[j]
         _mul(S_bar, L, SL, 1.0, False)
-        _mul_tn(L, SL, S_new, 1.0, False)
+        _mul(L.T, SL, S_new, 1.0, False)
         S_new += lifted[:ns]
-        _mul_tn(K, lifted[ns:], S_new, 1.0, True)
+        _mul(K.T, lifted[ns:], S_new, 1.0, True)
         _mv(L, mu_bar, mu_new, 1.0, False, True)
         mu_new += z_bar[:ns]
         _mv(K, z_bar[ns:], mu_new, 1.0, True, True)
         S_bar, S_new = S_new, S_bar
         mu_bar, mu_new = mu_new, mu_bar
-    _mul_tn(B, L_bar, K_bar, 1.0, True)
+    _mul(B.T, L_bar, K_bar, 1.0, True)
     gradient[: na * ns] = K_bar.ravel()
     gradient[na * ns : na * ns + na] = m_bar
     gradient[-1] = 2.0 * variance * variance_bar
@@ -268,7 +246,7 @@ def _instance(A, B, S0, Sigma, target, covariance, log_det_p, H, K, m, variance,
         Ct, mt = C[t], mean[t]
         _mv(F, b, b_new, 1.0, False, True)
         _mul(D, F, DF, 1.0, False)
-        _mul_tn(F, DF, D_new, 1.0, False)
+        _mul(F.T, DF, D_new, 1.0, False)
         for i in range(nz):
             b_new[i] += r[t] * u[t, i]
             for j in range(nz):
