@@ -55,6 +55,9 @@ _RUN_ONLY_KEYS = ("resume", "progress", "sweeps")  # left out of a run's identit
 # game, so the numba thread count changes no outcome, tested); `iterations` may grow, except under
 # a schedule that depends on it
 _HARMLESS = ("tensorboard", "threads", "env.threads", "checkpoint_every", "history")
+# keys added to the config after runs were first written, with the value that reproduces those
+# runs: a checkpoint that lacks one resumes when the run keeps that value
+_ADDED = {"seeds.lanes": 1}
 # a compact history row (history=compact) keeps only these
 _COMPACT = (
     "iteration",
@@ -121,6 +124,7 @@ def _check_resumable(saved: str, cfg: DictConfig, done: int, run_dir: Path) -> N
     """Refuse to resume a checkpoint under a config that would change its numbers, naming every
     key that differs; harmless keys may differ, and `iterations` may grow past `done`."""
     before, now = flat_keys(json.loads(saved)), flat_keys(json.loads(_identity(cfg)))
+    before.update({k: v for k, v in _ADDED.items() if k not in before})
     keys = sorted(k for k in before.keys() | now.keys() if before.get(k) != now.get(k))
     extensible = cfg.step.name != "linear_anneal"  # its schedule is a function of iterations
     changed = [k for k in keys if k not in _HARMLESS and not (k == "iterations" and extensible)]

@@ -89,3 +89,27 @@ def test_lanes_that_stop_early_wait_for_the_rest(tmp_path, monkeypatch):
     summaries = train(config(*ARM, "optimiser=steepest", "seeds.lanes=2"), tmp_path / "job")
     assert summaries[0]["stopped"] == {"iteration": 3, "reason": "no_progress"}
     assert summaries[1]["stopped"] is None and summaries[1]["iterations"] == 12
+
+
+def test_a_checkpoint_from_before_lanes_existed_still_resumes(tmp_path):
+    """Runs written before seeds.lanes was a key (their identity lacks it) resume when the run
+    keeps seeds.lanes=1, and are refused with the key named when it does not."""
+    from pgn.checkpoint import load_checkpoint, save_checkpoint
+    from pgn.config import ConfigError
+
+    run = tmp_path / "old"
+    train(config("iterations=2"), run)
+    state = load_checkpoint(run / "checkpoint.pt")
+    identity = json.loads(state["identity"])
+    del identity["seeds"]["lanes"]
+    state["identity"] = json.dumps(identity, sort_keys=True)
+    save_checkpoint(run / "checkpoint.pt", state)
+    assert train(config("iterations=3", "resume=true"), run)["iterations"] == 3
+    state = load_checkpoint(run / "checkpoint.pt")
+    identity = json.loads(state["identity"])
+    del identity["seeds"]["lanes"]
+    identity["seeds"]["repetition"] = 5
+    state["identity"] = json.dumps(identity, sort_keys=True)
+    save_checkpoint(run / "checkpoint.pt", state)
+    with pytest.raises(ConfigError, match=r"seeds.repetition \(checkpoint 5, now 0\)"):
+        train(config("iterations=4", "resume=true"), run)
