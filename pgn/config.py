@@ -18,7 +18,9 @@ from omegaconf.errors import OmegaConfBaseException
 from pgn.steps.line_search import INITIALISATIONS, METHODS
 
 OPTIMISERS = ("steepest", "natural", "em", "approximate_newton", "diagonal_newton", "newton",
-              "gauss_newton", "diagonal_gauss_newton")  # fmt: skip
+              "gauss_newton", "diagonal_gauss_newton", "approximate_newton_cg",
+              "natural_cg")  # fmt: skip
+CONJUGATE_GRADIENT = ("approximate_newton_cg", "natural_cg")  # Hessian-free: optimiser.cg_*
 STEPS = ("fixed", "inverse_sqrt", "linear_anneal", "step_set", "line_search")
 
 
@@ -97,13 +99,15 @@ ENVIRONMENTS: dict[str, type] = {
 NOISE_PROTOCOLS = ("learned", "fixed", "two_phase")
 GAUSS_NEWTON = ("gauss_newton", "diagonal_gauss_newton")  # the optimisers that need H1'
 STOCHASTIC_ONLY = ("steepest", "natural", "diagonal_newton", "approximate_newton",
-                   "gauss_newton", "diagonal_gauss_newton")  # fmt: skip
+                   "gauss_newton", "diagonal_gauss_newton", *CONJUGATE_GRADIENT)  # fmt: skip
 
 
 @dataclass
 class OptimiserConfig:
     name: str = "approximate_newton"  # one of OPTIMISERS
     floor: float = 1e-8  # eigenvalue floor of the curvature safeguard, relative to the largest
+    cg_tolerance: float = 1e-10  # the CG optimisers stop at |residual| <= this x |grad U|
+    cg_iterations: int = 0  # the CG optimisers' most curvature products (0: d)
 
 
 @dataclass
@@ -207,6 +211,8 @@ def validate(cfg: DictConfig):
     cores = os.cpu_count() or 1
     _check(cfg, "optimiser.name", cfg.optimiser.name in OPTIMISERS, f"one of {OPTIMISERS}")
     _check(cfg, "optimiser.floor", 0 < cfg.optimiser.floor < 1, "must lie in (0, 1)")
+    _check(cfg, "optimiser.cg_tolerance", 0 < cfg.optimiser.cg_tolerance < 1, "must lie in (0, 1)")
+    _check(cfg, "optimiser.cg_iterations", cfg.optimiser.cg_iterations >= 0, "must be >= 0")
     _check(cfg, "step.name", cfg.step.name in STEPS, f"one of {STEPS}")
     _check(cfg, "step.alpha", cfg.step.alpha > 0, "must be > 0")
     _check(cfg, "step.candidates", len(cfg.step.candidates) > 0, "must be non-empty")

@@ -78,3 +78,45 @@ def safeguarded_divide(
     flipped = int((diagonal < -lower).sum())
     floored = int((magnitude < lower).sum())
     return rhs / torch.clamp(magnitude, min=lower), _report(diagonal, flipped, floored, False)
+
+
+def conjugate_gradient(
+    product, b: torch.Tensor, *, tolerance: float = 1e-10, max_iterations: int | None = None
+) -> tuple[torch.Tensor, dict]:
+    """x ~ A^-1 b by conjugate gradients on the products v -> A v (A symmetric, never formed;
+    Nocedal & Wright 2006, alg. 5.2), for A expected positive definite: G, or -H2 for a
+    neural policy, where it need not be. Safeguard (Steihaug 1983): at the first search
+    direction p with p^T A p <= 0 the iteration stops and returns the iterate so far, or b
+    itself if that is still 0; every iterate of CG on the positive definite part keeps b^T x >
+    0, so the result is an ascent direction for b = grad U. Stops when |r| <= tolerance |b| or
+    after max_iterations (default len(b)) products. Never NaN: a non-finite product raises
+    NonFiniteCurvature. Diagnostics: cg_iterations, cg_residual (|r| / |b|),
+    negative_curvature, safeguarded."""
+    if not torch.isfinite(b).all():
+        raise NonFiniteCurvature("conjugate_gradient: the right-hand side is not finite")
+    limit = len(b) if max_iterations is None else max_iterations
+    x, r = torch.zeros_like(b), b.clone()
+    p, squared = r.clone(), (r @ r).item()
+    scale = squared**0.5
+    report = {"cg_iterations": 0, "cg_residual": 0.0, "negative_curvature": False}
+    if scale == 0:
+        return x, {**report, "safeguarded": False}
+    for iteration in range(limit):
+        if squared**0.5 <= tolerance * scale:
+            break
+        Ap = product(p)
+        if not torch.isfinite(Ap).all():
+            raise NonFiniteCurvature("conjugate_gradient: a curvature product is not finite")
+        curvature = (p @ Ap).item()
+        if not curvature > 0:
+            report["negative_curvature"] = True
+            if iteration == 0:
+                x = b.clone()
+            break
+        alpha = squared / curvature
+        x, r = x + alpha * p, r - alpha * Ap
+        following = (r @ r).item()
+        p, squared = r + (following / squared) * p, following
+        report["cg_iterations"] = iteration + 1
+    report["cg_residual"] = squared**0.5 / scale
+    return x, {**report, "safeguarded": report["negative_curvature"]}

@@ -6,6 +6,7 @@ All tensors are float64. `d` is the number of policy parameters.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -50,12 +51,40 @@ class Statistics:
     samples: int = 0
     likelihood: WeightedLikelihood | None = field(default=None, repr=False)
     info: dict[str, float] = field(default_factory=dict)
+    # v -> H2 v and v -> G v where the estimator gives products and not the matrices (d large)
+    h2_product: Callable | None = field(default=None, repr=False)
+    fisher_product: Callable | None = field(default=None, repr=False)
+
+    def operator(self, name: str, who: str) -> Callable:
+        """v -> M v for M = h2 or fisher: the estimator's product, or the dense matrix's."""
+        product = getattr(self, f"{name}_product")
+        if product is not None:
+            return product
+        dense = getattr(self, name)
+        if dense is None:
+            raise ValueError(
+                f"{who} needs Statistics.{name} or Statistics.{name}_product, which this "
+                "estimator did not compute; choose another optimiser"
+            )
+        return lambda v: dense @ v
 
     def restricted(self, free: torch.Tensor) -> Statistics:
         """The statistics of U as a function of the parameters `free` (indices, (f,)) alone, the
         others held where they are: the gradient's entries and the curvatures' blocks. The
         likelihood and standard errors are dropped (they describe every parameter)."""
         block = lambda m: None if m is None else m[free][:, free]  # noqa: E731
+
+        def restrict(product):  # the free block's product: embed, multiply, take the free part
+            if product is None:
+                return None
+
+            def free_product(v):
+                full = torch.zeros_like(self.gradient)
+                full[free] = v
+                return product(full)[free]
+
+            return free_product
+
         return Statistics(
             objective=self.objective,
             gradient=self.gradient[free],
@@ -66,6 +95,8 @@ class Statistics:
             h1=block(self.h1),
             samples=self.samples,
             info=self.info,
+            h2_product=restrict(self.h2_product),
+            fisher_product=restrict(self.fisher_product),
         )
 
     def require(self, who: str, *fields: str) -> None:

@@ -38,7 +38,7 @@ from tqdm import tqdm
 
 from pgn import directions
 from pgn.checkpoint import load_checkpoint, save_checkpoint
-from pgn.config import ConfigError, RunError, flat_keys, validate
+from pgn.config import CONJUGATE_GRADIENT, ConfigError, RunError, flat_keys, validate
 from pgn.directions.agreement import agreement
 from pgn.directions.held import held_fixed
 from pgn.linalg import NonFiniteCurvature
@@ -57,7 +57,7 @@ _RUN_ONLY_KEYS = ("resume", "progress", "sweeps")  # left out of a run's identit
 _HARMLESS = ("tensorboard", "threads", "env.threads", "checkpoint_every", "history")
 # keys added to the config after runs were first written, with the value that reproduces those
 # runs: a checkpoint that lacks one resumes when the run keeps that value
-_ADDED = {"seeds.lanes": 1}
+_ADDED = {"seeds.lanes": 1, "optimiser.cg_tolerance": 1e-10, "optimiser.cg_iterations": 0}
 # a compact history row (history=compact) keeps only these
 _COMPACT = (
     "iteration",
@@ -83,6 +83,9 @@ def make_direction(optimiser):
         base = function
     elif optimiser.name == "steepest":
         base = lambda stats, params: function(stats)  # noqa: E731
+    elif optimiser.name in CONJUGATE_GRADIENT:
+        limit = optimiser.cg_iterations or None
+        base = lambda stats, params: function(stats, optimiser.cg_tolerance, limit)  # noqa: E731
     else:
         base = lambda stats, params: function(stats, optimiser.floor)  # noqa: E731
 

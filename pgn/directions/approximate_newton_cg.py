@@ -1,0 +1,18 @@
+"""Approximate Newton without forming H2 (issue 10): p solves (-H2) p = grad U (eq. (8)) by
+conjugate gradients on H2-vector products (pgn.linalg.conjugate_gradient), stopping at negative
+curvature, which a neural policy's H2 can have (the safeguard is reported). For any d: memory
+is that of a few vectors plus the product's."""
+
+from pgn.linalg import conjugate_gradient
+from pgn.statistics import Direction, Statistics, needs
+
+
+@needs("h2")
+def approximate_newton_cg(
+    stats: Statistics, tolerance: float = 1e-10, max_iterations: int | None = None
+) -> Direction:
+    h2 = stats.operator("h2", "approximate_newton_cg")
+    p, diagnostics = conjugate_gradient(
+        lambda v: -h2(v), stats.gradient, tolerance=tolerance, max_iterations=max_iterations
+    )
+    return Direction(p, (stats.gradient @ p).item(), "approximate_newton_cg", diagnostics)

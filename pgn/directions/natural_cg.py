@@ -1,0 +1,18 @@
+"""Natural gradient without forming the Fisher (issue 10): p solves G p = grad U by conjugate
+gradients on Fisher-vector products, TRPO's solver (Schulman et al. 2015) without its trust
+region (the step rule chooses the length). G is positive semidefinite; the CG safeguard stops at
+a null direction."""
+
+from pgn.linalg import conjugate_gradient
+from pgn.statistics import Direction, Statistics, needs
+
+
+@needs("fisher")
+def natural_cg(
+    stats: Statistics, tolerance: float = 1e-10, max_iterations: int | None = None
+) -> Direction:
+    fisher = stats.operator("fisher", "natural_cg")
+    p, diagnostics = conjugate_gradient(
+        fisher, stats.gradient, tolerance=tolerance, max_iterations=max_iterations
+    )
+    return Direction(p, (stats.gradient @ p).item(), "natural_cg", diagnostics)
