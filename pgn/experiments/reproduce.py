@@ -224,24 +224,30 @@ def sweep_jobs(overrides: list[str]) -> list[list[str]]:
 
     sweep_dir = next(o.split("=", 1)[1] for o in overrides if o.startswith("hydra.sweep.dir="))
     task = [o for o in overrides if not o.startswith("hydra")]
-    excluded = set(preset_config().hydra.job.config.override_dirname.exclude_keys)
+    composed = preset_config(task)
+    excluded = set(composed.hydra.job.config.override_dirname.exclude_keys)
+    given = {o.split("=", 1)[0] for o in task}
+    # the preset's own sweep (hydra.sweeper.params), as Hydra's basic sweeper adds it
+    params = composed.hydra.sweeper.get("params") or {}
+    task = [f"{k}={v}" for k, v in params.items() if k not in given] + task
     jobs = []
     parsed = OverridesParser.create().parse_overrides(task)
     for batch in BasicSweeper.split_arguments(parsed, None):
         for job in batch:
             kept = sorted(o for o in job if o.split("=", 1)[0] not in excluded)
-            jobs.append([*job, f"hydra.run.dir={Path(sweep_dir, '/'.join(kept))}"])
+            jobs.append([*job, f"hydra.run.dir='{Path(sweep_dir, '/'.join(kept))}'"])
     return jobs
 
 
-def preset_config():
-    """conf/config.yaml with Hydra's own section, as a multirun sees it."""
+def preset_config(overrides: list[str]):
+    """The config these overrides compose, with Hydra's own section, as a multirun sees it."""
     from hydra import compose, initialize_config_dir
 
     from pgn.cli import CONFIG_DIR
 
+    plain = [o for o in overrides if "," not in o.split("=", 1)[1]]  # a sweep's values: any one
     with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
-        return compose("config", return_hydra_config=True)
+        return compose("config", overrides=plain, return_hydra_config=True)
 
 
 def run_jobs(sweeps: list[list[str]], workers: int = 2) -> None:
