@@ -629,7 +629,9 @@ def _train(cfg: DictConfig, env, lanes: list[tuple[DictConfig, Path]]) -> list[d
             log.row(logged)
         log.flush()
         logs.append(log)
-    first = min(state["iteration"] for state in states)
+    # lanes that stopped early stay behind; a killed job's lanes may have checkpointed at
+    # different iterations: the loop starts at the earliest lane still to run
+    first = min((st["iteration"] for st in states if not finished(st)), default=cfg.iterations)
     reps = [run.cfg.seeds.repetition for run in runs]
     bar = tqdm(
         range(first + 1, cfg.iterations + 1),
@@ -649,6 +651,8 @@ def _train(cfg: DictConfig, env, lanes: list[tuple[DictConfig, Path]]) -> list[d
                     for i, state in enumerate(states)
                     if state["iteration"] == k - 1 and not state.get("stopped")
                 ]
+                if not due:  # every lane still to run is ahead of k (resumed at a later checkpoint)
+                    continue
                 new = _iteration([runs[i] for i in due], batch, due, [states[i] for i in due], k)
                 for i, state in zip(due, new, strict=True):
                     states[i] = state

@@ -113,3 +113,26 @@ def test_a_checkpoint_from_before_lanes_existed_still_resumes(tmp_path):
     save_checkpoint(run / "checkpoint.pt", state)
     with pytest.raises(ConfigError, match=r"seeds.repetition \(checkpoint 5, now 0\)"):
         train(config("iterations=4", "resume=true"), run)
+
+
+def test_a_job_whose_lane_stopped_early_resumes_after_a_kill(tmp_path, monkeypatch):
+    """Lane 0 stops at iteration 3; the job is killed after its checkpoints at 8 (lanes at 8, 8
+    and the stopped one at 3) and resumed: the rest run on from 8, and every lane equals the
+    uninterrupted job's."""
+    real = pgn.train._advance
+
+    def stall_lane_0(run, state, stats, direction, held, step, times, k):
+        if run.cfg.seeds.repetition == 0 and k >= 3:
+            step = dataclasses.replace(step, size=0.0, objective=None, reason="no_progress")
+        return real(run, state, stats, direction, held, step, times, k)
+
+    monkeypatch.setattr(pgn.train, "_advance", stall_lane_0)
+    overrides = [*ARM, "optimiser=steepest", "seeds.lanes=3", "checkpoint_every=4"]
+    train(config(*overrides), tmp_path / "reference")
+    train_killed_after(6, config(*overrides), tmp_path / "job", monkeypatch)
+    monkeypatch.setattr(pgn.train, "_advance", stall_lane_0)
+    summaries = train(config(*overrides, "resume=true"), tmp_path / "job")
+    assert summaries[0]["stopped"]["iteration"] == 3 and summaries[1]["iterations"] == 12
+    for r in range(3):
+        lane = f"seeds.repetition={r}"
+        same_runs(tmp_path / "job" / lane, tmp_path / "reference" / lane)
