@@ -15,7 +15,7 @@ from pathlib import Path
 
 import torch
 
-from benches import arm, derivatives, estimators, tetris
+from benches import arm, derivatives, estimators, hessian_free, tetris
 from benches.common import machine
 
 OUT = Path("BENCHMARKS.md")
@@ -29,6 +29,12 @@ GROUPS = {
             "The arm's training runs as lanes (one job for many instances)",
             lambda: arm.lanes(20, 100),
         ),
+    ],
+    "hessian_free": [
+        (
+            "One Hessian-free direction for an MLP policy (each size in a fresh process)",
+            hessian_free.run,
+        )
     ],
     "tetris": [
         ("Tetris simulator (numba kernel; median of 5 interleaved runs of 400 games)", tetris.run)
