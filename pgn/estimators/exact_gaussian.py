@@ -6,7 +6,10 @@ sigma^2 I); reward R(z) = exp(-1/2 (z - z*)^T P (z - z*)) on z = (s, a), t = 1..
 
     U(w) = sum_t E[R(z_t)], with the Gaussian marginals z_t ~ N(mu_t, C_t) in closed form:
     E[R(z_t)] = det(I + C_t P)^-1/2 exp(-1/2 d_t^T (C_t + P^-1)^-1 d_t), d_t = mu_t - z*.
-    gradient and hessian: autograd (torch.func) of that U.
+    On the data path U, its gradient (a hand-written adjoint) and the pair moments below come
+    from one compiled pass (pgn.estimators.gaussian_kernel, `compiled`), the Hessian from complex
+    steps through it (`compiled_hessian`). The torch program here (`marginals`, `objective`,
+    `reward_weighted_moments`, autograd and torch.func on them) is their test oracle.
 
 H2, the Fisher and the EM objective need E_{p(z_tau, z_t)}[R(z_t) f(z_tau)] for every pair
 tau <= t (paper-notes 1.2: Q_tau = sum_{t >= tau} E[R_t | z_tau]). z_t depends linearly on z_tau
@@ -18,9 +21,9 @@ whole reward-weighted mixture is represented exactly by its total weight and fir
 and those by 2 dim(z) sigma points: a WeightedLikelihood whose value is EM's Q(w, w_k) exactly,
 whose gradient and Hessian at w_k are grad U and H2, and whose maximiser is the exact M-step.
 
-Everything carries an optional leading batch dimension B over problem instances (`gaussian_batch`):
-one tensor program for B arms, which is what makes the paper's 100 instances affordable
-(BENCHMARKS.md); `gaussian` is a batch of one.
+Everything carries an optional leading batch dimension B over problem instances (`gaussian_batch`,
+the lanes of a training job); `gaussian` is the same code on one instance. `needs` limits the
+curvatures computed to those a direction reads (pgn.statistics.needs).
 """
 
 from __future__ import annotations
