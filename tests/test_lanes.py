@@ -76,15 +76,18 @@ def test_lanes_beyond_the_seed_matrix_are_refused():
         validate(config("seeds.repetition=0", "seeds.lanes=9"))
 
 
+_ADVANCE = pgn.train._advance
+
+
+def stall_lane_0(run, state, stats, direction, held, step, times, k):
+    """pgn.train._advance, with lane 0's search unable to move w from iteration 3 on."""
+    if run.cfg.seeds.repetition == 0 and k >= 3:
+        step = dataclasses.replace(step, size=0.0, objective=None, reason="no_progress")
+    return _ADVANCE(run, state, stats, direction, held, step, times, k)
+
+
 def test_lanes_that_stop_early_wait_for_the_rest(tmp_path, monkeypatch):
     """A lane whose search cannot move w stops (summary `stopped`) while the others go on."""
-    real = pgn.train._advance
-
-    def stall_lane_0(run, state, stats, direction, held, step, times, k):
-        if run.cfg.seeds.repetition == 0 and k >= 3:
-            step = dataclasses.replace(step, size=0.0, objective=None, reason="no_progress")
-        return real(run, state, stats, direction, held, step, times, k)
-
     monkeypatch.setattr(pgn.train, "_advance", stall_lane_0)
     summaries = train(config(*ARM, "optimiser=steepest", "seeds.lanes=2"), tmp_path / "job")
     assert summaries[0]["stopped"] == {"iteration": 3, "reason": "no_progress"}
@@ -119,13 +122,6 @@ def test_a_job_whose_lane_stopped_early_resumes_after_a_kill(tmp_path, monkeypat
     """Lane 0 stops at iteration 3; the job is killed after its checkpoints at 8 (lanes at 8, 8
     and the stopped one at 3) and resumed: the rest run on from 8, and every lane equals the
     uninterrupted job's."""
-    real = pgn.train._advance
-
-    def stall_lane_0(run, state, stats, direction, held, step, times, k):
-        if run.cfg.seeds.repetition == 0 and k >= 3:
-            step = dataclasses.replace(step, size=0.0, objective=None, reason="no_progress")
-        return real(run, state, stats, direction, held, step, times, k)
-
     monkeypatch.setattr(pgn.train, "_advance", stall_lane_0)
     overrides = [*ARM, "optimiser=steepest", "seeds.lanes=3", "checkpoint_every=4"]
     train(config(*overrides), tmp_path / "reference")
