@@ -97,7 +97,6 @@ ENVIRONMENTS: dict[str, type] = {
     "nonlinear": NonlinearEnvConfig,
 }
 NOISE_PROTOCOLS = ("learned", "fixed", "two_phase")
-GAUSS_NEWTON = ("gauss_newton", "diagonal_gauss_newton")  # the optimisers that need H1'
 STOCHASTIC_ONLY = ("steepest", "natural", "diagonal_newton", "approximate_newton",
                    "gauss_newton", "diagonal_gauss_newton", *CONJUGATE_GRADIENT)  # fmt: skip
 

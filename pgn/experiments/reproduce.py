@@ -212,7 +212,12 @@ def reproduce_nonlinear(scale: dict, sweeps: Path, out: Path) -> None:
     print(report_nonlinear.report(sweeps / "nonlinear", out / "nonlinear"))
 
 
-PARTS = ("tabular", "tetris", "arm", "nonlinear")
+PARTS = {
+    "tabular": reproduce_tabular,
+    "tetris": reproduce_tetris,
+    "arm": reproduce_arm,
+    "nonlinear": reproduce_nonlinear,
+}
 
 
 def sweep_jobs(overrides: list[str]) -> list[list[str]]:
@@ -283,7 +288,7 @@ def main() -> None:
     parser.add_argument("--scale", choices=sorted(SCALES), default="small")
     parser.add_argument("--out", type=Path, default=Path("runs/reproduce"))
     parser.add_argument(
-        "--only", choices=PARTS, action="append", help="run only these experiments (repeatable)"
+        "--only", choices=list(PARTS), action="append", help="run only these (repeatable)"
     )
     args = parser.parse_args()
     scale = SCALES[args.scale]
@@ -291,7 +296,7 @@ def main() -> None:
     started = time.perf_counter()
     for part in args.only or PARTS:
         begun = time.perf_counter()
-        globals()[f"reproduce_{part}"](scale, sweeps, args.out)
+        PARTS[part](scale, sweeps, args.out)
         print(f"pgn reproduce: {part} took {time.perf_counter() - begun:.0f} s", flush=True)
     claims.report(sweeps, args.out / "claims.md")
     print(f"pgn reproduce: claims written to {args.out / 'claims.md'}")
