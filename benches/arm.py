@@ -66,6 +66,9 @@ def _torch_estimate(problem, policy, w):
     return value, gradient, h2, fisher
 
 
+ESTIMATE = frozenset({"h2", "d2", "fisher", "likelihood"})  # gaussian(with_hessian=False)
+
+
 def batched(count: int) -> list[str]:
     """Instance-evaluations per second: the torch program one instance at a time (the reference),
     the torch program batched, and the compiled pass one at a time and batched, side by side."""
@@ -81,7 +84,7 @@ def batched(count: int) -> list[str]:
             "compiled, one at a time": lambda: [
                 gaussian(p, w, with_hessian=False) for p, w in pairs
             ],
-            "compiled, batched": lambda: gaussian_batch(stacked, params, with_hessian=False),
+            "compiled, batched": lambda: gaussian_batch(stacked, params, needs=ESTIMATE),
         },
         "U + gradient (a line-search trial)": {
             "torch, one at a time": lambda: [_evaluate(p, policy, w) for p, w in pairs],

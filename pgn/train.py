@@ -44,7 +44,6 @@ from pgn.directions.held import held_fixed
 from pgn.linalg import NonFiniteCurvature
 from pgn.provenance import as_markdown, provenance
 from pgn.seeds import SeedPlan
-from pgn.statistics import CURVATURES
 from pgn.steps import Fixed, InverseSqrt, LinearAnneal, LineSearch, StepSet
 from pgn.tasks import build_batch, build_task
 from pgn.tasks.batch import Batch
@@ -393,8 +392,6 @@ def _bind(lanes: list[tuple[DictConfig, Path]], env) -> tuple[list[_Run], Batch]
         )
     rule = runs[0].step_rule
     needs_slope = not isinstance(rule, LineSearch) or rule.needs_slope
-    if runs[0].task.diagnose:  # the agreement diagnostics compare every curvature
-        needs = frozenset(CURVATURES)
     return runs, build_batch(env, [run.task for run in runs], needs, needs_slope)
 
 
@@ -610,14 +607,16 @@ class _Interrupt:
         return False
 
 
+def _ended(state: dict, iterations: int) -> bool:
+    """Has the run taken its last iteration, or stopped early?"""
+    return state["iteration"] >= iterations or bool(state.get("stopped"))
+
+
 def _train(cfg: DictConfig, env, lanes: list[tuple[DictConfig, Path]]) -> list[dict]:
     runs, batch = _bind(lanes, env)
     started = [_start(run) for run in runs]
     states = [state for state, _ in started]
-
-    def finished(state):
-        return state["iteration"] >= cfg.iterations or bool(state.get("stopped"))
-
+    finished = lambda state: _ended(state, cfg.iterations)  # noqa: E731
     done = all(resumed and finished(st) for st, resumed in started)
     if done and all(run.summary.exists() for run in runs):  # nothing to run, nothing to log again
         return [json.loads(run.summary.read_text()) for run in runs]
@@ -649,7 +648,7 @@ def _train(cfg: DictConfig, env, lanes: list[tuple[DictConfig, Path]]) -> list[d
                 due = [
                     i
                     for i, state in enumerate(states)
-                    if state["iteration"] == k - 1 and not state.get("stopped")
+                    if state["iteration"] == k - 1 and not finished(state)
                 ]
                 if not due:  # every lane still to run is ahead of k (resumed at a later checkpoint)
                     continue
@@ -662,6 +661,9 @@ def _train(cfg: DictConfig, env, lanes: list[tuple[DictConfig, Path]]) -> list[d
                     shown = row.get("objective/exact")
                     shown = shown if shown is not None else row["objective/estimate"]
                     bar.set_postfix(objective=f"{shown:.4g}")
+                if interrupt.asked:  # sparse checkpoints (checkpoint_every > 1): write them now
+                    for run, state in zip(runs, states, strict=True):
+                        save_checkpoint(run.checkpoint, state)
                 interrupt.check()
             bar.set_postfix_str("final evaluation", refresh=True)
             summaries = [_finish(run, state) for run, state in zip(runs, states, strict=True)]
@@ -676,8 +678,7 @@ def _write(run: _Run, log: _Log, state: dict, k: int) -> None:
     """After iteration k of one lane: its checkpoint (every checkpoint_every iterations, and when
     the run ends), then its history row and TensorBoard scalars (none if it stopped before k)."""
     saving = time.perf_counter()
-    ended = state["iteration"] >= run.iterations or bool(state.get("stopped"))
-    if ended or k % run.checkpoint_every == 0:
+    if _ended(state, run.iterations) or k % run.checkpoint_every == 0:
         save_checkpoint(run.checkpoint, state)
     if state["iteration"] < k:  # stopped before iteration k could be taken: no row
         return

@@ -75,20 +75,21 @@ class LinearGaussianProblem:
     def _arrays(self) -> tuple:
         fields = [self.A, self.B, self.initial, self.noise, self.target]
         fields += [torch.linalg.inv(self.precision), torch.logdet(self.precision)]
-        return tuple(x.detach().to(torch.float64).numpy() for x in fields)
+        return tuple(x.detach().to(torch.float64).contiguous().numpy() for x in fields)
 
     def arrays(self, count: int) -> tuple:
         """The compiled pass's inputs for `count` parameter rows: A, B, initial, noise, target,
         P^-1 and log det P as float64 arrays with a leading dimension `count` (a batched problem
-        has one row per instance), then H."""
+        has one row per instance), then H. They are the cached arrays themselves where the
+        problem is batched: the pass only reads them."""
         if self.A.dim() == 3 and self.A.shape[0] != count:
             raise ValueError(
                 f"LinearGaussianProblem: {self.A.shape[0]} instances but {count} parameter rows"
             )
-        rows = self._arrays if self.A.dim() == 3 else (x[None] for x in self._arrays)
-        # fresh, writeable, contiguous copies: one array type for the compiled pass (a read-only
-        # view would compile it again)
-        out = tuple(np.array(np.broadcast_to(x, (count, *x.shape[1:]))) for x in rows)
+        if self.A.dim() == 3:
+            out = self._arrays
+        else:  # one instance shared by every row
+            out = tuple(np.repeat(x[None], count, axis=0) for x in self._arrays)
         return (*out, self.horizon)
 
     def rows(self, index: list[int]) -> LinearGaussianProblem:
@@ -399,7 +400,7 @@ def _exact(problem: LinearGaussianProblem, params: torch.Tensor, needs: frozense
     pair_moments = bool(needs & {"h2", "d2", "likelihood", "h1"})
     parts = compiled(problem, params, with_moments=pair_moments)
     moments = parts["weight"], parts["first"], parts["second"]
-    h2 = policy.expected_hessian(params, *moments) if pair_moments else None
+    h2 = policy.expected_hessian(params, *moments) if needs & {"h2", "d2"} else None
     fisher = None
     if "fisher" in needs:
         horizon = torch.full_like(parts["U"], float(problem.horizon))
@@ -470,21 +471,19 @@ def gaussian_batch(
     problem: LinearGaussianProblem,
     params: torch.Tensor,
     *,
-    with_hessian: bool = True,
-    with_h1: bool = False,
     needs: frozenset | None = None,
 ) -> list[Statistics]:
     """Exact Statistics of U for each row of params (B, d), as one batched tensor program;
     `problem` is batched (B instances, LinearGaussianProblem.stack) or shared by every row.
     needs (pgn.statistics.CURVATURES) limits the curvatures computed (the others are None);
-    None: all but the Hessian and H1', and those as with_hessian and with_h1 say."""
+    None: all of them but H1' (an O(H^2) pass per instance)."""
     policy = LinearGaussianPolicy(problem.n_states, problem.n_actions)
     if params.dim() != 2 or params.shape[1] != policy.n_params:
         raise ValueError(
             f"gaussian_batch expects params of shape (B, {policy.n_params}), "
             f"got {tuple(params.shape)}"
         )
-    parts = _exact(problem, params, _needs(with_hessian, with_h1) if needs is None else needs)
+    parts = _exact(problem, params, _needs(True, False) if needs is None else needs)
     row = lambda x, i: None if x is None else x[i]  # noqa: E731
     pairs = parts.pop("pairs")
     return [

@@ -67,25 +67,35 @@ class LinearGaussianPolicy(Policy):
         d_rho = (residual**2).sum(1) * precision - na
         return torch.cat([d_gain, d_offset, d_rho[:, None]], dim=1)
 
-    def _mean_block(self, obs, precision):
-        """-d^2/d(K, m)^2 ordered as the flat parameters: (N, n_a (n_s+1), n_a (n_s+1))."""
+    def _order(self) -> list[int]:
+        """Positions of (K | m) in the row-major blocks of Theta = [K m]: the flat order."""
         na, ns = self.n_actions, self.n_states
-        z = self._augmented(obs)
-        eye = torch.eye(na, dtype=obs.dtype)
-        # (N, i, j, k, l) = delta_ik z_j z_l: row-major K then m, so reorder columns to (K | m)
-        block = torch.einsum("ik,nj,nl->nijkl", eye, z, z) * precision
-        order = [i * (ns + 1) + j for i in range(na) for j in range(ns)] + [
+        return [i * (ns + 1) + j for i in range(na) for j in range(ns)] + [
             i * (ns + 1) + ns for i in range(na)
         ]
-        flat = block.reshape(-1, na * (ns + 1), na * (ns + 1))
-        return flat[:, order][:, :, order]
+
+    def _mean_block(self, gram, precision):
+        """precision (delta_ik gram_jl) over (K, m) in the flat order, -d^2 log pi / d(K, m)^2
+        summed with y = (s, 1) and gram = sum y y^T: gram (..., n_s+1, n_s+1), precision (...)
+        -> (..., d-1, d-1)."""
+        na, ns = self.n_actions, self.n_states
+        eye = torch.eye(na, dtype=gram.dtype)
+        scale = precision[..., None, None, None, None]
+        block = torch.einsum("ik,...jl->...ijkl", eye, gram) * scale
+        order = self._order()
+        flat = block.reshape(*gram.shape[:-2], na * (ns + 1), na * (ns + 1))
+        return flat[..., order, :][..., :, order]
+
+    def _per_sample_gram(self, obs):
+        z = self._augmented(obs)  # (N, n_s + 1)
+        return z[:, :, None] * z[:, None, :]
 
     def hessians(self, params, obs, actions):
         n = obs.shape[0]
         residual = actions - self.mean(params, obs)
         precision = torch.exp(-2 * params[-1])
         out = torch.zeros(n, self.n_params, self.n_params, dtype=obs.dtype)
-        out[:, :-1, :-1] = -self._mean_block(obs, precision)
+        out[:, :-1, :-1] = -self._mean_block(self._per_sample_gram(obs), precision)
         cross = -2 * self.scores(params, obs, actions)[:, :-1]
         out[:, :-1, -1] = cross
         out[:, -1, :-1] = cross
@@ -95,31 +105,16 @@ class LinearGaussianPolicy(Policy):
     def fisher(self, params, obs):
         n = obs.shape[0]
         out = torch.zeros(n, self.n_params, self.n_params, dtype=obs.dtype)
-        out[:, :-1, :-1] = self._mean_block(obs, torch.exp(-2 * params[-1]))
+        out[:, :-1, :-1] = self._mean_block(self._per_sample_gram(obs), torch.exp(-2 * params[-1]))
         out[:, -1, -1] = 2.0 * self.n_actions
         return out
 
-    def _blocks(self, weight, first, second):
-        """E[y y^T] (..., n_s+1, n_s+1) of y = (s, 1) and E[a y^T] (..., n_a, n_s+1) from the
-        total weight (...), first (..., n_z) and second (..., n_z, n_z) moments of z = (s, a)
-        (sums of weights times z and z z^T)."""
-        ns = self.n_states
-        top = torch.cat([second[..., :ns, :ns], first[..., :ns, None]], -1)
-        bottom = torch.cat([first[..., None, :ns], weight[..., None, None]], -1)
-        return torch.cat([top, bottom], -2), torch.cat(
-            [second[..., ns:, :ns], first[..., ns:, None]], -1
-        )
-
-    def _flat_mean_block(self, gram, precision):
-        """precision (delta_ik gram_jl) over (K, m) in the flat order: (..., d-1, d-1)."""
-        na, ns = self.n_actions, self.n_states
-        eye = torch.eye(na, dtype=gram.dtype)
-        scale = precision[..., None, None, None, None]
-        block = torch.einsum("ik,...jl->...ijkl", eye, gram) * scale
-        order = [i * (ns + 1) + j for i in range(na) for j in range(ns)]
-        order += [i * (ns + 1) + ns for i in range(na)]
-        flat = block.reshape(*gram.shape[:-2], na * (ns + 1), na * (ns + 1))
-        return flat[..., order, :][..., :, order], order
+    def _state_gram(self, weight, first, second):
+        """E[y y^T] (..., n_s+1, n_s+1) of y = (s, 1) from the states' total weight (...), first
+        (..., n_s) and second (..., n_s, n_s) moments (sums of weights times s and s s^T)."""
+        top = torch.cat([second, first[..., :, None]], -1)
+        bottom = torch.cat([first[..., None, :], weight[..., None, None]], -1)
+        return torch.cat([top, bottom], -2)
 
     def expected_hessian(self, params, weight, first, second):
         """sum_n w_n grad grad^T log pi(a_n|s_n) for any weighted set of z = (s, a) with total
@@ -129,18 +124,18 @@ class LinearGaussianPolicy(Policy):
         gain, offset, rho = self.unflatten(params)
         theta = torch.cat([gain, offset[..., None]], -1)  # (..., n_a, n_s+1)
         precision = torch.exp(-2 * rho)
-        gram, action_moment = self._blocks(weight, first, second)
-        cross = action_moment - theta @ gram  # E[eps y^T]
         ns = self.n_states
+        gram = self._state_gram(weight, first[..., :ns], second[..., :ns, :ns])
+        action_moment = torch.cat([second[..., ns:, :ns], first[..., ns:, None]], -1)  # E[a y^T]
+        cross = action_moment - theta @ gram  # E[eps y^T]
         squared = (
             torch.diagonal(second[..., ns:, ns:], dim1=-2, dim2=-1).sum(-1)
             - 2 * (theta * action_moment).sum((-2, -1))
             + (theta @ gram * theta).sum((-2, -1))
         )  # E|eps|^2
-        mean_block, order = self._flat_mean_block(gram, precision)
         out = torch.zeros(*params.shape, params.shape[-1], dtype=params.dtype)
-        out[..., :-1, :-1] = -mean_block
-        column = (-2 * precision[..., None] * cross.flatten(-2))[..., order]
+        out[..., :-1, :-1] = -self._mean_block(gram, precision)
+        column = (-2 * precision[..., None] * cross.flatten(-2))[..., self._order()]
         out[..., :-1, -1] = column
         out[..., -1, :-1] = column
         out[..., -1, -1] = -2 * precision * squared
@@ -151,14 +146,8 @@ class LinearGaussianPolicy(Policy):
         (...), first (..., n_s) and second (..., n_s, n_s) moments: (..., d, d), exactly (the
         same as `fisher` summed over samples with these moments). params (..., d)."""
         precision = torch.exp(-2 * self.unflatten(params)[2])
-        no_actions = torch.zeros(*first.shape[:-1], self.n_actions, dtype=first.dtype)
-        z_first = torch.cat([first, no_actions], -1)
-        z_second = torch.zeros(*second.shape[:-2], *[self.n_states + self.n_actions] * 2)
-        z_second = z_second.to(second.dtype)
-        z_second[..., : self.n_states, : self.n_states] = second
-        gram, _ = self._blocks(weight, z_first, z_second)
         out = torch.zeros(*params.shape, params.shape[-1], dtype=params.dtype)
-        out[..., :-1, :-1] = self._flat_mean_block(gram, precision)[0]
+        out[..., :-1, :-1] = self._mean_block(self._state_gram(weight, first, second), precision)
         out[..., -1, -1] = 2.0 * self.n_actions * weight
         return out
 
