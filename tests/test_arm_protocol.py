@@ -4,6 +4,7 @@ report tunes each optimiser's line search and pairs the optimisers on shared ins
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -120,8 +121,16 @@ def test_the_report_tunes_evaluates_and_pairs_on_shared_instances(tmp_path):
             name = f"{optimiser}-{method}-{rep}"
             args = [f"optimiser={optimiser}", f"step.method={method}", f"seeds.repetition={rep}"]
             train(config(*small, *args), tmp_path / "tuning" / name)
-    choices = choose(arm_runs(tmp_path / "tuning"))
+    tuning = arm_runs(tmp_path / "tuning")
+    choices = choose(tuning)
     assert choices["approximate_newton"]["reached"] == "2/2"
+    # a run's cost is its objective evaluations: one estimate per iteration plus its search's
+    # trials (the trials alone, or the iterations, would rank the searches differently)
+    for run in tuning:
+        rows = [
+            json.loads(line) for line in Path(run["path"], "history.jsonl").read_text().splitlines()
+        ]
+        assert run["total_evaluations"] == sum(1 + r["step/evaluations"] for r in rows[1:])
     for noise in ("learned", "fixed"):
         for optimiser in ("approximate_newton", "natural", "em"):
             step = "step=fixed" if optimiser == "em" else "step.method=wolfe"

@@ -132,3 +132,58 @@ def test_a_job_whose_lane_stopped_early_resumes_after_a_kill(tmp_path, monkeypat
     for r in range(3):
         lane = f"seeds.repetition={r}"
         same_runs(tmp_path / "job" / lane, tmp_path / "reference" / lane)
+
+
+def history_rows(run_dir):
+    return [json.loads(line) for line in (run_dir / "history.jsonl").read_text().splitlines()]
+
+
+def test_a_lanes_time_is_its_share_of_the_batch():
+    """Each lane is charged an equal share of the batched estimate and a share of the lockstep
+    search in proportion to the evaluations its own search made (charging every lane the whole
+    batch, or the search evenly, fails here)."""
+    import tempfile
+    from pathlib import Path
+
+    with tempfile.TemporaryDirectory() as scratch:
+        overrides = [*ARM, "optimiser=approximate_newton", "step.method=wolfe", "seeds.lanes=3"]
+        train(config(*overrides, "env.noise=fixed"), Path(scratch))
+        rows = [history_rows(Path(scratch) / f"seeds.repetition={r}") for r in range(3)]
+    uneven = 0
+    for k in range(1, 13):
+        lanes = [lane[k] for lane in rows if len(lane) > k]
+        if len(lanes) < 2:
+            continue
+        estimates = {lane["time/estimate"] for lane in lanes}
+        assert len(estimates) == 1
+        rates = [lane["time/step"] / lane["step/evaluations"] for lane in lanes]
+        assert max(rates) == pytest.approx(min(rates), rel=1e-9)
+        uneven += len({lane["step/evaluations"] for lane in lanes}) > 1
+    assert uneven > 0  # the searches differed in length, so the proportion was tested
+
+
+def test_ctrl_c_writes_the_sparse_checkpoints_before_it_stops(tmp_path, monkeypatch):
+    """With checkpoint_every=5 a Ctrl-C after iteration 3 still leaves every lane's checkpoint
+    at iteration 3, so nothing already in history.jsonl is recomputed on resume."""
+    from pgn.checkpoint import load_checkpoint
+
+    written = []
+    real_write = pgn.train._write
+    monkeypatch.setattr(pgn.train, "_write", lambda *a: (real_write(*a), written.append(a[3]))[0])
+
+    class AskedAfterThree(pgn.train._Interrupt):
+        @property
+        def asked(self):
+            return len(written) >= 6  # 2 lanes x 3 iterations
+
+        @asked.setter
+        def asked(self, value):
+            pass
+
+    monkeypatch.setattr(pgn.train, "_Interrupt", AskedAfterThree)
+    overrides = [*ARM, "optimiser=steepest", "seeds.lanes=2", "checkpoint_every=5"]
+    with pytest.raises(KeyboardInterrupt):
+        train(config(*overrides), tmp_path / "job")
+    for r in range(2):
+        state = load_checkpoint(tmp_path / "job" / f"seeds.repetition={r}" / "checkpoint.pt")
+        assert state["iteration"] == 3
