@@ -1,6 +1,7 @@
 """The arm's exact Gaussian oracle against Monte Carlo, finite differences, its own pairwise
 definition and the sampling estimator."""
 
+import numpy as np
 import pytest
 import torch
 from torch.func import grad
@@ -216,11 +217,33 @@ def test_a_batch_of_instances_equals_the_instances_one_at_a_time():
         gaussian_batch(stacked, w)
 
 
+def test_an_instance_gives_the_same_bits_alone_as_in_any_chunk_of_lanes():
+    """The compiled pass runs instances in chunks of WIDTH lanes: 11 instances (a chunk and a
+    padded one; near-target, flat and unstable policies) give, row by row, the bits of each
+    instance run alone, at every `want` and in complex arithmetic (the Hessian's route)."""
+    from pgn.estimators.gaussian_kernel import WIDTH, exact_batch
+
+    cases = [instance(seed=s, horizon=40, near=s % 3 == 0) for s in range(11)]
+    gain, offset, rho = POLICY.unflatten(cases[4][1])
+    cases[4] = (cases[4][0], POLICY.flatten(gain.abs() * 10, offset, rho))
+    assert len(cases) % WIDTH != 0 and len(cases) > WIDTH
+    stacked = LinearGaussianProblem.stack([p for p, _ in cases])
+    params = torch.stack([w for _, w in cases]).numpy()
+    for dtype in (np.float64, np.complex128):
+        rows = params.astype(dtype)
+        if dtype == np.complex128:
+            rows[:, 5] += 1e-200j
+        for want in (0, 1, 2):
+            together = exact_batch(*stacked.arrays(len(rows)), rows, want)
+            for i, (problem, _) in enumerate(cases):
+                alone = exact_batch(*problem.arrays(1), rows[i : i + 1], want)
+                for k, name in enumerate(("U", "gradient", "weight", "first", "second")):
+                    assert np.array_equal(alone[k][0], together[k][i]), (dtype, want, i, name)
+
+
 def test_h1_prime_equals_gauss_hermite_cubature_pair_by_pair():
     """H1' needs fourth moments of each pair's Gaussian (Isserlis); a product Gauss-Hermite rule
     of 7 points per dimension is exact for them on a small system (n_s = 2, n_a = 2, z in R^4)."""
-    import numpy as np
-
     g = generator(8)
     problem = LinearGaussianProblem(
         A=torch.tensor([[1.0, 0.1], [0.0, 1.0]], dtype=f64),
