@@ -16,6 +16,7 @@ progress: true
 tensorboard: true
 checkpoint_every: 1
 history: full
+patience: null
 
 hydra:
   callbacks:

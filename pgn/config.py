@@ -148,6 +148,9 @@ class Config:
     progress: bool = True  # tqdm progress bar on stderr
     tensorboard: bool = True  # write TensorBoard events to <run>/tb
     checkpoint_every: int = 1  # iterations between checkpoints (always after the last one)
+    # deterministic runs only: stop once the objective has not risen for this many iterations in
+    # a row (null: never; a run still stops when its line search cannot move w)
+    patience: int | None = None
     # history.jsonl rows: full (every diagnostic and the parameters) or compact (the objective,
     # the step and the time: 10x smaller, for 10,000-iteration runs by the hundred)
     history: str = "full"
@@ -249,6 +252,7 @@ def validate(cfg: DictConfig):
         f"{cfg.seeds.n_experiments}",
     )
     _check(cfg, "checkpoint_every", cfg.checkpoint_every >= 1, "must be >= 1")
+    _check(cfg, "patience", cfg.patience is None or cfg.patience >= 1, "must be null or >= 1")
     _check(cfg, "history", cfg.history in ("full", "compact"), "full or compact")
     _check(
         cfg,

@@ -56,7 +56,12 @@ _RUN_ONLY_KEYS = ("resume", "progress", "sweeps")  # left out of a run's identit
 _HARMLESS = ("tensorboard", "threads", "env.threads", "checkpoint_every", "history")
 # keys added to the config after runs were first written, with the value that reproduces those
 # runs: a checkpoint that lacks one resumes when the run keeps that value
-_ADDED = {"seeds.lanes": 1, "optimiser.cg_tolerance": 1e-10, "optimiser.cg_iterations": 0}
+_ADDED = {
+    "seeds.lanes": 1,
+    "optimiser.cg_tolerance": 1e-10,
+    "optimiser.cg_iterations": 0,
+    "patience": None,
+}
 # a compact history row (history=compact) keeps only these
 _COMPACT = (
     "iteration",
@@ -374,6 +379,12 @@ def _bind(lanes: list[tuple[DictConfig, Path]], env) -> tuple[list[_Run], Batch]
             progress=lane.progress,
             needs_h1=needs_h1,
         )
+        if lane.patience is not None and not task.deterministic:
+            raise ConfigError(
+                f"patience={lane.patience}: only a run whose objective is computed exactly and "
+                f"deterministically (env=arm) can stop on a flat objective; env={env.name}'s "
+                f"is not. Use patience=null"
+            )
         runs.append(
             _Run(
                 lane,
@@ -529,7 +540,12 @@ def _advance(run: _Run, state: dict, stats, direction, held, step, times: dict, 
     # the held parameters change later (two_phase): then it stops here
     last_held = task.frozen(run.iterations) if task.frozen else None
     stalled = task.deterministic and step.size == 0 and step.reason in _STALLED
-    stopped = stalled and _same(held, last_held)
+    # and one whose objective has not risen for `patience` iterations stops too (if asked)
+    risen = not task.deterministic or exact_value > stats.objective.item()
+    flat = 0 if risen else state.get("flat", 0) + 1
+    patience = run.cfg.patience
+    reason = step.reason if stalled else "patience"
+    stopped = (stalled or (patience is not None and flat >= patience)) and _same(held, last_held)
     agreeing = {f"agreement/{t}": v for t, v in agreement(stats).items()} if task.diagnose else {}
     row = {
         "iteration": k,
@@ -538,7 +554,7 @@ def _advance(run: _Run, state: dict, stats, direction, held, step, times: dict, 
         "params": params.tolist(),
         **_record(stats, direction, step, exact_value, times, samples),
         **agreeing,
-        **({"stopped": step.reason} if stopped else {}),
+        **({"stopped": reason} if stopped else {}),
     }
     if run.history_kind == "compact":
         row = {t: v for t, v in row.items() if t in _COMPACT}
@@ -551,7 +567,8 @@ def _advance(run: _Run, state: dict, stats, direction, held, step, times: dict, 
         else state["previous_step"],
         "samples": samples,
         "seconds": state["seconds"] + times["iteration"],
-        "stopped": {"iteration": k, "reason": step.reason} if stopped else None,
+        "stopped": {"iteration": k, "reason": reason} if stopped else None,
+        "flat": flat,  # iterations in a row without a rise of the objective
         "last_row": {t: v if _is_finite(v) else None for t, v in row.items()},  # condition inf
     }
 

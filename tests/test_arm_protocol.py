@@ -79,6 +79,29 @@ def test_a_run_whose_search_cannot_move_stops_and_says_so(tmp_path):
     assert summary["stopped"]["iteration"] >= 3
 
 
+def test_patience_stops_a_flat_run_at_its_count_and_only_once_sigma_is_free(tmp_path):
+    """Natural gradient from arm_small's flat start never raises U (its step is ~U small);
+    approximate Newton raises it at every iteration. With patience=P the flat run stops at
+    iteration P, its rows until then bit for bit those of the run without patience; the rising
+    run is never stopped, even at P = 1; under two_phase the count waits for sigma's release."""
+    flat = [*SHORT, "optimiser=natural", "step.method=wolfe", "iterations=12"]
+    train(config(*flat), tmp_path / "free")
+    free = rows(tmp_path / "free")
+    assert all(r["objective/exact"] <= free[0]["objective/exact"] for r in free)
+    summary = train(config(*flat, "patience=4"), tmp_path / "patient")
+    assert summary["stopped"] == {"iteration": 4, "reason": "patience"}
+    patient = rows(tmp_path / "patient")
+    assert patient[-1]["stopped"] == "patience"
+    untimed = lambda r: {k: v for k, v in r.items() if k != "stopped" and "time" not in k}  # noqa: E731
+    assert [untimed(r) for r in patient] == [untimed(r) for r in free[:5]]
+    rising = [*SHORT, "optimiser=approximate_newton", "step.method=wolfe", "iterations=8"]
+    summary = train(config(*rising, "patience=1"), tmp_path / "rising")
+    assert summary["iterations"] == 8 and summary["stopped"] is None
+    two_phase = [*flat, "env.noise=two_phase", "env.noise_release=6", "patience=2"]
+    summary = train(config(*two_phase), tmp_path / "two_phase")
+    assert summary["stopped"] == {"iteration": 6, "reason": "patience"}
+
+
 def tuned(optimiser, search, evaluations, final, cost=1.0):
     return {
         "optimiser": optimiser,

@@ -181,6 +181,8 @@ def test_every_optimiser_sees_the_same_seed_matrix(tmp_path):
             r"seeds.repetition=9 is invalid: must lie in \[0, seeds.n_experiments=8\)",
         ),
         ("optimiser=em", "EM takes its M-step whole"),
+        ("patience=0", "patience=0 is invalid: must be null or >= 1"),
+        ("patience=5", "patience=5: only a run whose objective is computed exactly"),
     ],
 )
 def test_bad_config_values_are_named(tmp_path, override, message):

@@ -1,7 +1,7 @@
 # @package _global_
 # The arm experiment (supplement 6.7) at the paper's scale: 100 evaluated instances (rows
 # 0..99), 10 tuning instances (rows 100..109), up to 10,000 iterations with minFunc's tolerances
-# at 0 (a run ends early only when its line search can no longer move w). Run as arm_small
+# at 0 (the supplement's: a run ends when its line search can no longer move w). Run as arm_small
 # (`make reproduce SCALE=paper`, or `python -m pgn.experiments.reproduce --scale paper --only
 # arm`), with each job's 100 (or 10) instances side by side in one process (seeds.lanes).
 # Departures from the paper's protocol, for the 2-hour budget of 2 cores (README):
@@ -10,7 +10,14 @@
 #   - the Gauss-Newton methods (pgn's additions) run at the small scale only: their H1' is an
 #     O(H^2) torch pass per instance, 10 ms an iteration;
 #   - histories are compact (the objective, step and time per iteration, no parameters),
-#     checkpoints every 100 iterations, no TensorBoard events: 3,000 runs of 10,000 iterations.
+#     checkpoints every 100 iterations, no TensorBoard events: 3,000 runs of 10,000 iterations;
+#   - patience 100: a run whose U has not risen for 100 iterations in a row stops. Without it,
+#     89 of natural gradient's 100 instances spent 10,000 iterations of 27 evaluations each at
+#     their flat start (about 5 of the run's 8 hours on 2 cores, from their first 2,609
+#     iterations). Measured on the runs without patience (2026-12-15):
+#     it changes no approximate Newton, Newton or diagonal run's final U by more than 7e-7 of it,
+#     and in natural gradient's first 1,733-2,609 iterations no U rose after 42 flat
+#     iterations by more than 1 ulp (6e-15).
 defaults:
   - override /env: arm
   - override /step: line_search
@@ -24,6 +31,7 @@ seeds:
   tuning: 10
 history: compact
 checkpoint_every: 100
+patience: 100
 tensorboard: false
 sweeps:
   tuning_iterations: 500

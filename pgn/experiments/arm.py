@@ -5,12 +5,13 @@ the evaluation of every optimiser under each noise protocol.
 
 Normalisation (the paper's): a run's exact U divided by the best U that any optimiser reached on
 that instance under the same noise protocol (each protocol is its own problem: with sigma fixed
-the optimum is lower). A run that stopped early (its line search could
-no longer move w) keeps its last value. Per noise protocol: the median and quartiles against
-iteration and against seconds; per optimiser the instances that reach 99% of the best and the
-median iterations and seconds they took; approximate Newton against every other optimiser, paired
-on instances: a sign test on seconds to 99% (never = inf), the Wilcoxon test on the pairs where
-both got there, Holm across the optimisers of one protocol (pgn.paired states the verdict rule).
+the optimum is lower). A run that stopped early (its line search could no longer move w, or,
+under `patience`, U had not risen for that many iterations in a row) keeps its last value. Per
+noise protocol: the median and quartiles against iteration and against seconds; per optimiser
+the instances that reach 99% of the best and the median iterations and seconds they took;
+approximate Newton against every other optimiser, paired on instances: a sign test on seconds to
+99% (never = inf), the Wilcoxon test on the pairs where both got there, Holm across the
+optimisers of one protocol (pgn.paired states the verdict rule).
 
 Tuning (`choose`): per optimiser, the (method, first trial) pair whose tuning runs reach 99% of
 their instance's best on the most tuning instances, then with the fewest objective evaluations
@@ -23,7 +24,7 @@ machine, as the runs' numbers are.
 from __future__ import annotations
 
 import argparse
-from collections import defaultdict
+from collections import Counter, defaultdict
 from pathlib import Path
 
 import numpy as np
@@ -129,7 +130,7 @@ def table(runs: list[dict]) -> str:
     lines = [
         "| noise | optimiser | line search | instances | final U / best (median) "
         "| reached 99% | iterations to 99% (median) | seconds to 99% (median) "
-        "| s / iteration | stopped early |",
+        "| s / iteration | stopped early (of the instances) |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     grouped = _by(runs, "noise", "optimiser")
@@ -140,13 +141,14 @@ def table(runs: list[dict]) -> str:
                 continue
             reached = sum(np.isfinite(g["reach_iteration"]) for g in group)
             per_iteration = np.mean([g["seconds"][1:].mean() for g in group])
-            stopped = sum(g["stopped"] is not None for g in group)
+            reasons = Counter(g["stopped"]["reason"] for g in group if g["stopped"])
+            stopped = ", ".join(f"{n} {why}" for why, n in sorted(reasons.items())) or "0"
             lines.append(
                 f"| {noise} | {optimiser} | {group[0]['search']} | {len(group)} "
                 f"| {np.median([g['ratio'][-1] for g in group]):.3g} | {reached}/{len(group)} "
                 f"| {_median(g['reach_iteration'] for g in group)} "
                 f"| {_median((g['reach_seconds'] for g in group), '.3g')} | {per_iteration:.3f} "
-                f"| {stopped}/{len(group)} |"
+                f"| {stopped} |"
             )
     return "\n".join(lines) + "\n"
 
