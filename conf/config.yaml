@@ -5,6 +5,7 @@ defaults:
   - optimiser: approximate_newton
   - step: line_search
   - seeds: default
+  - policy: mlp
   - _self_
   - experiment: null  # a preset of conf/experiment/, applied last
 

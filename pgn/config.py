@@ -1,8 +1,9 @@
 """Typed configuration: the structured configs Hydra validates, and their start-up checks.
 
-Groups (conf/): env/, optimiser/, step/, seeds/, experiment/. `env` is typed per environment:
-its `name` selects the dataclass it is validated against (ENVIRONMENTS), so a misspelt key or a
-wrong type fails at start-up with the key's name. `validate` then checks every value's range.
+Groups (conf/): env/, optimiser/, step/, seeds/, policy/ (env=gymnasium's network),
+experiment/. `env` is typed per environment: its `name` selects the dataclass it is validated
+against (ENVIRONMENTS), so a misspelt key or a wrong type fails at start-up with the key's name.
+`validate` then checks every value's range.
 """
 
 from __future__ import annotations
@@ -90,12 +91,28 @@ class NonlinearEnvConfig:
     w_high: list[float] = field(default_factory=lambda: [60.0, 0.0])
 
 
+@dataclass
+class GymnasiumEnvConfig:
+    name: str = "gymnasium"
+    id: str = "CartPole-v1"  # a registered Gymnasium id: Box observations, Discrete or Box actions
+    num_envs: int = 16  # episodes per direction estimate, one per sub-environment, side by side
+    vectorization: str = "sync"  # gymnasium.vector: sync (this process) | async (a process each)
+    max_steps: int = 500  # steps per episode at most (episodes end earlier when they end)
+    gamma: float = 0.99  # discount of the objective and of the reward-to-go weights
+    baseline: str = "none"  # none | mean: reward-to-go minus its mean over the episodes at t
+    reward_offset: float = 0.0  # added to every reward (non-negative weights; see the estimator)
+    evaluation_episodes: int = 16  # per evaluate() call (step sets)
+    final_episodes: int = 64  # fresh episodes that evaluate the final policy
+
+
 ENVIRONMENTS: dict[str, type] = {
     "tabular": TabularEnvConfig,
     "tetris": TetrisEnvConfig,
     "arm": ArmEnvConfig,
     "nonlinear": NonlinearEnvConfig,
+    "gymnasium": GymnasiumEnvConfig,
 }
+HESSIAN_FREE = ("steepest", *CONJUGATE_GRADIENT)  # what env=gymnasium's network policies run
 NOISE_PROTOCOLS = ("learned", "fixed", "two_phase")
 STOCHASTIC_ONLY = ("steepest", "natural", "diagonal_newton", "approximate_newton",
                    "gauss_newton", "diagonal_gauss_newton", *CONJUGATE_GRADIENT)  # fmt: skip
@@ -125,6 +142,16 @@ class StepConfig:
 
 
 @dataclass
+class PolicyConfig:
+    """The network of env=gymnasium's pgn.TorchPolicy (the other environments have their own)."""
+
+    name: str = "mlp"
+    hidden: list[int] = field(default_factory=lambda: [64, 64])  # widths of the hidden layers
+    activation: str = "tanh"  # tanh | relu
+    log_std: str = "state_independent"  # Gaussian head (Box actions): state_independent | learned
+
+
+@dataclass
 class SeedsConfig:
     master: int = 0  # the one seed every random stream derives from
     n_experiments: int = 8  # rows of the seed matrices (repetitions)
@@ -141,6 +168,7 @@ class Config:
     optimiser: OptimiserConfig = field(default_factory=OptimiserConfig)
     step: StepConfig = field(default_factory=StepConfig)
     seeds: SeedsConfig = field(default_factory=SeedsConfig)
+    policy: PolicyConfig = field(default_factory=PolicyConfig)
     name: str = "single"  # experiment name: the run directory's parent under runs/
     iterations: int = 20  # training iterations
     threads: int = 1  # torch intra-op threads (1: see paper-notes on this VM)
@@ -337,6 +365,38 @@ def validate(cfg: DictConfig):
             "step.name",
             cfg.step.name != "line_search",
             "the nonlinear objective is sampled: use a schedule or step=step_set",
+        )
+    default_policy = OmegaConf.structured(PolicyConfig)
+    if env.name != "gymnasium" and cfg.policy != default_policy:
+        _fail("policy", OmegaConf.to_container(cfg.policy), f"env={env.name} has its own policy")
+    if env.name == "gymnasium":
+        _check(cfg, "env.num_envs", env.num_envs >= 2, "must be >= 2")
+        _check(cfg, "env.vectorization", env.vectorization in ("sync", "async"), "sync or async")
+        _check(cfg, "env.max_steps", env.max_steps >= 1, "must be >= 1")
+        _check(cfg, "env.gamma", 0 < env.gamma <= 1, "must lie in (0, 1]")
+        _check(cfg, "env.baseline", env.baseline in ("none", "mean"), "none or mean")
+        for key in ("evaluation_episodes", "final_episodes"):
+            _check(cfg, f"env.{key}", getattr(env, key) >= 2, "must be >= 2")
+        _check(cfg, "policy.name", cfg.policy.name == "mlp", "mlp")
+        _check(cfg, "policy.hidden", all(h >= 1 for h in cfg.policy.hidden), "widths >= 1")
+        _check(cfg, "policy.activation", cfg.policy.activation in ("tanh", "relu"), "tanh or relu")
+        _check(
+            cfg,
+            "policy.log_std",
+            cfg.policy.log_std in ("state_independent", "learned"),
+            "state_independent or learned",
+        )
+        _check(
+            cfg,
+            "optimiser.name",
+            cfg.optimiser.name in HESSIAN_FREE,
+            f"a network policy runs {HESSIAN_FREE} (no d x d curvature is formed)",
+        )
+        _check(
+            cfg,
+            "step.name",
+            cfg.step.name != "line_search",
+            "a Gymnasium objective is sampled: use a schedule or step=step_set",
         )
     if cfg.optimiser.name == "em" and cfg.step.name != "fixed":
         _fail("step.name", cfg.step.name, "EM takes its M-step whole: use step=fixed (alpha 1)")

@@ -61,6 +61,10 @@ _ADDED = {
     "optimiser.cg_tolerance": 1e-10,
     "optimiser.cg_iterations": 0,
     "patience": None,
+    "policy.name": "mlp",
+    "policy.hidden": [64, 64],
+    "policy.activation": "tanh",
+    "policy.log_std": "state_independent",
 }
 # a compact history row (history=compact) keeps only these
 _COMPACT = (
@@ -378,6 +382,7 @@ def _bind(lanes: list[tuple[DictConfig, Path]], env) -> tuple[list[_Run], Batch]
             needs_hessian=needs_hessian,
             progress=lane.progress,
             needs_h1=needs_h1,
+            policy_config=lane.policy,
         )
         if lane.patience is not None and not task.deterministic:
             raise ConfigError(

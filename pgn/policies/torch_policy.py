@@ -126,12 +126,14 @@ class TorchPolicy(Policy):
         _, pull = vjp(outputs, params)
         return pull(weighted)[0]
 
+    def weighted_log_likelihood(self, params, obs, actions, weights) -> torch.Tensor:
+        """Q(w) = sum_n weights_n log pi(a_n|s_n; w) for obs (N, ...), actions (N, ...), weights
+        (N,): ()."""
+        logs = vmap(self._log_likelihood)(self._outputs(params, obs), actions)
+        return (weights * logs).sum()
+
     def likelihood_hvp(self, params, obs, actions, weights, vector) -> torch.Tensor:
-        """H2 v: the Hessian of Q(w) = sum_n weights_n log pi(a_n|s_n; w) at params times v, by
-        forward over reverse (jvp of grad), without forming H2: (d,)."""
-        batched = vmap(self._log_likelihood)
-
-        def total(w):
-            return (weights * batched(self._outputs(w, obs), actions)).sum()
-
+        """H2 v: the Hessian of Q(w) (weighted_log_likelihood) at params times v, by forward over
+        reverse (jvp of grad), without forming H2: (d,)."""
+        total = lambda w: self.weighted_log_likelihood(w, obs, actions, weights)  # noqa: E731
         return jvp(grad(total), (params,), (vector,))[1]

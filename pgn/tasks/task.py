@@ -45,11 +45,13 @@ def build_task(
     needs_hessian: bool,
     progress: bool = False,
     needs_h1: bool = False,
+    policy_config=None,
 ) -> Task:
     """The task for env_config.name; needs_hessian: whether the optimiser uses stats.hessian
     (only Newton's method), which costs several gradients where it is not free; needs_h1: the
     same for H1' (the Gauss-Newton methods; an O(H^2) pass on the arm); progress: show
-    a bar over the games of a Tetris iteration (the one task whose iterations take minutes)."""
+    a bar over the games of a Tetris iteration (the one task whose iterations take minutes);
+    policy_config: env=gymnasium's network (pgn.config.PolicyConfig)."""
     if env_config.name == "tabular":
         from pgn.tasks.tabular import tabular_task
 
@@ -66,6 +68,10 @@ def build_task(
         from pgn.tasks.tetris import tetris_task
 
         return tetris_task(env_config, progress)
+    if env_config.name == "gymnasium":
+        from pgn.tasks.gymnasium import gymnasium_task
+
+        return gymnasium_task(env_config, policy_config, init_seed)
     raise ValueError(f"no task for env.name={env_config.name!r}")
 
 

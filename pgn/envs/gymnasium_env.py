@@ -1,0 +1,74 @@
+"""Any registered Gymnasium environment, N copies side by side, in torch terms (issue 10).
+
+`GymnasiumVector(env_id, num_envs, vectorization)` runs `gymnasium.make_vec` (sync: the
+sub-environments one after another in this process; async: one process each).
+`reset(seeds)` -> observations (N, *obs_shape) float64, each sub-environment reset with its own
+seed; `step(actions)` -> (observations, rewards (N,) float64, ended (N,) bool), ended being
+terminated or truncated. After its end a sub-environment resets itself at the next step
+(Gymnasium's next-step autoreset); pgn.estimators.episodes masks those steps out.
+
+Observations must be a Box (any shape); actions Discrete (long tensors) or a 1-D Box (float
+vectors, clipped to the space's bounds before they are sent).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+VECTORIZATIONS = ("sync", "async")
+
+
+class GymnasiumVector:
+    def __init__(self, env_id: str, num_envs: int, vectorization: str):
+        import gymnasium
+        from gymnasium import spaces
+
+        if vectorization not in VECTORIZATIONS:
+            raise ValueError(
+                f"GymnasiumVector: vectorization must be one of {VECTORIZATIONS}, "
+                f"got {vectorization!r}"
+            )
+        if num_envs < 2:
+            raise ValueError(f"GymnasiumVector: need num_envs >= 2, got {num_envs}")
+        try:
+            self.env = gymnasium.make_vec(
+                env_id, num_envs=num_envs, vectorization_mode=vectorization
+            )
+        except gymnasium.error.Error as error:
+            raise ValueError(f"env.id={env_id!r}: {error}") from None
+        actions, observations = self.env.single_action_space, self.env.single_observation_space
+        if not isinstance(observations, spaces.Box):
+            raise ValueError(
+                f"env.id={env_id!r}: observations are {observations}; pgn's policies need a Box"
+            )
+        if isinstance(actions, spaces.Discrete):
+            self.discrete, self.n_actions = True, int(actions.n)
+        elif isinstance(actions, spaces.Box) and len(actions.shape) == 1:
+            self.discrete, self.n_actions = False, int(actions.shape[0])
+            self._low, self._high = actions.low, actions.high
+        else:
+            raise ValueError(
+                f"env.id={env_id!r}: actions are {actions}; pgn's heads need Discrete (a "
+                "categorical head) or a 1-D Box (a Gaussian head)"
+            )
+        self.env_id, self.num_envs = env_id, num_envs
+        self.obs_shape = tuple(observations.shape)
+
+    def reset(self, seeds: list[int]) -> torch.Tensor:
+        observation, _ = self.env.reset(seed=[int(s) for s in seeds])
+        return torch.as_tensor(np.asarray(observation, dtype=np.float64))
+
+    def step(self, actions: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        sent = actions.numpy()
+        if not self.discrete:
+            sent = np.clip(sent, self._low, self._high).astype(self._low.dtype)
+        observation, reward, terminated, truncated, _ = self.env.step(sent)
+        return (
+            torch.as_tensor(np.asarray(observation, dtype=np.float64)),
+            torch.as_tensor(np.asarray(reward, dtype=np.float64)),
+            torch.as_tensor(np.asarray(terminated | truncated)),
+        )
+
+    def close(self) -> None:
+        self.env.close()

@@ -1,0 +1,86 @@
+"""Any Gymnasium environment with a network policy (issue 10): pgn.TorchPolicy over an MLP,
+episodes on gymnasium.vector, and the episodic estimator's matrix-free H2 and Fisher."""
+
+from __future__ import annotations
+
+import math
+
+import torch
+
+from pgn.envs.gymnasium_env import GymnasiumVector
+from pgn.estimators.episodes import EpisodeSampling
+from pgn.policies.torch_policy import TorchPolicy
+from pgn.seeds import generator
+from pgn.steps.base import Evaluation
+from pgn.tasks.task import Task
+
+ACTIVATIONS = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}
+
+
+def mlp(sizes: list[int], activation: str, init_seed: int) -> torch.nn.Sequential:
+    """Linear layers through `sizes` (input, hidden..., output), `activation` between them, in
+    float64; weights and biases ~ U[-1/sqrt(fan_in), 1/sqrt(fan_in)] as torch.nn.Linear's
+    default, but drawn from a generator seeded with init_seed (no global RNG)."""
+    g, layers = generator(init_seed), []
+    for fan_in, fan_out in zip(sizes[:-1], sizes[1:], strict=True):
+        if layers:
+            layers.append(ACTIVATIONS[activation]())
+        layer = torch.nn.Linear(fan_in, fan_out, dtype=torch.float64)
+        with torch.no_grad():
+            for parameter in (layer.weight, layer.bias):
+                uniform = torch.rand(parameter.shape, generator=g, dtype=torch.float64)
+                parameter.copy_((2 * uniform - 1) / math.sqrt(fan_in))
+        layers.append(layer)
+    return torch.nn.Sequential(*layers)
+
+
+def network_policy(vector: GymnasiumVector, policy_config, init_seed: int) -> TorchPolicy:
+    """policy=mlp on the environment's spaces: a categorical head for Discrete actions, a
+    diagonal Gaussian one for a Box."""
+    head = "categorical" if vector.discrete else "gaussian"
+    learned = head == "gaussian" and policy_config.log_std == "learned"
+    outputs = vector.n_actions * (2 if learned else 1)
+    sizes = [math.prod(vector.obs_shape), *policy_config.hidden, outputs]
+    module = mlp(sizes, policy_config.activation, init_seed)
+    if len(vector.obs_shape) > 1:
+        module = torch.nn.Sequential(torch.nn.Flatten(), module)
+    return TorchPolicy(module, head, vector.n_actions, policy_config.log_std)
+
+
+def gymnasium_task(env, policy_config, init_seed: int) -> Task:
+    try:
+        vector = GymnasiumVector(env.id, env.num_envs, env.vectorization)
+    except ValueError as error:
+        from pgn.config import ConfigError
+
+        raise ConfigError(f"config: {error}") from None
+    policy = network_policy(vector, policy_config, init_seed)
+    sampling = EpisodeSampling(
+        vector, policy, env.max_steps, env.gamma, env.baseline, env.reward_offset
+    )
+
+    def returns(params, seed, episodes):  # `episodes` fresh ones, num_envs at a time
+        rounds = -(-episodes // env.num_envs)
+        seeds = torch.randint(0, 2**62, (rounds,), generator=generator(seed), dtype=torch.int64)
+        played = [sampling.returns(params, s) for s in seeds.tolist()]
+        values = torch.cat([v for v, _ in played])[:episodes]
+        return values, sum(n for _, n in played)
+
+    def evaluate(params, seed):
+        values, samples = returns(params, seed, env.evaluation_episodes)
+        return Evaluation(values.mean().item(), samples)
+
+    def final(params, seed):
+        values, _ = returns(params, seed, env.final_episodes)
+        return {
+            "objective": values.mean().item(),
+            "objective_stderr": (values.std() / len(values) ** 0.5).item(),
+        }
+
+    return Task(
+        initial=policy.initial(),
+        estimate=lambda params, seed: sampling(params, seed),
+        evaluate=evaluate,
+        exact=None,
+        final=final,
+    )
