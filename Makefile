@@ -32,8 +32,8 @@ reproduce: $(STAMP) ## the main job: figures and tables under runs/reproduce/ (S
 	$(PY) -m pgn.experiments.reproduce --scale $(SCALE) --out runs/reproduce
 
 lint: $(STAMP) ## ruff
-	$(VENV)/bin/ruff check pgn tests benches
-	$(VENV)/bin/ruff format --check pgn tests benches
+	$(VENV)/bin/ruff check pgn tests benches examples
+	$(VENV)/bin/ruff format --check pgn tests benches examples
 
 clean: ## remove the venv, caches and runs/
 	rm -rf $(VENV) runs dist build .pytest_cache .ruff_cache .hypothesis *.egg-info

@@ -8,15 +8,17 @@ from importlib import metadata
 from pgn import exact
 from pgn.directions import (
     approximate_newton,
+    approximate_newton_cg,
     diagonal_newton,
     em,
     natural,
+    natural_cg,
     newton,
     steepest,
 )
-from pgn.envs import TabularMDP, gibbs_observer, random_mdp
-from pgn.estimators import ForwardSampling, RecurrentState, WeightedLikelihood
-from pgn.linalg import safeguarded_divide, safeguarded_solve
+from pgn.envs import GymnasiumVector, TabularMDP, gibbs_observer, random_mdp
+from pgn.estimators import EpisodeSampling, ForwardSampling, RecurrentState, WeightedLikelihood
+from pgn.linalg import conjugate_gradient, safeguarded_divide, safeguarded_solve
 from pgn.policies import (
     GibbsPolicy,
     LinearGaussianPolicy,
@@ -33,10 +35,12 @@ __version__ = metadata.version("pgn")  # the one version string: pyproject.toml'
 __all__ = [
     "__version__",
     "Direction",
+    "EpisodeSampling",
     "Evaluation",
     "Fixed",
     "ForwardSampling",
     "GibbsPolicy",
+    "GymnasiumVector",
     "InverseSqrt",
     "LinearAnneal",
     "LineSearch",
@@ -52,12 +56,15 @@ __all__ = [
     "TabularMDP",
     "WeightedLikelihood",
     "approximate_newton",
+    "approximate_newton_cg",
+    "conjugate_gradient",
     "diagonal_newton",
     "em",
     "exact",
     "generator",
     "gibbs_observer",
     "natural",
+    "natural_cg",
     "newton",
     "random_mdp",
     "safeguarded_divide",

@@ -64,11 +64,14 @@ def reference(policy, w, episodes, gamma, baseline, offset):
             running = [to_go[n][t] for n in range(N) if t < lengths[n]]
             means.append(sum(running) / len(running))
         to_go = [[g - means[t] for t, g in enumerate(gs)] for gs in to_go]
-    objective = sum(
-        gamma**t * (episodes.rewards[n, t].item() + offset)
-        for n in range(N)
-        for t in range(lengths[n])
-    ) / N
+    objective = (
+        sum(
+            gamma**t * (episodes.rewards[n, t].item() + offset)
+            for n in range(N)
+            for t in range(lengths[n])
+        )
+        / N
+    )
 
     def Q(v):
         total = torch.zeros((), dtype=f64)
@@ -125,9 +128,7 @@ def test_the_wrapper_replays_each_episode_on_a_plain_environment():
         length = int(episodes.mask[n].sum())
         for t in range(length):
             np.testing.assert_array_equal(episodes.obs[n, t].numpy(), observation)
-            observation, reward, terminated, truncated, _ = plain.step(
-                int(episodes.actions[n, t])
-            )
+            observation, reward, terminated, truncated, _ = plain.step(int(episodes.actions[n, t]))
             assert episodes.rewards[n, t] == reward
             assert (terminated or truncated) == (t == length - 1 and length < 200)
     vector.close()
@@ -168,3 +169,16 @@ def test_gymnasium_configurations_it_cannot_run_are_named(tmp_path, override, me
 def test_a_network_is_refused_for_an_environment_with_its_own_policy(tmp_path):
     with pytest.raises(ConfigError, match="env=arm has its own policy"):
         train(config("experiment=arm_small", "policy.hidden=[8]"), tmp_path)
+
+
+def test_the_readmes_own_network_example_runs():
+    """examples/own_network.py, the README's "Use it on your own problem", on a short budget."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parent.parent / "examples" / "own_network.py"
+    spec = importlib.util.spec_from_file_location("own_network", path)
+    example = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(example)
+    history = example.main(["--iterations", "2", "--episodes", "4", "--max-steps", "50"])
+    assert len(history) == 2 and all(np.isfinite(history))
