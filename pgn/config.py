@@ -208,6 +208,12 @@ def _check(cfg, key: str, ok: bool, requirement: str):
         _fail(key, OmegaConf.select(cfg, key), requirement)
 
 
+def _sampled(cfg, objective: str, remedy: str):
+    """A sampled objective takes no line search (it needs a deterministic one)."""
+    ok = cfg.step.name != "line_search"
+    _check(cfg, "step.name", ok, f"the {objective} objective is sampled: use {remedy}")
+
+
 def typed_env(cfg: DictConfig):
     """cfg.env validated against the dataclass its `name` selects."""
     name = OmegaConf.select(cfg, "env.name")
@@ -338,12 +344,7 @@ def validate(cfg: DictConfig):
             cfg.optimiser.name in STOCHASTIC_ONLY,
             f"Tetris's streamed estimator supports {STOCHASTIC_ONLY} (no EM samples, no H)",
         )
-        _check(
-            cfg,
-            "step.name",
-            cfg.step.name != "line_search",
-            "the Tetris objective is sampled: use step=step_set",
-        )
+        _sampled(cfg, "Tetris", "step=step_set")
     if env.name == "arm":
         _check(cfg, "env.links", 1 <= env.links <= 10, "must lie in [1, 10]")
         _check(cfg, "env.dt", env.dt > 0, "must be > 0")
@@ -360,12 +361,7 @@ def validate(cfg: DictConfig):
             _check(cfg, f"env.{key}", getattr(env, key) > 0, "must be > 0")
         _check(cfg, "env.start_noise", env.start_noise >= 0, "must be >= 0")
         _check(cfg, "env.w_low", len(env.w_low) == 2 and len(env.w_high) == 2, "2 values each")
-        _check(
-            cfg,
-            "step.name",
-            cfg.step.name != "line_search",
-            "the nonlinear objective is sampled: use a schedule or step=step_set",
-        )
+        _sampled(cfg, "nonlinear", "a schedule or step=step_set")
     default_policy = OmegaConf.structured(PolicyConfig)
     if env.name != "gymnasium" and cfg.policy != default_policy:
         _fail("policy", OmegaConf.to_container(cfg.policy), f"env={env.name} has its own policy")
@@ -392,12 +388,7 @@ def validate(cfg: DictConfig):
             cfg.optimiser.name in HESSIAN_FREE,
             f"a network policy runs {HESSIAN_FREE} (no d x d curvature is formed)",
         )
-        _check(
-            cfg,
-            "step.name",
-            cfg.step.name != "line_search",
-            "a Gymnasium objective is sampled: use a schedule or step=step_set",
-        )
+        _sampled(cfg, "Gymnasium", "a schedule or step=step_set")
     if cfg.optimiser.name == "em" and cfg.step.name != "fixed":
         _fail("step.name", cfg.step.name, "EM takes its M-step whole: use step=fixed (alpha 1)")
     if cfg.step.name == "line_search" and env.name == "tabular" and env.estimator != "exact":

@@ -157,7 +157,7 @@ def test_a_gymnasium_run_is_bitwise_reproducible_sync_and_async(tmp_path):
     [
         ("env.id=NoSuchEnv-v0", "env.id='NoSuchEnv-v0'"),
         ("optimiser=approximate_newton", "a network policy runs"),
-        ("step=line_search", "a Gymnasium objective is sampled"),
+        ("step=line_search", "the Gymnasium objective is sampled"),
         ("env.baseline=median", "env.baseline='median' is invalid: none or mean"),
     ],
 )
