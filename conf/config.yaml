@@ -18,6 +18,7 @@ tensorboard: true
 checkpoint_every: 1
 history: full
 patience: null
+patience_tolerance: 0.0
 
 hydra:
   callbacks:

@@ -176,9 +176,11 @@ class Config:
     progress: bool = True  # tqdm progress bar on stderr
     tensorboard: bool = True  # write TensorBoard events to <run>/tb
     checkpoint_every: int = 1  # iterations between checkpoints (always after the last one)
-    # deterministic runs only: stop once the objective has not risen for this many iterations in
-    # a row (null: never; a run still stops when its line search cannot move w)
+    # deterministic runs only: stop once U has not risen by more than patience_tolerance x |U|
+    # (relative; 0: any rise) for this many iterations in a row (null: never; a run still stops
+    # when its line search cannot move w)
     patience: int | None = None
+    patience_tolerance: float = 0.0
     # history.jsonl rows: full (every diagnostic and the parameters) or compact (the objective,
     # the step and the time: 10x smaller, for 10,000-iteration runs by the hundred)
     history: str = "full"
@@ -287,6 +289,8 @@ def validate(cfg: DictConfig):
     )
     _check(cfg, "checkpoint_every", cfg.checkpoint_every >= 1, "must be >= 1")
     _check(cfg, "patience", cfg.patience is None or cfg.patience >= 1, "must be null or >= 1")
+    tolerance = cfg.patience_tolerance
+    _check(cfg, "patience_tolerance", 0 <= tolerance < 1, "must lie in [0, 1)")
     _check(cfg, "history", cfg.history in ("full", "compact"), "full or compact")
     _check(
         cfg,

@@ -61,6 +61,7 @@ _ADDED = {
     "optimiser.cg_tolerance": 1e-10,
     "optimiser.cg_iterations": 0,
     "patience": None,
+    "patience_tolerance": 0.0,
     "policy.name": "mlp",
     "policy.hidden": [64, 64],
     "policy.activation": "tanh",
@@ -546,8 +547,7 @@ def _advance(run: _Run, state: dict, stats, direction, held, step, times: dict, 
     last_held = task.frozen(run.iterations) if task.frozen else None
     stalled = task.deterministic and step.size == 0 and step.reason in _STALLED
     # and one whose objective has not risen for `patience` iterations stops too (if asked)
-    risen = not task.deterministic or exact_value > stats.objective.item()
-    flat = 0 if risen else state.get("flat", 0) + 1
+    flat, anchor = _flatness(state, task, stats, exact_value, run.cfg.patience_tolerance)
     patience = run.cfg.patience
     reason = step.reason if stalled else "patience"
     stopped = (stalled or (patience is not None and flat >= patience)) and _same(held, last_held)
@@ -573,9 +573,23 @@ def _advance(run: _Run, state: dict, stats, direction, held, step, times: dict, 
         "samples": samples,
         "seconds": state["seconds"] + times["iteration"],
         "stopped": {"iteration": k, "reason": reason} if stopped else None,
-        "flat": flat,  # iterations in a row without a rise of the objective
+        "flat": flat,  # iterations since U last rose by more than patience_tolerance
+        "anchor": anchor,  # U then
         "last_row": {t: v if _is_finite(v) else None for t, v in row.items()},  # condition inf
     }
+
+
+def _flatness(state: dict, task: Task, stats, value, tolerance: float) -> tuple[int, float | None]:
+    """(flat, anchor) after an iteration that ends at U = value: anchor is U where it last rose
+    by more than tolerance x |anchor| (relative; 0: any rise), flat the iterations since. An
+    estimated objective never counts as flat (patience is for deterministic runs)."""
+    if not task.deterministic:
+        return 0, None
+    anchor = state.get("anchor")
+    anchor = stats.objective.item() if anchor is None else anchor
+    if value - anchor > tolerance * abs(anchor):
+        return 0, value
+    return state.get("flat", 0) + 1, anchor
 
 
 def _finish(run: _Run, state: dict) -> dict:

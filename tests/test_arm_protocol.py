@@ -102,6 +102,34 @@ def test_patience_stops_a_flat_run_at_its_count_and_only_once_sigma_is_free(tmp_
     assert summary["stopped"] == {"iteration": 6, "reason": "patience"}
 
 
+def test_patience_tolerance_counts_the_rise_since_u_last_rose_by_more_than_it(tmp_path):
+    """Approximate Newton keeps raising U by 1e-3 to 1e-2 of itself an iteration after its first
+    20. With patience 3 and a tolerance of 1e-2 the run stops where a plain reading of its
+    history without patience says: the first k with U_k within 1e-2 of the U at which it last
+    rose by more (counted from there), which is not where 3 single rises below 1e-2 would be."""
+    rising = [*SHORT, "optimiser=approximate_newton", "step.method=wolfe", "iterations=60"]
+    train(config(*rising), tmp_path / "free")
+    values = [r["objective/exact"] for r in rows(tmp_path / "free")]
+
+    def stop(cumulative):
+        anchor, flat = values[0], 0
+        for k in range(1, len(values)):
+            base = anchor if cumulative else values[k - 1]
+            if values[k] - base > 1e-2 * abs(base):
+                anchor, flat = values[k], 0
+            else:
+                flat += 1
+            if flat >= 3:
+                return k
+        return None
+
+    expected = stop(cumulative=True)
+    assert expected is not None and expected != stop(cumulative=False)
+    patient = ["patience=3", "patience_tolerance=1e-2"]
+    summary = train(config(*rising, *patient), tmp_path / "patient")
+    assert summary["stopped"] == {"iteration": expected, "reason": "patience"}
+
+
 def tuned(optimiser, search, evaluations, final, cost=1.0):
     return {
         "optimiser": optimiser,

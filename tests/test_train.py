@@ -182,6 +182,7 @@ def test_every_optimiser_sees_the_same_seed_matrix(tmp_path):
         ),
         ("optimiser=em", "EM takes its M-step whole"),
         ("patience=0", "patience=0 is invalid: must be null or >= 1"),
+        ("patience_tolerance=-1", r"patience_tolerance=-1.0 is invalid: must lie in \[0, 1\)"),
         ("patience=5", "patience=5: only a run whose objective is computed exactly"),
     ],
 )

@@ -11,13 +11,15 @@
 #     O(H^2) torch pass per instance, 10 ms an iteration;
 #   - histories are compact (the objective, step and time per iteration, no parameters),
 #     checkpoints every 100 iterations, no TensorBoard events: 3,000 runs of 10,000 iterations;
-#   - patience 100: a run whose U has not risen for 100 iterations in a row stops. Without it,
-#     89 of natural gradient's 100 instances spent 10,000 iterations of 27 evaluations each at
-#     their flat start (about 5 of the run's 8 hours on 2 cores, from their first 2,609
-#     iterations). Measured on the runs without patience (2026-12-15):
-#     it changes no approximate Newton, Newton or diagonal run's final U by more than 7e-7 of it,
-#     and in natural gradient's first 1,733-2,609 iterations no U rose after 42 flat
-#     iterations by more than 1 ulp (6e-15).
+#   - patience 100 with a tolerance of 1e-9: a run whose U has not risen by more than 1e-9 of
+#     itself for 100 iterations in a row stops. Without it, 89 of natural gradient's 100
+#     instances were on course to spend 10,000 iterations of 27 evaluations each at their flat
+#     start, and converged Newton and diagonal runs went on gaining ulps at full cost: about 6
+#     of the run's 8 hours on 2 cores. Measured on the 2026-12-15 run without it (up to 10,000
+#     iterations; natural gradient's first 1,733-2,609): it would have stopped up to 76 of a
+#     protocol's 100 Newton or diagonal runs early, changing none's final U by more than 7e-7
+#     of it and none's own 99% crossing; no natural-gradient U rose after 42 flat iterations by
+#     more than 1 ulp (6e-15).
 defaults:
   - override /env: arm
   - override /step: line_search
@@ -32,6 +34,7 @@ seeds:
 history: compact
 checkpoint_every: 100
 patience: 100
+patience_tolerance: 1.0e-9
 tensorboard: false
 sweeps:
   tuning_iterations: 500
