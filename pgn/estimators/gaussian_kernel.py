@@ -15,12 +15,13 @@ Moments: exact_gaussian.reward_weighted_moments's backward recursion, from the s
 
 Layout: instances go through in chunks of WIDTH lanes, the innermost axis of every array, so
 each small matrix operation is one loop nest for WIDTH instances: loop overhead and allocations
-are paid once per chunk, not once per instance (U with its gradient 1.9x faster than the
-instance-by-instance pass this replaced; BENCHMARKS.md). The compiler does not turn the lane
-loops into SIMD instructions (numba runs LLVM without its SLP vectoriser, and cannot prove that
-the arrays do not alias): that factor is still to be had. A lane's arithmetic does not depend on
-its chunk or its neighbours, so an instance gives the same bits alone as in any batch (a short
-last chunk is padded with copies of its first row).
+are paid once per chunk, not once per instance (in batches, U with its gradient 2.0x faster than
+the instance-by-instance pass this replaced; a lone instance, padded to a chunk, 1.9x slower;
+WIDTH's comment). The compiler does not turn the lane loops into SIMD instructions (numba runs
+LLVM without its SLP vectoriser, and cannot prove that the arrays do not alias): that factor is
+still to be had. A lane's arithmetic does not depend on its chunk or its neighbours, so an
+instance gives the same bits alone as in any batch (a short last chunk is padded with copies of
+its first row).
 
 Where V_t cannot be factorised, or its inverse overflows (covariances overflowing under an
 unstable closed loop), r_t is taken as 0 with no gradient, as in the torch program. After a
@@ -33,7 +34,11 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-WIDTH = 8  # lanes per chunk: 16 and 32 measured 15-40% slower (2026-12-15)
+# Lanes per chunk, a compile-time constant (a width read from the arrays measured 15% slower).
+# Measured idle on 2026-12-15, U with its gradient, per instance: 120 us at 8, 126 at 4, 163 at 2
+# in batches of 100 (the instance-by-instance pass: 255); a lone instance, padded to a chunk,
+# 947, 510 and 343 (instance by instance: 264).
+WIDTH = 4
 _FLAGS = {"cache": True, "error_model": "numpy", "fastmath": {"contract"}}
 
 
