@@ -7,7 +7,6 @@ from __future__ import annotations
 import torch
 
 from benches.common import interleaved
-from pgn.config import ArmEnvConfig
 from pgn.estimators.exact_gaussian import (
     LinearGaussianProblem,
     _sigma_points,
@@ -22,7 +21,7 @@ from pgn.estimators.exact_gaussian import (
 )
 from pgn.policies import LinearGaussianPolicy
 from pgn.seeds import generator
-from pgn.tasks.arm import initial_policy, random_problem
+from pgn.tasks.arm import ArmEnvConfig, initial_policy, random_problem
 
 
 def _instance(links: int, horizon: int):

@@ -23,9 +23,9 @@ from omegaconf import OmegaConf
 from pgn.checkpoint import load_checkpoint
 from pgn.config import RunError, flat_keys, validate
 from pgn.seeds import SeedPlan
-from pgn.tasks import build_task
+from pgn.tasks import TaskContext, build_task
+from pgn.tasks.registry import environment
 
-EPISODES = {"tetris": "final_games", "nonlinear": "final_trajectories"}  # env key per task
 # the config keys that tell runs apart in a table (where the run's config has them)
 IDENTITY = ("env.name", "env.estimator", "env.noise", "optimiser.name", "step.name", "step.method",
             "step.initialisation", "step.alpha", "seeds.master", "seeds.repetition")  # fmt: skip
@@ -54,20 +54,21 @@ def evaluate(run_dir: Path, episodes: int | None = None, seed: int | None = None
     """The evaluation of one run's parameters (see the module docstring) as a dict."""
     cfg = saved_config(run_dir)
     if episodes is not None:
-        if cfg.env.name not in EPISODES:
+        key = getattr(environment(cfg.env.name), "FINAL_SAMPLES", None)
+        if key is None:
             raise RunError(f"--episodes: env.name={cfg.env.name} is evaluated exactly, not sampled")
-        cfg.env[EPISODES[cfg.env.name]] = episodes
+        cfg.env[key] = episodes
     env = validate(cfg)
     which, params, iteration = saved_params(run_dir)
     plan = SeedPlan(cfg.seeds.master, cfg.seeds.n_experiments, cfg.iterations)
     rep = cfg.seeds.repetition
-    task = build_task(
-        env, plan.per_experiment("problem")[rep], plan.per_experiment("init")[rep], False
-    )
+    seeds = int(plan.per_experiment("problem")[rep]), int(plan.per_experiment("init")[rep])
+    task = build_task(env, TaskContext(*seeds, policy=cfg.policy))
     result = {"run": str(run_dir), "parameters": which, "iteration": iteration}
     if task.final is not None:
         seed = int(plan.per_experiment("reevaluation")[rep]) if seed is None else seed
-        result.update(seed=seed, episodes=getattr(env, EPISODES[env.name]))
+        samples = environment(env.name).FINAL_SAMPLES
+        result.update(seed=seed, episodes=getattr(env, samples))
         result.update(task.final(params, seed))
     if task.exact is not None:
         result["exact_objective"] = task.exact(params)

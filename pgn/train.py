@@ -47,7 +47,7 @@ from pgn.seeds import SeedPlan
 from pgn.steps import Fixed, InverseSqrt, LinearAnneal, LineSearch, StepSet
 from pgn.tasks import build_batch, build_task
 from pgn.tasks.batch import Batch
-from pgn.tasks.task import Task
+from pgn.tasks.task import Task, TaskContext
 
 _RUN_ONLY_KEYS = ("resume", "progress", "sweeps")  # left out of a run's identity
 # may differ between a run and its resumption: they change no number (Tetris games are seeded per
@@ -369,22 +369,16 @@ def _bind(lanes: list[tuple[DictConfig, Path]], env) -> tuple[list[_Run], Batch]
     cfg = lanes[0][0]
     plan = SeedPlan(cfg.seeds.master, cfg.seeds.n_experiments, cfg.iterations)
     needs = getattr(directions, cfg.optimiser.name).needs
-    needs_hessian, needs_h1 = "hessian" in needs, "h1" in needs
     direction_seeds, step_seeds = plan.matrix("direction"), plan.matrix("step_search")
     problem_seeds, init_seeds = plan.per_experiment("problem"), plan.per_experiment("init")
     evaluation_seeds = plan.per_experiment("evaluation")
     runs = []
     for lane, run_dir in lanes:
         rep = lane.seeds.repetition
-        task = build_task(
-            env,
-            problem_seeds[rep],
-            init_seeds[rep],
-            needs_hessian=needs_hessian,
-            progress=lane.progress,
-            needs_h1=needs_h1,
-            policy_config=lane.policy,
+        context = TaskContext(
+            int(problem_seeds[rep]), int(init_seeds[rep]), needs, lane.progress, lane.policy
         )
+        task = build_task(env, context)
         if lane.patience is not None and not task.deterministic:
             raise ConfigError(
                 f"patience={lane.patience}: only a run whose objective is computed exactly and "

@@ -6,7 +6,6 @@ import pytest
 import torch
 from torch.func import grad
 
-from pgn.config import ArmEnvConfig
 from pgn.envs.linear_gaussian import LinearGaussianEnv
 from pgn.estimators import ForwardSampling
 from pgn.estimators.exact_gaussian import (
@@ -23,7 +22,7 @@ from pgn.estimators.exact_gaussian import (
 )
 from pgn.policies import LinearGaussianPolicy
 from pgn.seeds import generator
-from pgn.tasks.arm import initial_policy, random_problem
+from pgn.tasks.arm import ArmEnvConfig, initial_policy, random_problem
 
 f64 = torch.float64
 POLICY = LinearGaussianPolicy(6, 3)

@@ -29,9 +29,10 @@ from pathlib import Path
 
 import numpy as np
 
-from pgn.config import NOISE_PROTOCOLS, OPTIMISERS
+from pgn.config import OPTIMISERS
 from pgn.experiments.runs import load_runs, publish, save
 from pgn.paired import holm, sign_test, verdict, wilcoxon
+from pgn.tasks.arm import NOISE_PROTOCOLS
 
 TARGET = 0.99
 COMPARED = ("steepest", "natural", "em", "diagonal_newton", "newton")  # approximate Newton's pairs

@@ -34,7 +34,6 @@ import torch
 from scipy.optimize import minimize, minimize_scalar
 
 from pgn import exact
-from pgn.config import ArmEnvConfig
 from pgn.directions import approximate_newton, em, natural
 from pgn.envs.tabular import gibbs_observer, random_mdp
 from pgn.estimators.exact_gaussian import gaussian
@@ -45,7 +44,7 @@ from pgn.experiments.runs import load_runs
 from pgn.paired import holm, median_interval, sign_test, verdict
 from pgn.policies import GibbsPolicy
 from pgn.seeds import generator
-from pgn.tasks.arm import initial_policy, random_problem
+from pgn.tasks.arm import ArmEnvConfig, initial_policy, random_problem
 
 AN, DIAG, GN = "approximate_newton", "diagonal_newton", "gauss_newton"
 # (A, B): the pairs each experiment's family compares, A expected to win

@@ -17,9 +17,11 @@ import numpy as np
 import torch
 from omegaconf import OmegaConf
 
-from pgn.config import OPTIMISERS, NonlinearEnvConfig
+from pgn.config import OPTIMISERS
 from pgn.experiments.runs import load_runs, publish, save
-from pgn.tasks.nonlinear import nonlinear_task
+from pgn.tasks.nonlinear import NonlinearEnvConfig
+from pgn.tasks.nonlinear import task as nonlinear_task
+from pgn.tasks.task import TaskContext
 
 
 def scale(run) -> float:
@@ -113,7 +115,7 @@ def chosen(runs) -> dict[str, list]:
 def landscape(env: NonlinearEnvConfig, grid: tuple[int, int], trajectories: int, seed: int):
     """U on a grid over [w_low, w_high]: (w1 (n1,), w2 (n2,), U (n2, n1)), one seed for all."""
     task_env = NonlinearEnvConfig(**{**vars(env), "final_trajectories": trajectories})
-    evaluate = nonlinear_task(task_env, 0).final
+    evaluate = nonlinear_task(task_env, TaskContext(0, 0)).final
     w1 = np.linspace(env.w_low[0], env.w_high[0], grid[0])
     w2 = np.linspace(env.w_low[1], env.w_high[1], grid[1])
     values = np.array(

@@ -19,7 +19,6 @@ import sys
 import time
 from pathlib import Path
 
-from pgn.config import NOISE_PROTOCOLS
 from pgn.experiments import arm as report_arm
 from pgn.experiments import claims
 from pgn.experiments import nonlinear as report_nonlinear
@@ -27,6 +26,7 @@ from pgn.experiments import tetris as report_tetris
 from pgn.experiments.runs import load_runs
 from pgn.experiments.tabular import report
 from pgn.steps.line_search import INITIALISATIONS, METHODS
+from pgn.tasks.arm import NOISE_PROTOCOLS
 
 ALL_BUT_EM = (
     "steepest,natural,approximate_newton,diagonal_newton,newton,gauss_newton,diagonal_gauss_newton"

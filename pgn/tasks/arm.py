@@ -4,6 +4,7 @@ the Task that optimises them on exact statistics."""
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import torch
 
@@ -18,7 +19,36 @@ from pgn.policies.gaussian import LinearGaussianPolicy
 from pgn.seeds import generator
 from pgn.steps.base import Evaluation
 from pgn.tasks.batch import Batch
-from pgn.tasks.task import Task
+from pgn.tasks.task import Task, TaskContext
+
+
+@dataclass
+class ArmEnvConfig:
+    name: str = "arm"
+    links: int = 3  # N; the policy has N x 2N + N + 1 parameters (22 for N = 3)
+    dt: float = 0.1  # time step of the zero-order-hold discretisation
+    horizon: int = 100  # H
+    initial_variance: float = 0.05  # initial-state covariance entries ~ U[0, this]
+    transition_variance: float = 0.05  # transition-noise covariance entries ~ U[0, this]
+    reward_variance: float = 0.1  # the Gaussian reward's covariance, times I
+    noise: str = "learned"  # the policy's sigma: learned | fixed (at its initial value) | two_phase
+    noise_release: int = 150  # two_phase: the first iteration at which sigma is learned
+
+
+CONFIG = ArmEnvConfig
+NOISE_PROTOCOLS = ("learned", "fixed", "two_phase")
+
+
+def check(env: ArmEnvConfig, cfg, checks) -> None:
+    """env's ranges (pgn.config.Checks names the key that fails)."""
+    checks.require("env.links", 1 <= env.links <= 10, "must lie in [1, 10]")
+    checks.require("env.dt", env.dt > 0, "must be > 0")
+    checks.require("env.horizon", env.horizon >= 1, "must be >= 1")
+    for key in ("initial_variance", "transition_variance", "reward_variance"):
+        checks.require(f"env.{key}", getattr(env, key) > 0, "must be > 0")
+    checks.require("env.noise", env.noise in NOISE_PROTOCOLS, f"one of {NOISE_PROTOCOLS}")
+    checks.require("env.noise_release", env.noise_release >= 1, "must be >= 1")
+
 
 f64 = torch.float64
 
@@ -74,17 +104,18 @@ def noise_frozen(env, iteration: int) -> torch.Tensor | None:
     return torch.tensor([rho]) if held else None
 
 
-def arm_task(
-    env, problem_seed: int, init_seed: int, needs_hessian: bool, needs_h1: bool = False
-) -> Task:
-    problem = random_problem(env, generator(problem_seed))
+def task(env: ArmEnvConfig, context: TaskContext) -> Task:
+    """A random instance and initial policy from the context's seeds; estimates compute the
+    Hessian and H1' only if the direction reads them (Newton's, the Gauss-Newton methods')."""
+    needs_hessian, needs_h1 = "hessian" in context.needs, "h1" in context.needs
+    problem = random_problem(env, generator(context.problem_seed))
 
     def evaluate(params, seed):
         (evaluation,) = _evaluations(problem, params[None])
         return evaluation
 
     return Task(
-        initial=initial_policy(env, generator(init_seed)),
+        initial=initial_policy(env, generator(context.init_seed)),
         estimate=lambda params, seed: gaussian(
             problem, params, with_hessian=needs_hessian, with_h1=needs_h1
         ),
@@ -107,7 +138,7 @@ def _evaluations(
     return [Evaluation(u.item(), 0, g) for u, g in zip(parts["U"], gradients, strict=True)]
 
 
-def arm_batch(tasks: list[Task], needs: frozenset, needs_slope: bool) -> Batch:
+def batch(tasks: list[Task], needs: frozenset, needs_slope: bool) -> Batch:
     """The lanes' arm instances in one compiled pass (gaussian_batch), computing only the
     curvatures the direction needs, and gradients at line-search trials only where the search
     uses slopes."""

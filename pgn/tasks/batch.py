@@ -5,7 +5,7 @@ estimate  (lanes, params (n, d), seeds) -> n Statistics: lane lanes[j] at params
 evaluate  (lanes, points (n, d), seeds) -> n Evaluations, for the step rules
 
 `Batch.of(tasks)` calls each lane's task in turn; a task whose instances batch (the arm: one
-compiled pass over all of them) builds its own (pgn.tasks.arm.arm_batch), and must give every lane
+compiled pass over all of them) builds its own (pgn.tasks.arm.batch), and must give every lane
 the numbers its task alone would give, bit for bit (tested).
 """
 

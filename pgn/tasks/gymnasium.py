@@ -4,15 +4,63 @@ episodes on gymnasium.vector, and the episodic estimator's matrix-free H2 and Fi
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import torch
 
+from pgn.config import CONJUGATE_GRADIENT
 from pgn.envs.gymnasium_env import GymnasiumVector
 from pgn.estimators.episodes import EpisodeSampling
 from pgn.policies.torch_policy import TorchPolicy
 from pgn.seeds import generator
 from pgn.steps.base import Evaluation
-from pgn.tasks.task import Task
+from pgn.tasks.task import Task, TaskContext
+
+
+@dataclass
+class GymnasiumEnvConfig:
+    name: str = "gymnasium"
+    id: str = "CartPole-v1"  # a registered Gymnasium id: Box observations, Discrete or Box actions
+    num_envs: int = 16  # episodes per direction estimate, one per sub-environment, side by side
+    vectorization: str = "sync"  # gymnasium.vector: sync (this process) | async (a process each)
+    max_steps: int = 500  # steps per episode at most (episodes end earlier when they end)
+    gamma: float = 0.99  # discount of the objective and of the reward-to-go weights
+    baseline: str = "none"  # none | mean: reward-to-go minus its mean over the episodes at t
+    reward_offset: float = 0.0  # added to every reward (non-negative weights; see the estimator)
+    evaluation_episodes: int = 16  # per evaluate() call (step sets)
+    final_episodes: int = 64  # fresh episodes that evaluate the final policy
+
+
+CONFIG = GymnasiumEnvConfig
+FINAL_SAMPLES = "final_episodes"  # the key `pgn evaluate --episodes` sets
+READS_POLICY = True  # its network is the `policy` group's (policy=mlp)
+HESSIAN_FREE = ("steepest", *CONJUGATE_GRADIENT)  # a network policy forms no d x d matrix
+
+
+def check(env: GymnasiumEnvConfig, cfg, checks) -> None:
+    """env's ranges (pgn.config.Checks names the key that fails)."""
+    checks.require("env.num_envs", env.num_envs >= 2, "must be >= 2")
+    checks.require("env.vectorization", env.vectorization in ("sync", "async"), "sync or async")
+    checks.require("env.max_steps", env.max_steps >= 1, "must be >= 1")
+    checks.require("env.gamma", 0 < env.gamma <= 1, "must lie in (0, 1]")
+    checks.require("env.baseline", env.baseline in ("none", "mean"), "none or mean")
+    for key in ("evaluation_episodes", "final_episodes"):
+        checks.require(f"env.{key}", getattr(env, key) >= 2, "must be >= 2")
+    checks.require("policy.name", cfg.policy.name == "mlp", "mlp")
+    checks.require("policy.hidden", all(h >= 1 for h in cfg.policy.hidden), "widths >= 1")
+    checks.require("policy.activation", cfg.policy.activation in ("tanh", "relu"), "tanh or relu")
+    checks.require(
+        "policy.log_std",
+        cfg.policy.log_std in ("state_independent", "learned"),
+        "state_independent or learned",
+    )
+    checks.require(
+        "optimiser.name",
+        cfg.optimiser.name in HESSIAN_FREE,
+        f"a network policy runs {HESSIAN_FREE} (no d x d curvature is formed)",
+    )
+    checks.sampled("Gymnasium", "a schedule or step=step_set")
+
 
 ACTIVATIONS = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}
 
@@ -47,14 +95,14 @@ def network_policy(vector: GymnasiumVector, policy_config, init_seed: int) -> To
     return TorchPolicy(module, head, vector.n_actions, policy_config.log_std)
 
 
-def gymnasium_task(env, policy_config, init_seed: int) -> Task:
+def task(env: GymnasiumEnvConfig, context: TaskContext) -> Task:
     try:
         vector = GymnasiumVector(env.id, env.num_envs, env.vectorization)
     except ValueError as error:
         from pgn.config import ConfigError
 
         raise ConfigError(f"config: {error}") from None
-    policy = network_policy(vector, policy_config, init_seed)
+    policy = network_policy(vector, context.policy, context.init_seed)
     sampling = EpisodeSampling(
         vector, policy, env.max_steps, env.gamma, env.baseline, env.reward_offset
     )

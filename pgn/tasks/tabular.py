@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import torch
 from torch.func import grad_and_value
 
@@ -11,16 +13,64 @@ from pgn.estimators.forward import ForwardSampling
 from pgn.policies.gibbs import GibbsPolicy
 from pgn.seeds import generator
 from pgn.steps.base import Evaluation
-from pgn.tasks.task import Task
+from pgn.tasks.task import Task, TaskContext
 
 
-def tabular_task(env, problem_seed: int, init_seed: int) -> Task:
+@dataclass
+class TabularEnvConfig:
+    name: str = "tabular"
+    n_states: int = 12  # S
+    n_actions: int = 4  # A
+    n_features: int = 6  # d, the Gibbs policy's parameters
+    gamma: float = 0.9  # discount, in [0, 1)
+    branching: int = 3  # successors per (s, a)
+    reward_density: float = 0.25  # fraction of (s, a) pairs that pay U[0, 1]
+    estimator: str = "exact"  # exact | forward
+    horizon: int = 60  # forward sampling: trajectory length (gamma^H truncation)
+    n_trajectories: int = 100  # forward sampling: trajectories per direction estimate
+    evaluation_trajectories: int = 200  # forward sampling: trajectories per step-set score
+    init_scale: float = 0.5  # w0 ~ N(0, init_scale^2 I)
+
+
+CONFIG = TabularEnvConfig
+
+
+def check(env: TabularEnvConfig, cfg, checks) -> None:
+    """env's ranges (pgn.config.Checks names the key that fails)."""
+    checks.require("env.n_states", env.n_states >= 2, "must be >= 2")
+    checks.require("env.n_actions", env.n_actions >= 2, "must be >= 2")
+    checks.require("env.n_features", env.n_features >= 1, "must be >= 1")
+    gib = 8 * env.n_states * env.n_actions * env.n_features**2 / 2**30  # per-pair Hessians
+    checks.require(
+        "env.n_features",
+        gib <= 8,
+        f"the exact statistics' per-(state, action) Hessians would need {gib:.3g} GiB "
+        "(at most 8 GiB here)",
+    )
+    checks.require("env.gamma", 0 <= env.gamma < 1, "must lie in [0, 1)")
+    checks.require("env.branching", 1 <= env.branching <= env.n_states, "in [1, env.n_states]")
+    checks.require("env.reward_density", 0 < env.reward_density <= 1, "must lie in (0, 1]")
+    checks.require("env.estimator", env.estimator in ("exact", "forward"), "exact or forward")
+    checks.require("env.horizon", env.horizon >= 1, "must be >= 1")
+    checks.require("env.n_trajectories", env.n_trajectories >= 2, "must be >= 2")
+    checks.require("env.evaluation_trajectories", env.evaluation_trajectories >= 2, ">= 2")
+    checks.require("env.init_scale", env.init_scale >= 0, "must be >= 0")
+    if cfg.step.name == "line_search" and env.estimator != "exact":
+        checks.fail(
+            "step.name",
+            cfg.step.name,
+            "a line search needs a deterministic objective "
+            "(env.estimator=exact); use step=step_set for sampled estimates",
+        )
+
+
+def task(env: TabularEnvConfig, context: TaskContext) -> Task:
     mdp, features = random_mdp(
         env.n_states,
         env.n_actions,
         env.n_features,
         env.gamma,
-        generator(problem_seed),
+        generator(context.problem_seed),
         branching=env.branching,
         reward_density=env.reward_density,
     )
@@ -28,7 +78,7 @@ def tabular_task(env, problem_seed: int, init_seed: int) -> Task:
     observe = gibbs_observer(features, mdp.legal)
     all_states = observe(torch.arange(mdp.n_states))
     initial = env.init_scale * torch.randn(
-        env.n_features, generator=generator(init_seed), dtype=torch.float64
+        env.n_features, generator=generator(context.init_seed), dtype=torch.float64
     )
 
     def objective(params: torch.Tensor) -> torch.Tensor:

@@ -38,51 +38,33 @@ class Task:
     instance: object | None = None
 
 
-def build_task(
-    env_config,
-    problem_seed: int,
-    init_seed: int,
-    needs_hessian: bool,
-    progress: bool = False,
-    needs_h1: bool = False,
-    policy_config=None,
-) -> Task:
-    """The task for env_config.name; needs_hessian: whether the optimiser uses stats.hessian
-    (only Newton's method), which costs several gradients where it is not free; needs_h1: the
-    same for H1' (the Gauss-Newton methods; an O(H^2) pass on the arm); progress: show
-    a bar over the games of a Tetris iteration (the one task whose iterations take minutes);
-    policy_config: env=gymnasium's network (pgn.config.PolicyConfig)."""
-    if env_config.name == "tabular":
-        from pgn.tasks.tabular import tabular_task
+@dataclass(frozen=True)
+class TaskContext:
+    """What a task builder gets besides its env config: the repetition's problem and init seeds,
+    the Statistics fields the direction reads (pgn.statistics.needs; the arm computes only
+    those), whether to show a bar inside an iteration (Tetris's games), and the network policy's
+    config (pgn.config.PolicyConfig; env=gymnasium)."""
 
-        return tabular_task(env_config, problem_seed, init_seed)
-    if env_config.name == "arm":
-        from pgn.tasks.arm import arm_task
+    problem_seed: int
+    init_seed: int
+    needs: frozenset = frozenset()
+    progress: bool = False
+    policy: object = None
 
-        return arm_task(env_config, problem_seed, init_seed, needs_hessian, needs_h1)
-    if env_config.name == "nonlinear":
-        from pgn.tasks.nonlinear import nonlinear_task
 
-        return nonlinear_task(env_config, init_seed)
-    if env_config.name == "tetris":
-        from pgn.tasks.tetris import tetris_task
+def build_task(env_config, context: TaskContext) -> Task:
+    """The task of env_config.name's module (pgn.tasks.registry): its `task(env, context)`."""
+    from pgn.tasks.registry import environment
 
-        return tetris_task(env_config, progress)
-    if env_config.name == "gymnasium":
-        from pgn.tasks.gymnasium import gymnasium_task
-
-        return gymnasium_task(env_config, policy_config, init_seed)
-    raise ValueError(f"no task for env.name={env_config.name!r}")
+    return environment(env_config.name).task(env_config, context)
 
 
 def build_batch(env_config, tasks: list[Task], needs: frozenset, needs_slope: bool = True):
-    """The lanes' tasks as one Batch (pgn.tasks.batch): the arm's instances in one compiled
-    pass, computing only what the direction needs (pgn.statistics.needs) and slopes at
-    line-search trials only if the search uses them; any other task lane by lane."""
+    """The lanes' tasks as one Batch (pgn.tasks.batch): the environment module's own `batch`
+    where it has one (the arm's instances in one compiled pass, computing only what the direction
+    needs and slopes at line-search trials only if the search uses them), else lane by lane."""
     from pgn.tasks.batch import Batch
+    from pgn.tasks.registry import environment
 
-    if env_config.name == "arm":
-        from pgn.tasks.arm import arm_batch
-
-        return arm_batch(tasks, needs, needs_slope)
-    return Batch.of(tasks)
+    batch = getattr(environment(env_config.name), "batch", None)
+    return Batch.of(tasks) if batch is None else batch(tasks, needs, needs_slope)

@@ -3,16 +3,70 @@
 from __future__ import annotations
 
 import math
-from dataclasses import fields
+import os
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 import torch
 from tqdm import tqdm
 
+from pgn.config import CONJUGATE_GRADIENT
 from pgn.envs.tetris.games import Games, game_seeds, n_features, play
 from pgn.estimators.tetris_recurrent import games_statistics
 from pgn.steps.base import Evaluation
-from pgn.tasks.task import Task
+from pgn.tasks.task import Task, TaskContext
+
+
+@dataclass
+class TetrisEnvConfig:
+    name: str = "tetris"
+    width: int = 10  # board columns
+    height: int = 20  # board rows
+    features: str = "bertsekas"  # bertsekas (2W + 1) | dellacherie (6)
+    direction_games: int = 1000  # complete games per direction estimate (Algorithm 1)
+    evaluation_games: int = 1000  # games per step size of the step-size set
+    final_games: int = 1000  # fresh games that evaluate the final policy (Gibbs and greedy)
+    initial: list[float] = field(default_factory=list)  # w0; empty: -1 on holes, 0 elsewhere
+    max_placements: int = 0  # cap on a game's placements (0: none; a capped game is biased)
+    threads: int = 1  # numba threads playing the games
+
+
+CONFIG = TetrisEnvConfig
+FINAL_SAMPLES = "final_games"  # the key `pgn evaluate --episodes` sets
+# the streamed estimator keeps no samples (no EM) and no Hessian
+STOCHASTIC_ONLY = ("steepest", "natural", "diagonal_newton", "approximate_newton",
+                   "gauss_newton", "diagonal_gauss_newton", *CONJUGATE_GRADIENT)  # fmt: skip
+
+
+def check(env: TetrisEnvConfig, cfg, checks) -> None:
+    """env's ranges (pgn.config.Checks names the key that fails)."""
+    checks.require("env.width", 4 <= env.width <= 30, "must lie in [4, 30]")
+    checks.require("env.height", 4 <= env.height <= 58, "must lie in [4, 58]")
+    checks.require(
+        "env.features",
+        env.features in ("bertsekas", "dellacherie"),
+        "bertsekas or dellacherie",
+    )
+    for key in ("direction_games", "evaluation_games", "final_games"):
+        checks.require(f"env.{key}", getattr(env, key) >= 2, "must be >= 2")
+    checks.require("env.max_placements", env.max_placements >= 0, "must be >= 0")
+    cores = os.cpu_count() or 1
+    checks.require(
+        "env.threads", 1 <= env.threads <= cores, f"must lie in [1, {cores}] (the cores)"
+    )
+    expected = 2 * env.width + 1 if env.features == "bertsekas" else 6
+    checks.require(
+        "env.initial",
+        len(env.initial) in (0, expected),
+        f"needs {expected} weights for {env.features} features (or none)",
+    )
+    checks.require(
+        "optimiser.name",
+        cfg.optimiser.name in STOCHASTIC_ONLY,
+        f"Tetris's streamed estimator supports {STOCHASTIC_ONLY} (no EM samples, no H)",
+    )
+    checks.sampled("Tetris", "step=step_set")
+
 
 HOLES = {"bertsekas": -1, "dellacherie": 4}  # index of the holes feature
 
@@ -33,9 +87,10 @@ def initial_weights(env) -> torch.Tensor:
     return weights
 
 
-def tetris_task(env, progress: bool = False) -> Task:
-    """progress: a second bar over each batch of games, played in 20 chunks (games are seeded
-    one by one, so the chunks change no outcome)."""
+def task(env: TetrisEnvConfig, context: TaskContext) -> Task:
+    """context.progress: a second bar over each batch of games, played in 20 chunks (games are
+    seeded one by one, so the chunks change no outcome)."""
+    progress = context.progress
     rules = {
         "feature_set": env.features,
         "width": env.width,
