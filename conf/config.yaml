@@ -19,6 +19,7 @@ checkpoint_every: 1
 history: full
 patience: null
 patience_tolerance: 0.0
+samples_budget: null
 
 hydra:
   callbacks:

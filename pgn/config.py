@@ -98,6 +98,9 @@ class Config:
     # when its line search cannot move w)
     patience: int | None = None
     patience_tolerance: float = 0.0
+    # stop after the iteration at which the run's state-action samples (estimates and step
+    # rules, samples/total) reach this (null: no budget); for comparisons at equal experience
+    samples_budget: int | None = None
     # history.jsonl rows: full (every diagnostic and the parameters) or compact (the objective,
     # the step and the time: 10x smaller, for 10,000-iteration runs by the hundred)
     history: str = "full"
@@ -222,6 +225,8 @@ def validate(cfg: DictConfig):
     _check(cfg, "patience", cfg.patience is None or cfg.patience >= 1, "must be null or >= 1")
     tolerance = cfg.patience_tolerance
     _check(cfg, "patience_tolerance", 0 <= tolerance < 1, "must lie in [0, 1)")
+    budget = cfg.samples_budget
+    _check(cfg, "samples_budget", budget is None or budget >= 1, "must be null or >= 1")
     _check(cfg, "history", cfg.history in ("full", "compact"), "full or compact")
     _check(
         cfg,

@@ -62,6 +62,7 @@ _ADDED = {
     "optimiser.cg_iterations": 0,
     "patience": None,
     "patience_tolerance": 0.0,
+    "samples_budget": None,
     "policy.name": "mlp",
     "policy.hidden": [64, 64],
     "policy.activation": "tanh",
@@ -542,9 +543,12 @@ def _advance(run: _Run, state: dict, stats, direction, held, step, times: dict, 
     stalled = task.deterministic and step.size == 0 and step.reason in _STALLED
     # and one whose objective has not risen for `patience` iterations stops too (if asked)
     flat, anchor = _flatness(state, task, stats, exact_value, run.cfg.patience_tolerance)
-    patience = run.cfg.patience
+    patience, budget = run.cfg.patience, run.cfg.samples_budget
+    impatient = patience is not None and flat >= patience
     reason = step.reason if stalled else "patience"
-    stopped = (stalled or (patience is not None and flat >= patience)) and _same(held, last_held)
+    stopped = (stalled or impatient) and _same(held, last_held)
+    if not stopped and budget is not None and samples >= budget:  # any run: its samples are spent
+        stopped, reason = True, "samples_budget"
     agreeing = {f"agreement/{t}": v for t, v in agreement(stats).items()} if task.diagnose else {}
     row = {
         "iteration": k,

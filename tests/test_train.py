@@ -79,6 +79,24 @@ def test_killed_run_resumes_bitwise_identical(tmp_path, monkeypatch):
     assert history(tmp_path / "killed") == history(tmp_path / "reference")
 
 
+def test_a_samples_budget_ends_a_run_at_the_first_iteration_that_spends_it(tmp_path):
+    """The nonlinear system draws 50 x 80 samples an estimate and 200 x 80 a step-set score:
+    with a budget of 100,000 the run stops at the first iteration whose samples/total reach it,
+    its rows until then those of the run without a budget."""
+    common = ["env=nonlinear", "step=step_set", "step.candidates=[0.5,1]", "iterations=6",
+              "optimiser=steepest", "tensorboard=false"]  # fmt: skip
+    train(config(*common), tmp_path / "free")
+    free = history(tmp_path / "free")
+    totals = [row["samples/total"] for row in free]
+    expected = next(k for k, total in enumerate(totals) if total >= 100000)
+    assert 1 < expected < 6
+    summary = train(config(*common, "samples_budget=100000"), tmp_path / "budget")
+    assert summary["stopped"] == {"iteration": expected, "reason": "samples_budget"}
+    budget = history(tmp_path / "budget")
+    untimed = lambda r: {k: v for k, v in r.items() if "time" not in k and k != "stopped"}  # noqa: E731
+    assert [untimed(r) for r in budget] == [untimed(r) for r in free[: expected + 1]]
+
+
 def test_a_run_directory_held_by_a_live_run_is_refused(tmp_path):
     import fcntl
 
@@ -182,6 +200,7 @@ def test_every_optimiser_sees_the_same_seed_matrix(tmp_path):
         ),
         ("optimiser=em", "EM takes its M-step whole"),
         ("patience=0", "patience=0 is invalid: must be null or >= 1"),
+        ("samples_budget=0", "samples_budget=0 is invalid: must be null or >= 1"),
         ("patience_tolerance=-1", r"patience_tolerance=-1.0 is invalid: must lie in \[0, 1\)"),
         ("patience=5", "patience=5: only a run whose objective is computed exactly"),
     ],
