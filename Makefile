@@ -6,7 +6,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 SCALE ?= small
 
-.PHONY: help install test test-all bench reproduce lint clean
+.PHONY: help install test test-all bench reproduce compare lint clean
 
 help: ## show this list
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-10s %s\n", $$1, $$2}'
@@ -31,10 +31,22 @@ bench: $(STAMP) ## run benches/ and rewrite BENCHMARKS.md
 reproduce: $(STAMP) ## the main job: figures and tables under runs/reproduce/ (SCALE=small|paper)
 	$(PY) -m pgn.experiments.reproduce --scale $(SCALE) --out runs/reproduce
 
+COMPARE_VENV := .venv-compare
+COMPARE_STAMP := $(COMPARE_VENV)/.installed-stamp
+
+$(COMPARE_STAMP): pyproject.toml
+	python3 -m venv $(COMPARE_VENV)
+	$(COMPARE_VENV)/bin/python -m pip install -q -e '.[compare]' 2>&1 | grep -v 'is ignored' || true
+	$(COMPARE_VENV)/bin/python -c "import pgn, stable_baselines3, sb3_contrib"
+	touch $(COMPARE_STAMP)
+
+compare: $(COMPARE_STAMP) ## pgn against TRPO and PPO on Gymnasium (its own venv; hours at the default)
+	$(COMPARE_VENV)/bin/python -m pgn.experiments.compare --out runs/compare $(COMPARE_ARGS)
+
 lint: $(STAMP) ## ruff
 	$(VENV)/bin/ruff check pgn tests benches examples
 	$(VENV)/bin/ruff format --check pgn tests benches examples
 
 clean: ## remove the venv, caches and runs/
-	rm -rf $(VENV) runs dist build .pytest_cache .ruff_cache .hypothesis *.egg-info
+	rm -rf $(VENV) $(COMPARE_VENV) runs dist build .pytest_cache .ruff_cache .hypothesis *.egg-info
 	find . -name __pycache__ -type d -prune -exec rm -rf {} +
