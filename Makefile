@@ -6,7 +6,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 SCALE ?= small
 
-.PHONY: help install test test-all bench reproduce compare lint clean
+.PHONY: help install test test-all bench reproduce compare mutants lint clean
 
 help: ## show this list
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-10s %s\n", $$1, $$2}'
@@ -24,6 +24,9 @@ test: $(STAMP) ## fast test suite (under 10 minutes on 2 cores)
 
 test-all: $(STAMP) ## every test, including those marked slow
 	$(PY) -m pytest -q -m "slow or not slow"
+
+mutants: $(STAMP) ## swap each formula for its nearest neighbour; a test must fail (docs/results/mutants.md)
+	$(PY) -m tests.mutants
 
 bench: $(STAMP) ## run benches/ and rewrite BENCHMARKS.md
 	$(PY) -m benches.run

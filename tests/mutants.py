@@ -1,0 +1,151 @@
+"""Mutation testing (issue 9): each formula swapped for its nearest neighbour must fail a test.
+
+    python -m tests.mutants [--only NAME ...] [--out docs/results/mutants.md]     (`make mutants`)
+
+Each mutant replaces one exact snippet of one file (the snippet must occur once: a mutant that no
+longer applies is reported as such, not silently skipped) in a copy of the tracked files, and runs
+the tests named beside it there; the mutant is killed if they fail. The table says which tests
+killed each mutant and which survived (a survivor is a formula no test pins down).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@dataclass(frozen=True)
+class Mutant:
+    name: str
+    path: str
+    old: str
+    new: str
+    tests: tuple[str, ...]
+
+
+MUTANTS = (
+    Mutant("natural gradient preconditioned by -H2, not the Fisher", "pgn/directions/natural.py",
+           "safeguarded_solve(stats.fisher, stats.gradient, floor)",
+           "safeguarded_solve(-stats.h2, stats.gradient, floor)",
+           ("tests/test_directions.py",)),
+    Mutant("approximate Newton preconditioned by the Fisher, not -H2",
+           "pgn/directions/approximate_newton.py",
+           "safeguarded_solve(-stats.h2, stats.gradient, floor)",
+           "safeguarded_solve(stats.fisher, stats.gradient, floor)",
+           ("tests/test_directions.py",)),
+    Mutant("diagonal approximate Newton on diag(Fisher), not D2",
+           "pgn/directions/diagonal_newton.py",
+           "safeguarded_divide(-stats.d2, stats.gradient, floor)",
+           "safeguarded_divide(stats.fisher.diagonal(), stats.gradient, floor)",
+           ("tests/test_directions.py",)),
+    Mutant("forward sampling: total reward instead of reward-to-go", "pgn/estimators/forward.py",
+           "to_go = r.flip(1).cumsum(1).flip(1)  # (N, H)",
+           "to_go = r.sum(1, keepdim=True).expand_as(r)  # (N, H)",
+           ("tests/test_forward.py",)),
+    Mutant("forward sampling: undiscounted Fisher", "pgn/estimators/forward.py",
+           'per["fisher"].append(torch.einsum("t,ntij->nij", discount, fisher))',
+           'per["fisher"].append(torch.einsum("t,ntij->nij", torch.ones_like(discount), fisher))',
+           ("tests/test_forward.py",)),
+    Mutant("episodes: total reward instead of reward-to-go", "pgn/estimators/episodes.py",
+           "to_go = r.flip(1).cumsum(1).flip(1)", "to_go = r.sum(1, keepdim=True).expand_as(r)",
+           ("tests/test_gymnasium.py",)),
+    Mutant("exact tabular H2 weighted by the occupancy alone (the Fisher)",
+           "pgn/estimators/exact_tabular.py",
+           'h2 = -torch.einsum("s,sij->ij", d * (pi * Q).sum(1), state_fisher)',
+           'h2 = -torch.einsum("s,sij->ij", d, state_fisher)',
+           ("tests/test_exact_tabular.py",)),
+    Mutant("arm adjoint: dr/dC without its 1/2", "pgn/estimators/gaussian_kernel.py",
+           "0.5 * r[t, lane] * (u[t, i, lane] * u[t, j, lane] - G[t, i, j, lane])",
+           "1.0 * r[t, lane] * (u[t, i, lane] * u[t, j, lane] - G[t, i, j, lane])",
+           ("tests/test_exact_gaussian.py",)),
+    Mutant("strong Wolfe: curvature condition without the absolute value",
+           "pgn/steps/line_search.py",
+           'if abs(slope) <= -self.c2 * g0:\n                return alpha, value, "wolfe"',
+           'if slope <= -self.c2 * g0:\n                return alpha, value, "wolfe"',
+           ("tests/test_steps.py",)),
+    Mutant("Holm's correction as Bonferroni", "pgn/paired.py",
+           "scaled = np.minimum(1.0, (len(p) - np.arange(len(p))) * p[order])",
+           "scaled = np.minimum(1.0, len(p) * p[order])",
+           ("tests/test_paired.py",)),
+    Mutant("patience stops one iteration late", "pgn/train.py",
+           "impatient = patience is not None and flat >= patience",
+           "impatient = patience is not None and flat > patience",
+           ("tests/test_arm_protocol.py",)),
+    Mutant("every iteration reuses the first iteration's seed", "pgn/train.py",
+           "seeds = [int(run.direction_seeds[k - 1]) for run in runs]",
+           "seeds = [int(run.direction_seeds[0]) for run in runs]",
+           ("tests/test_train.py",)),
+)  # fmt: skip
+
+
+def tracked_copy(destination: Path) -> None:
+    """The tracked files of the checkout (git ls-files) copied to destination."""
+    files = subprocess.run(
+        ["git", "ls-files"], cwd=ROOT, capture_output=True, text=True, check=True
+    ).stdout.split()
+    for name in files:
+        target = destination / name
+        target.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(ROOT / name, target)
+
+
+def run(mutant: Mutant, copy: Path) -> tuple[str, float]:
+    """'killed', 'survived' or 'not applicable' (the snippet is not there exactly once)."""
+    path = copy / mutant.path
+    original = path.read_text()
+    if original.count(mutant.old) != 1:
+        return "not applicable", 0.0
+    path.write_text(original.replace(mutant.old, mutant.new))
+    begun = time.perf_counter()
+    try:
+        done = subprocess.run(
+            [sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", *mutant.tests],
+            cwd=copy,
+            capture_output=True,
+            env={**os.environ, "PYTHONPATH": str(copy)},
+        )
+    finally:
+        path.write_text(original)
+    return ("killed" if done.returncode != 0 else "survived"), time.perf_counter() - begun
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--only", nargs="+", help="mutants whose name contains one of these")
+    parser.add_argument("--out", type=Path, default=ROOT / "docs" / "results" / "mutants.md")
+    args = parser.parse_args(argv)
+    chosen = [m for m in MUTANTS if not args.only or any(o in m.name for o in args.only)]
+    rows, survivors = [], 0
+    with tempfile.TemporaryDirectory() as scratch:
+        tracked_copy(Path(scratch))
+        for mutant in chosen:
+            outcome, seconds = run(mutant, Path(scratch))
+            survivors += outcome != "killed"
+            rows.append(
+                f"| {mutant.name} | `{mutant.path}` | {', '.join(mutant.tests)} | {outcome} "
+                f"| {seconds:.0f} s |"
+            )
+            print(rows[-1], flush=True)
+    table = "\n".join(
+        ["| mutant | file | tests run | outcome | time |", "|---|---|---|---|---|", *rows]
+    )
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(
+        "# Mutants: each formula swapped for its nearest neighbour\n\n"
+        f"Written by `python -m tests.mutants` (`make mutants`): {len(rows) - survivors} of "
+        f"{len(rows)} killed.\n\n{table}\n"
+    )
+    return 1 if survivors else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
