@@ -93,9 +93,23 @@ def tracked_copy(destination: Path) -> None:
         ["git", "ls-files"], cwd=ROOT, capture_output=True, text=True, check=True
     ).stdout.split()
     for name in files:
-        target = destination / name
+        source, target = ROOT / name, destination / name
         target.parent.mkdir(parents=True, exist_ok=True)
-        shutil.copy2(ROOT / name, target)
+        if source.is_symlink():  # pgn/conf -> ../conf: kept a link
+            target.symlink_to(os.readlink(source))
+        else:
+            shutil.copy2(source, target)
+
+
+def passes(tests: tuple[str, ...], copy: Path) -> bool:
+    """Do these tests pass in the copy?"""
+    done = subprocess.run(
+        [sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", *tests],
+        cwd=copy,
+        capture_output=True,
+        env={**os.environ, "PYTHONPATH": str(copy)},
+    )
+    return done.returncode == 0
 
 
 def run(mutant: Mutant, copy: Path) -> tuple[str, float]:
@@ -107,15 +121,10 @@ def run(mutant: Mutant, copy: Path) -> tuple[str, float]:
     path.write_text(original.replace(mutant.old, mutant.new))
     begun = time.perf_counter()
     try:
-        done = subprocess.run(
-            [sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", *mutant.tests],
-            cwd=copy,
-            capture_output=True,
-            env={**os.environ, "PYTHONPATH": str(copy)},
-        )
+        survived = passes(mutant.tests, copy)
     finally:
         path.write_text(original)
-    return ("killed" if done.returncode != 0 else "survived"), time.perf_counter() - begun
+    return ("survived" if survived else "killed"), time.perf_counter() - begun
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -127,6 +136,9 @@ def main(argv: list[str] | None = None) -> int:
     rows, survivors = [], 0
     with tempfile.TemporaryDirectory() as scratch:
         tracked_copy(Path(scratch))
+        for tests in sorted({m.tests for m in chosen}):  # a kill must be the mutant's doing
+            if not passes(tests, Path(scratch)):
+                raise SystemExit(f"mutants: {' '.join(tests)} fail without any mutant")
         for mutant in chosen:
             outcome, seconds = run(mutant, Path(scratch))
             survivors += outcome != "killed"

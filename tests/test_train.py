@@ -182,6 +182,32 @@ def test_every_optimiser_sees_the_same_seed_matrix(tmp_path):
     assert len(set(seeds["em"])) == 3
 
 
+def test_each_iteration_estimates_with_its_own_seed_of_the_matrix(tmp_path):
+    """The logged seed/direction of iteration k is the seed matrix's (repetition, k - 1) entry,
+    and it is the one the estimate used: the sampled statistics at w_{k-1} drawn again with it
+    give the logged objective/estimate bit for bit (a trainer that reused one seed for every
+    iteration would log the matrix but estimate from the wrong stream)."""
+    from pgn.config import validate
+    from pgn.seeds import SeedPlan
+    from pgn.tasks import TaskContext, build_task
+
+    cfg = config("iterations=4", *SAMPLED, "optimiser=steepest", "seeds.repetition=2")
+    train(cfg, tmp_path)
+    rows = history(tmp_path)
+    plan = SeedPlan(cfg.seeds.master, cfg.seeds.n_experiments, cfg.iterations)
+    matrix = plan.matrix("direction")[2]
+    env = validate(cfg)
+    task = build_task(
+        env,
+        TaskContext(int(plan.per_experiment("problem")[2]), int(plan.per_experiment("init")[2])),
+    )
+    for k in range(1, 5):
+        assert rows[k]["seed/direction"] == int(matrix[k - 1])
+        params = torch.tensor(rows[k - 1]["params"], dtype=torch.float64)
+        again = task.estimate(params, int(matrix[k - 1])).objective.item()
+        assert again == rows[k]["objective/estimate"]
+
+
 @pytest.mark.parametrize(
     "override, message",
     [
