@@ -38,7 +38,7 @@ from tqdm import tqdm
 
 from pgn import directions
 from pgn.checkpoint import load_checkpoint, save_checkpoint
-from pgn.config import CONJUGATE_GRADIENT, ConfigError, RunError, flat_keys, validate
+from pgn.config import CONJUGATE_GRADIENT, Config, ConfigError, RunError, flat_keys, validate
 from pgn.directions.agreement import agreement
 from pgn.directions.held import held_fixed
 from pgn.linalg import NonFiniteCurvature
@@ -55,18 +55,16 @@ _RUN_ONLY_KEYS = ("resume", "progress", "sweeps")  # left out of a run's identit
 # a schedule that depends on it
 _HARMLESS = ("tensorboard", "threads", "env.threads", "checkpoint_every", "history")
 # keys added to the config after runs were first written, with the value that reproduces those
-# runs: a checkpoint that lacks one resumes when the run keeps that value
+# runs: a checkpoint that lacks one resumes when the run keeps that value, Config's default (a
+# group, like policy, stands for all its keys)
+_ADDED_KEYS = ("seeds.lanes", "optimiser.cg_tolerance", "optimiser.cg_iterations", "patience",
+               "patience_tolerance", "samples_budget", "policy")  # fmt: skip
 _ADDED = {
-    "seeds.lanes": 1,
-    "optimiser.cg_tolerance": 1e-10,
-    "optimiser.cg_iterations": 0,
-    "patience": None,
-    "patience_tolerance": 0.0,
-    "samples_budget": None,
-    "policy.name": "mlp",
-    "policy.hidden": [64, 64],
-    "policy.activation": "tanh",
-    "policy.log_std": "state_independent",
+    key: value
+    for key, value in flat_keys(
+        OmegaConf.to_container(OmegaConf.structured(Config), throw_on_missing=False)
+    ).items()
+    if any(key == added or key.startswith(added + ".") for added in _ADDED_KEYS)
 }
 # a compact history row (history=compact) keeps only these
 _COMPACT = (
