@@ -43,8 +43,9 @@ $(COMPARE_STAMP): pyproject.toml
 	$(COMPARE_VENV)/bin/python -c "import pgn, stable_baselines3, sb3_contrib"
 	touch $(COMPARE_STAMP)
 
-compare: $(COMPARE_STAMP) ## pgn against TRPO and PPO on Gymnasium (its own venv; hours at the default)
-	$(COMPARE_VENV)/bin/python -m pgn.experiments.compare --out runs/compare $(COMPARE_ARGS)
+compare: $(COMPARE_STAMP) ## pgn against TRPO and PPO on Gymnasium, docs/results/gymnasium.md (SCALE=small|full)
+	$(COMPARE_VENV)/bin/python -m pgn.experiments.compare --scale $(SCALE) --out runs/compare-$(SCALE) \
+		--publish docs/results $(COMPARE_ARGS)
 
 lint: $(STAMP) ## ruff
 	$(VENV)/bin/ruff check pgn tests benches examples

@@ -24,7 +24,7 @@ OPTIMISERS = ("steepest", "natural", "em", "approximate_newton", "diagonal_newto
               "gauss_newton", "diagonal_gauss_newton", "approximate_newton_cg",
               "natural_cg")  # fmt: skip
 CONJUGATE_GRADIENT = ("approximate_newton_cg", "natural_cg")  # Hessian-free: optimiser.cg_*
-STEPS = ("fixed", "inverse_sqrt", "linear_anneal", "step_set", "line_search")
+STEPS = ("fixed", "inverse_sqrt", "linear_anneal", "step_set", "line_search", "kl_radius")
 
 
 class RunError(ValueError):
@@ -41,6 +41,7 @@ class OptimiserConfig:
     floor: float = 1e-8  # eigenvalue floor of the curvature safeguard, relative to the largest
     cg_tolerance: float = 1e-10  # the CG optimisers stop at |residual| <= this x |grad U|
     cg_iterations: int = 0  # the CG optimisers' most curvature products (0: d)
+    cg_damping: float = 0.0  # the CG optimisers' damping, relative (pgn.linalg.conjugate_gradient)
 
 
 @dataclass
@@ -56,6 +57,7 @@ class StepConfig:
     first_trial_max: float | None = 1.0  # line_search: bound on the first trial (minFunc's 1)
     max_step: float | None = None  # line_search: cap on every trial step (None: no cap)
     max_evaluations: int = 60  # line_search: objective evaluations per search
+    max_kl: float = 0.01  # kl_radius: the mean KL divergence a step moves the policy by
 
 
 @dataclass
@@ -185,6 +187,7 @@ def validate(cfg: DictConfig):
     _check(cfg, "optimiser.floor", 0 < cfg.optimiser.floor < 1, "must lie in (0, 1)")
     _check(cfg, "optimiser.cg_tolerance", 0 < cfg.optimiser.cg_tolerance < 1, "must lie in (0, 1)")
     _check(cfg, "optimiser.cg_iterations", cfg.optimiser.cg_iterations >= 0, "must be >= 0")
+    _check(cfg, "optimiser.cg_damping", cfg.optimiser.cg_damping >= 0, "must be >= 0")
     _check(cfg, "step.name", cfg.step.name in STEPS, f"one of {STEPS}")
     _check(cfg, "step.alpha", cfg.step.alpha > 0, "must be > 0")
     _check(cfg, "step.candidates", len(cfg.step.candidates) > 0, "must be non-empty")
@@ -205,6 +208,7 @@ def validate(cfg: DictConfig):
         ok = value is None or (math.isfinite(value) and value > 0)
         _check(cfg, f"step.{key}", ok, "must be null or a finite number > 0")
     _check(cfg, "step.max_evaluations", cfg.step.max_evaluations >= 1, "must be >= 1")
+    _check(cfg, "step.max_kl", cfg.step.max_kl > 0, "must be > 0")
     _check(cfg, "seeds.master", cfg.seeds.master >= 0, "must be >= 0")
     _check(cfg, "seeds.n_experiments", cfg.seeds.n_experiments >= 1, "must be >= 1")
     _check(

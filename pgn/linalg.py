@@ -81,7 +81,12 @@ def safeguarded_divide(
 
 
 def conjugate_gradient(
-    product, b: torch.Tensor, *, tolerance: float = 1e-10, max_iterations: int | None = None
+    product,
+    b: torch.Tensor,
+    *,
+    tolerance: float = 1e-10,
+    max_iterations: int | None = None,
+    damping: float = 0.0,
 ) -> tuple[torch.Tensor, dict]:
     """x ~ A^-1 b by conjugate gradients on the products v -> A v (A symmetric, never formed;
     Nocedal & Wright 2006, alg. 5.2), for A expected positive definite: G, or -H2 for a
@@ -90,8 +95,11 @@ def conjugate_gradient(
     itself if that is still 0; every iterate of CG on the positive definite part keeps b^T x >
     0, so the result is an ascent direction for b = grad U. Stops when |r| <= tolerance |b| or
     after max_iterations (default len(b)) products. Never NaN: a non-finite product raises
-    NonFiniteCurvature. Diagnostics: cg_iterations, cg_residual (|r| / |b|),
-    negative_curvature, safeguarded."""
+    NonFiniteCurvature. Damping (Tikhonov, as TRPO's cg_damping and Martens 2010's lambda, but
+    relative so that rescaling A leaves x's direction alone): CG runs on A + lambda I with lambda =
+    damping x b^T A b / b^T b, A's curvature along b, read off the first product. Diagnostics:
+    cg_iterations, cg_residual (|r| / |b|, of the damped system), negative_curvature,
+    safeguarded, damping_lambda."""
     if not torch.isfinite(b).all():
         raise NonFiniteCurvature("conjugate_gradient: the right-hand side is not finite")
     limit = len(b) if max_iterations is None else max_iterations
@@ -99,14 +107,18 @@ def conjugate_gradient(
     p, squared = r.clone(), (r @ r).item()
     scale = squared**0.5
     report = {"cg_iterations": 0, "cg_residual": 0.0, "negative_curvature": False}
+    lam = 0.0
     if scale == 0:
-        return x, {**report, "safeguarded": False}
+        return x, {**report, "safeguarded": False, "damping_lambda": lam}
     for iteration in range(limit):
         if squared**0.5 <= tolerance * scale:
             break
         Ap = product(p)
         if not torch.isfinite(Ap).all():
             raise NonFiniteCurvature("conjugate_gradient: a curvature product is not finite")
+        if iteration == 0:  # p = b: A's curvature along b sets the damping
+            lam = max(damping * (p @ Ap).item() / squared, 0.0)
+        Ap = Ap + lam * p
         curvature = (p @ Ap).item()
         if not curvature > 0:
             report["negative_curvature"] = True
@@ -119,4 +131,4 @@ def conjugate_gradient(
         p, squared = r + (following / squared) * p, following
         report["cg_iterations"] = iteration + 1
     report["cg_residual"] = squared**0.5 / scale
-    return x, {**report, "safeguarded": report["negative_curvature"]}
+    return x, {**report, "safeguarded": report["negative_curvature"], "damping_lambda": lam}

@@ -44,7 +44,7 @@ from pgn.directions.held import held_fixed
 from pgn.linalg import NonFiniteCurvature
 from pgn.provenance import as_markdown, provenance
 from pgn.seeds import SeedPlan
-from pgn.steps import Fixed, InverseSqrt, LinearAnneal, LineSearch, StepSet
+from pgn.steps import Fixed, InverseSqrt, KLRadius, LinearAnneal, LineSearch, StepSet
 from pgn.tasks import build_batch, build_task
 from pgn.tasks.batch import Batch
 from pgn.tasks.task import Task, TaskContext
@@ -93,7 +93,9 @@ def make_direction(optimiser):
         base = lambda stats, params: function(stats)  # noqa: E731
     elif optimiser.name in CONJUGATE_GRADIENT:
         limit = optimiser.cg_iterations or None
-        base = lambda stats, params: function(stats, optimiser.cg_tolerance, limit)  # noqa: E731
+        base = lambda stats, params: function(  # noqa: E731
+            stats, optimiser.cg_tolerance, limit, optimiser.cg_damping
+        )
     else:
         base = lambda stats, params: function(stats, optimiser.floor)  # noqa: E731
 
@@ -111,6 +113,7 @@ def make_step(step, iterations: int):
         "inverse_sqrt": lambda: InverseSqrt(step.alpha),
         "linear_anneal": lambda: LinearAnneal(step.alpha, iterations),
         "step_set": lambda: StepSet(tuple(step.candidates)),
+        "kl_radius": lambda: KLRadius(step.max_kl),
         "line_search": lambda: LineSearch(
             step.method,
             step.initialisation,
@@ -367,7 +370,8 @@ def _bind(lanes: list[tuple[DictConfig, Path]], env) -> tuple[list[_Run], Batch]
     """Each lane's _Run, and the Batch that estimates and evaluates them together."""
     cfg = lanes[0][0]
     plan = SeedPlan(cfg.seeds.master, cfg.seeds.n_experiments, cfg.iterations)
-    needs = getattr(directions, cfg.optimiser.name).needs
+    # what the direction reads, and what the step rule reads (kl_radius: the Fisher)
+    needs = getattr(directions, cfg.optimiser.name).needs | make_step(cfg.step, 1).needs
     direction_seeds, step_seeds = plan.matrix("direction"), plan.matrix("step_search")
     problem_seeds, init_seeds = plan.per_experiment("problem"), plan.per_experiment("init")
     evaluation_seeds = plan.per_experiment("evaluation")
@@ -490,6 +494,9 @@ def _steps(runs, batch, lanes, params, all_stats, chosen, states, k):
         steps, times = [], []
         for j, direction, _, _ in chosen:
             begun = time.perf_counter()
+            metric = {}
+            if rule.needs:  # kl_radius: the Fisher of this lane's estimate
+                metric["metric"] = all_stats[j].operator("fisher", "step=kl_radius")
             steps.append(
                 rule(
                     params[j],
@@ -499,6 +506,7 @@ def _steps(runs, batch, lanes, params, all_stats, chosen, states, k):
                     previous=states[j]["previous_step"],
                     seed=int(runs[j].step_seeds[k - 1]),
                     start=all_stats[j].objective.item() if deterministic else None,
+                    **metric,
                 )
             )
             times.append(time.perf_counter() - begun)
@@ -646,6 +654,16 @@ def _ended(state: dict, iterations: int) -> bool:
 
 def _train(cfg: DictConfig, env, lanes: list[tuple[DictConfig, Path]]) -> list[dict]:
     runs, batch = _bind(lanes, env)
+    try:
+        return _run(cfg, env, runs, batch)
+    finally:
+        for run in runs:
+            if run.task.close is not None:
+                run.task.close()
+
+
+def _run(cfg: DictConfig, env, runs: list[_Run], batch: Batch) -> list[dict]:
+    """The lanes' iterations from where their checkpoints left them, logged, then summarised."""
     started = [_start(run) for run in runs]
     states = [state for state, _ in started]
     finished = lambda state: _ended(state, cfg.iterations)  # noqa: E731

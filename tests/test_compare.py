@@ -10,7 +10,15 @@ from pgn.experiments import compare
 
 def rows(method, returns, env="CartPole-v1"):
     return [
-        {"env": env, "method": method, "seed": s, "steps": 1000, "return": r, "stderr": 1.0}
+        {
+            "env": env,
+            "method": method,
+            "seed": s,
+            "steps": 1000,
+            "seconds": 2.0,
+            "return": r,
+            "stderr": 1.0,
+        }
         for s, r in enumerate(returns)
     ]
 
@@ -25,7 +33,11 @@ def test_the_report_pairs_approximate_newton_with_each_method_on_seeds():
         *rows("TRPO", [r + (5 if s < 5 else -5) for s, r in enumerate(ours)]),
     ]
     text = compare.report(results, 1000)
-    assert "| CartPole-v1 | approximate_newton_cg | 8 | 135.0 | 100.0 .. 170.0 | 1,000 |" in text
+    # mean ± s.e. (24.49 / sqrt 8), range, steps, seconds per 100k steps (2 s per 1,000)
+    line = (
+        "| CartPole-v1 | approximate_newton_cg | 8 | 135.0 ± 8.7 | 100.0 .. 170.0 | 1,000 | 200 |"
+    )
+    assert line in text
     ppo = next(line for line in text.splitlines() if "approximate_newton_cg - PPO" in line)
     assert "| 8-0 | 0.00781 |" in ppo and "| 0.0156 | supported |" in ppo
     assert "+13.5 [" in ppo  # the median of 10..17
@@ -45,12 +57,37 @@ def test_a_comparison_resumes_from_its_results_and_runs_nothing_twice(tmp_path, 
     )
 
 
-def test_the_pgn_side_runs_to_its_budget_and_is_evaluated(tmp_path):
-    results = compare.run(["CartPole-v1"], 1, 1500, ["steepest"], 4, tmp_path)
-    (row,) = results
-    assert row["steps"] >= 1500 and row["return"] > 0
-    summary = json.loads((tmp_path / "CartPole-v1" / "steepest" / "0" / "summary.json").read_text())
-    assert summary["stopped"]["reason"] == "samples_budget"
+def test_the_pgn_side_runs_to_its_budget_two_at_a_time_and_is_evaluated(tmp_path):
+    """Two seeds in two spawned processes: each run stops at its budget, with its curve (one
+    point an iteration, steps rising to the row's) and the figure drawn from the curves."""
+    results = compare.run(["CartPole-v1"], 2, 1500, ["steepest"], 4, tmp_path, jobs=2)
+    assert [row["seed"] for row in results] == [0, 1]
+    for row in results:
+        assert row["steps"] >= 1500 and row["return"] > 0 and row["seconds"] > 0
+        run_dir = tmp_path / "CartPole-v1" / "steepest" / str(row["seed"])
+        summary = json.loads((run_dir / "summary.json").read_text())
+        assert summary["stopped"]["reason"] == "samples_budget"
+        curve = json.loads((run_dir / "curve.json").read_text())
+        steps = [point[0] for point in curve]
+        assert steps[-1] == row["steps"] and steps == sorted(set(steps))
+    assert results[0]["return"] != results[1]["return"]  # the seeds differ
+    compare.figure(results, tmp_path, 1500, tmp_path / "curves.png")
+    assert (tmp_path / "curves.png").stat().st_size > 0
+
+
+def test_the_shifted_rewards_run_only_where_rewards_can_be_negative():
+    methods = list(compare.PGN)
+    assert compare.SHIFTED not in compare.methods_for("CartPole-v1", methods)
+    assert compare.SHIFTED in compare.methods_for("Pendulum-v1", methods)
+    # Pendulum's worst step: angle pi, speed 8, torque 2
+    assert compare.FLOORS["Pendulum-v1"] == pytest.approx(16.2736044, rel=1e-9)
+
+
+def test_a_curve_is_the_mean_of_the_episodes_in_the_window_carried_forward():
+    curve = [(10, 1.0), (20, 3.0), (50, 10.0)]
+    values = compare.smoothed(curve, [5, 20, 40, 60], window=25)
+    assert values[0] != values[0]  # nothing yet: NaN
+    assert list(values[1:]) == [2.0, 3.0, 10.0]
 
 
 def test_unknown_methods_are_named():

@@ -108,3 +108,17 @@ def test_cg_on_a_neural_policy_with_indefinite_h2_stays_an_ascent_direction():
     direction = directions.approximate_newton_cg(stats, 1e-12, 200)
     assert torch.isfinite(direction.vector).all() and direction.slope > 0
     assert direction.diagnostics["negative_curvature"] and direction.diagnostics["safeguarded"]
+
+
+def test_damped_cg_solves_the_damped_system_whatever_the_scale_of_a():
+    """damping=0.3: x = (A + lambda I)^-1 b with lambda = 0.3 b^T A b / b^T b, to 1e-8; and A
+    scaled by 1e4 gives x / 1e4 (the damping is relative)."""
+    A = spd(20, seed=2)
+    b = torch.randn(20, generator=torch.Generator().manual_seed(3), dtype=f64)
+    lam = 0.3 * (b @ A @ b).item() / (b @ b).item()
+    x, report = conjugate_gradient(lambda v: A @ v, b, tolerance=1e-13, damping=0.3)
+    exact_x = torch.linalg.solve(A + lam * torch.eye(20, dtype=f64), b)
+    assert (x - exact_x).norm() / exact_x.norm() < 1e-8
+    assert report["damping_lambda"] == pytest.approx(lam, rel=1e-12)
+    scaled, _ = conjugate_gradient(lambda v: 1e4 * (A @ v), b, tolerance=1e-13, damping=0.3)
+    torch.testing.assert_close(scaled * 1e4, x, rtol=1e-8, atol=0)

@@ -159,6 +159,7 @@ def test_a_gymnasium_run_is_bitwise_reproducible_sync_and_async(tmp_path):
         ("optimiser=approximate_newton", "a network policy runs"),
         ("step=line_search", "the Gymnasium objective is sampled"),
         ("env.baseline=median", "env.baseline='median' is invalid: none or mean"),
+        ("env.evaluation_episodes=6", "env.evaluation_episodes=6 .*multiple of env.num_envs=4"),
     ],
 )
 def test_gymnasium_configurations_it_cannot_run_are_named(tmp_path, override, message):
@@ -182,3 +183,18 @@ def test_the_readmes_own_network_example_runs():
     spec.loader.exec_module(example)
     history = example.main(["--iterations", "2", "--episodes", "4", "--max-steps", "50"])
     assert len(history) == 2 and all(np.isfinite(history))
+
+
+def test_a_runs_vector_environment_is_closed_however_the_run_ends(tmp_path, monkeypatch):
+    closed = []
+    monkeypatch.setattr(GymnasiumVector, "close", lambda self: closed.append(self))
+    train(config(*GYM), tmp_path / "ends")
+    assert len(closed) == 1
+
+    def fails(self, params, seed):
+        raise RuntimeError("estimate failed")
+
+    monkeypatch.setattr(EpisodeSampling, "__call__", fails)
+    with pytest.raises(RuntimeError, match="estimate failed"):
+        train(config(*GYM), tmp_path / "fails")
+    assert len(closed) == 2

@@ -9,10 +9,17 @@ from pgn.statistics import Direction, Statistics, needs
 
 @needs("h2")
 def approximate_newton_cg(
-    stats: Statistics, tolerance: float = 1e-10, max_iterations: int | None = None
+    stats: Statistics,
+    tolerance: float = 1e-10,
+    max_iterations: int | None = None,
+    damping: float = 0.0,
 ) -> Direction:
     h2 = stats.operator("h2", "approximate_newton_cg")
     p, diagnostics = conjugate_gradient(
-        lambda v: -h2(v), stats.gradient, tolerance=tolerance, max_iterations=max_iterations
+        lambda v: -h2(v),
+        stats.gradient,
+        tolerance=tolerance,
+        max_iterations=max_iterations,
+        damping=damping,
     )
     return Direction(p, (stats.gradient @ p).item(), "approximate_newton_cg", diagnostics)

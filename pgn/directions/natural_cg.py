@@ -9,10 +9,13 @@ from pgn.statistics import Direction, Statistics, needs
 
 @needs("fisher")
 def natural_cg(
-    stats: Statistics, tolerance: float = 1e-10, max_iterations: int | None = None
+    stats: Statistics,
+    tolerance: float = 1e-10,
+    max_iterations: int | None = None,
+    damping: float = 0.0,
 ) -> Direction:
     fisher = stats.operator("fisher", "natural_cg")
     p, diagnostics = conjugate_gradient(
-        fisher, stats.gradient, tolerance=tolerance, max_iterations=max_iterations
+        fisher, stats.gradient, tolerance=tolerance, max_iterations=max_iterations, damping=damping
     )
     return Direction(p, (stats.gradient @ p).item(), "natural_cg", diagnostics)

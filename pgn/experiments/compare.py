@@ -3,17 +3,30 @@ gradient by conjugate gradients and steepest ascent, each as `pgn env=gymnasium`
 sb3-contrib's TRPO and Stable-Baselines3's PPO at their documented default hyperparameters, at
 one budget of environment steps, on shared seeds.
 
-    python -m pgn.experiments.compare [--envs CartPole-v1 Acrobot-v1 Pendulum-v1] [--seeds 5]
-        [--budget 100000] [--methods ...] [--out runs/compare]      (`make compare`)
+    python -m pgn.experiments.compare [--scale small|full] [--envs ...] [--seeds N]
+        [--budget STEPS] [--methods ...] [--jobs 2] [--out runs/compare] [--publish DIR]
 
-Budget: every environment step a method takes counts, pgn's step-set scores included
-(`samples_budget`, whose run ends at the first iteration past it; PPO and TRPO learn for
-`total_timesteps`). Evaluation, the same for every method: the mean undiscounted return of
-`--episodes` fresh episodes of the stochastic policy, reset from seeds shared by all methods.
-Comparison: per environment, approximate Newton (CG) against each other method, paired on
-seeds (pgn.paired: sign test and Wilcoxon on the differences of final return, Holm across the
-methods; the verdict rule is pgn.paired's). Every run has its own directory and is not re-run
-once it has a result, so a killed comparison resumes.
+pgn's side, the same for its three directions: the 64 x 64 tanh MLP of policy=mlp (as
+Stable-Baselines3's MlpPolicy), 16 episodes a direction, and TRPO's solver settings (15 CG
+products, damping 0.1, here relative to the curvature along the gradient), and every step to a
+KL radius (step=kl_radius, max_kl = MAX_KL of the estimator's discounted per-episode KL), so that
+the methods differ only in where their directions point. MAX_KL was chosen once, before this
+comparison, from {0.01, 0.1, 1} on seed 1000 (not one of the compared seeds) of all three
+environments at 50,000 steps (README, "Against the peers"). No line search, so every sample a pgn
+run draws estimates a direction. Approximate Newton also runs with the mean baseline (signed
+weights) and, where rewards can be negative, with them shifted to >= 0 (`env.reward_offset` =
+FLOORS), so that both answers to "what if the weights are negative" are measured.
+
+Budget: a pgn run ends at the first iteration past it (`samples_budget`); PPO and TRPO learn for
+`total_timesteps` in whole rollouts of 2,048 steps. Final return, the same for every method: the
+mean undiscounted return of `--episodes` fresh episodes of the stochastic policy, reset from
+seeds shared by all methods. Learning curve: the undiscounted returns of the training episodes
+against the environment steps taken when they ended. Seconds: the wall time of training alone,
+one run a core (`--jobs` at once), per 100,000 steps. Comparison: per environment, approximate
+Newton (CG) against each other method, paired on seeds (pgn.paired: sign test and Wilcoxon on
+the differences of final return, Holm across the methods; the verdict rule is pgn.paired's).
+Every run has its own directory and a finished run is never re-run, so a killed comparison
+resumes where it was.
 
 PPO and TRPO need stable-baselines3 and sb3-contrib, which `make compare` installs in its own
 virtual environment (they are not pgn dependencies).
@@ -23,8 +36,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
+import multiprocessing
+import shutil
 import subprocess
 import sys
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 import numpy as np
@@ -35,21 +53,32 @@ from pgn.paired import holm, median_interval, sign_test, verdict, wilcoxon
 from pgn.seeds import SeedPlan, generator
 
 ENVS = ("CartPole-v1", "Acrobot-v1", "Pendulum-v1")
-# pgn's methods: the trainer's overrides (the network is policy=mlp's default 64 x 64 tanh, as
-# Stable-Baselines3's MlpPolicy; 10 CG products a direction, as TRPO's solver)
+SCALES = {"small": {"seeds": 5, "budget": 100_000}, "full": {"seeds": 10, "budget": 300_000}}
+MAX_KL = 0.1
+# minus the smallest reward a step can pay: Acrobot's -1; Pendulum's -(pi^2 + 0.1 * 8^2 + 0.001
+# * 2^2) at the largest angle, speed and torque (CartPole's rewards are >= 0 already)
+FLOORS = {"Acrobot-v1": 1.0, "Pendulum-v1": math.pi**2 + 0.1 * 8**2 + 0.001 * 2**2}
+SOLVER = ["optimiser.cg_iterations=15", "optimiser.cg_damping=0.1"]
 PGN = {
-    "approximate_newton_cg": ["optimiser=approximate_newton_cg", "optimiser.cg_iterations=10"],
+    "approximate_newton_cg": ["optimiser=approximate_newton_cg", *SOLVER],
     "approximate_newton_cg, mean baseline": [
-        "optimiser=approximate_newton_cg", "optimiser.cg_iterations=10", "env.baseline=mean"
+        "optimiser=approximate_newton_cg", *SOLVER, "env.baseline=mean"
     ],
-    "natural_cg": ["optimiser=natural_cg", "optimiser.cg_iterations=10"],
+    "approximate_newton_cg, rewards >= 0": ["optimiser=approximate_newton_cg", *SOLVER],
+    "natural_cg": ["optimiser=natural_cg", *SOLVER],
     "steepest": ["optimiser=steepest"],
 }  # fmt: skip
-COMMON = ["env=gymnasium", "step=step_set", "step.candidates=[0.25,1,4]", "env.num_envs=16",
-          "env.evaluation_episodes=8", "iterations=100000", "tensorboard=false",
-          "progress=false"]  # fmt: skip
+SHIFTED = "approximate_newton_cg, rewards >= 0"  # its offset is the environment's FLOORS entry
+COMMON = ["env=gymnasium", "step=kl_radius", f"step.max_kl={MAX_KL}", "env.num_envs=16",
+          "iterations=100000", "tensorboard=false", "progress=false", "threads=1"]  # fmt: skip
 PEERS = ("TRPO", "PPO")
 REFERENCE = "approximate_newton_cg"
+
+
+def methods_for(env_id: str, methods) -> list[str]:
+    """The methods that run on env_id: the shifted-rewards variant only where rewards can be
+    negative (elsewhere it is the plain run)."""
+    return [m for m in methods if m != SHIFTED or env_id in FLOORS]
 
 
 def episode_returns(act, env_id: str, seed: int, episodes: int, max_steps: int = 10_000):
@@ -72,15 +101,20 @@ def episode_returns(act, env_id: str, seed: int, episodes: int, max_steps: int =
 
 
 def pgn_run(env_id: str, method: str, seed: int, budget: int, run_dir: Path) -> dict:
-    """A pgn run (resumed if it was killed) and its final policy's parameters."""
+    """A pgn run (resumed if it was killed): {steps, seconds, curve}, curve [(steps, return)]
+    one point an iteration (the mean return of its episodes, at the steps drawn by its end)."""
     if not (run_dir / "summary.json").exists():
-        overrides = [*COMMON, *PGN[method], f"env.id={env_id}", f"seeds.master={seed}",
+        offset = [f"env.reward_offset={FLOORS[env_id]!r}"] if method == SHIFTED else []
+        overrides = [*COMMON, *PGN[method], *offset, f"env.id={env_id}", f"seeds.master={seed}",
                      f"samples_budget={budget}", "resume=true",
                      f"hydra.run.dir={run_dir}"]  # fmt: skip
         done = subprocess.run([sys.executable, "-m", "pgn", *overrides])
         if done.returncode != 0:
             raise SystemExit(f"compare: the pgn run failed: pgn {' '.join(overrides)}")
-    return json.loads((run_dir / "summary.json").read_text())
+    summary = json.loads((run_dir / "summary.json").read_text())
+    rows = [json.loads(line) for line in (run_dir / "history.jsonl").read_text().splitlines()]
+    curve = [(r["samples/total"], r["estimator/return"]) for r in rows if "estimator/return" in r]
+    return {"steps": summary["samples"], "seconds": summary["seconds"], "curve": curve}
 
 
 def pgn_actor(run_dir: Path, seed: int):
@@ -98,36 +132,79 @@ def pgn_actor(run_dir: Path, seed: int):
     return lambda observation: policy.sample(params.to(torch.float64), observation, sampler)
 
 
-def peer_actor(name: str, env_id: str, seed: int, budget: int, run_dir: Path):
-    """TRPO or PPO at its defaults, trained for `budget` steps (saved, so not re-trained), as
-    (observations -> sampled actions, the steps it took: whole rollouts of n_steps)."""
+def _peers():
     try:
         from sb3_contrib import TRPO
         from stable_baselines3 import PPO
+        from stable_baselines3.common.callbacks import BaseCallback
     except ImportError:
         raise SystemExit(
             "compare: TRPO and PPO need stable-baselines3 and sb3-contrib: run `make compare`, "
             "which installs them in .venv-compare, or pass --methods without them"
         ) from None
-    algorithm = {"TRPO": TRPO, "PPO": PPO}[name]
-    saved = run_dir / "model.zip"
-    if saved.exists():
-        model = algorithm.load(saved, device="cpu")
+    return {"TRPO": TRPO, "PPO": PPO}, BaseCallback
+
+
+def peer_run(name: str, env_id: str, seed: int, budget: int, run_dir: Path):
+    """TRPO or PPO at its defaults, trained for `budget` steps (saved with its curve, so not
+    re-trained): (observations -> sampled actions, {steps, seconds, curve})."""
+    algorithms, callback = _peers()
+
+    class Episodes(callback):
+        """Each training episode's (environment steps so far, undiscounted return) as it ends."""
+
+        def __init__(self):
+            super().__init__()
+            self.curve = []
+
+        def _on_step(self) -> bool:
+            for info in self.locals["infos"]:
+                if "episode" in info:
+                    self.curve.append((self.num_timesteps, float(info["episode"]["r"])))
+            return True
+
+    saved, record = run_dir / "model.zip", run_dir / "run.json"
+    if saved.exists() and record.exists():
+        model = algorithms[name].load(saved, device="cpu")
+        facts = json.loads(record.read_text())
     else:
         run_dir.mkdir(parents=True, exist_ok=True)
-        model = algorithm("MlpPolicy", env_id, seed=seed, device="cpu", verbose=0)
-        model.learn(total_timesteps=budget)
+        model = algorithms[name]("MlpPolicy", env_id, seed=seed, device="cpu", verbose=0)
+        episodes, begun = Episodes(), time.perf_counter()
+        model.learn(total_timesteps=budget, callback=episodes)
+        facts = {"steps": int(model.num_timesteps), "seconds": time.perf_counter() - begun,
+                 "curve": episodes.curve}  # fmt: skip
         model.save(saved)
+        record.write_text(json.dumps(facts))
 
     def act(observation):
         actions, _ = model.predict(observation.numpy().astype(np.float32), deterministic=False)
         return torch.as_tensor(actions)
 
-    return act, int(model.num_timesteps)
+    return act, facts
 
 
-def run(envs, seeds: int, budget: int, methods, episodes: int, out: Path) -> list[dict]:
-    """Every (environment, method, seed), evaluated; results.jsonl keeps them as they come."""
+def run_one(env_id: str, method: str, seed: int, budget: int, episodes: int, out: Path) -> dict:
+    """One (environment, method, seed): trained (or resumed), evaluated; its results row. Its
+    curve goes to the run's own directory (curve.json), not into the row."""
+    torch.set_num_threads(1)
+    run_dir = out / env_id / method.replace(", ", "_").replace(" ", "_") / str(seed)
+    evaluation = int(SeedPlan(0, seed + 1, 1).per_experiment("evaluation")[seed])
+    if method in PGN:
+        facts = pgn_run(env_id, method, seed, budget, run_dir)
+        act = pgn_actor(run_dir, evaluation)
+    else:
+        act, facts = peer_run(method, env_id, seed, budget, run_dir)
+    (run_dir / "curve.json").write_text(json.dumps(facts["curve"]))
+    values = episode_returns(act, env_id, evaluation, episodes)
+    return {"env": env_id, "method": method, "seed": seed, "steps": int(facts["steps"]),
+            "seconds": float(facts["seconds"]), "return": float(values.mean()),
+            "stderr": float(values.std(ddof=1) / len(values) ** 0.5)}  # fmt: skip
+
+
+def run(envs, seeds: int, budget: int, methods, episodes: int, out: Path, jobs: int = 1):
+    """Every (environment, method, seed), evaluated, `jobs` at a time (processes of one thread
+    each); results.jsonl keeps each row as it comes, and a row there is never run again."""
     out.mkdir(parents=True, exist_ok=True)
     results_file = out / "results.jsonl"
     done = {}
@@ -135,37 +212,45 @@ def run(envs, seeds: int, budget: int, methods, episodes: int, out: Path) -> lis
         for line in results_file.read_text().splitlines():
             row = json.loads(line)
             done[(row["env"], row["method"], row["seed"])] = row
-    evaluation = SeedPlan(0, seeds, 1).per_experiment("evaluation")
-    for env_id in envs:
-        for seed in range(seeds):
-            for method in methods:
-                if (env_id, method, seed) in done:
-                    continue
-                run_dir = out / env_id / method.replace(", ", "_").replace(" ", "_") / str(seed)
-                if method in PGN:
-                    summary = pgn_run(env_id, method, seed, budget, run_dir)
-                    act, steps = pgn_actor(run_dir, int(evaluation[seed])), summary["samples"]
-                else:
-                    act, steps = peer_actor(method, env_id, seed, budget, run_dir)
-                values = episode_returns(act, env_id, int(evaluation[seed]), episodes)
-                stderr = values.std(ddof=1) / len(values) ** 0.5
-                row = {"env": env_id, "method": method, "seed": seed, "steps": int(steps),
-                       "return": float(values.mean()), "stderr": float(stderr)}  # fmt: skip
-                with results_file.open("a") as handle:
-                    handle.write(json.dumps(row) + "\n")
-                done[(env_id, method, seed)] = row
-    return list(done.values())
+    pending = [(env_id, method, seed) for env_id in envs for seed in range(seeds)
+               for method in methods_for(env_id, methods)
+               if (env_id, method, seed) not in done]  # fmt: skip
+
+    def keep(row):
+        with results_file.open("a") as handle:
+            handle.write(json.dumps(row) + "\n")
+        done[(row["env"], row["method"], row["seed"])] = row
+
+    if jobs == 1:
+        for env_id, method, seed in pending:
+            keep(run_one(env_id, method, seed, budget, episodes, out))
+    else:  # spawned, not forked: the parent's torch threads must not be copied mid-state
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(jobs, mp_context=context) as pool:
+            futures = [pool.submit(run_one, *key, budget, episodes, out) for key in pending]
+            for future in as_completed(futures):
+                keep(future.result())
+    return [done[key] for key in sorted(done)]
+
+
+def _mean_and_stderr(values) -> tuple[float, float]:
+    values = np.asarray(values, dtype=float)
+    spread = values.std(ddof=1) / len(values) ** 0.5 if len(values) > 1 else float("nan")
+    return float(values.mean()), float(spread)
 
 
 def report(results: list[dict], budget: int) -> str:
-    """Per environment: each method's final return (mean over seeds and its spread), and
-    approximate Newton (CG) against each other method paired on seeds."""
+    """Per environment: each method's final return (mean ± s.e. over seeds, its range), steps
+    and seconds per 100k steps; and approximate Newton (CG) against each other method, paired on
+    seeds."""
     lines = [
         f"Budget {budget:,} environment steps a run; final return = mean undiscounted return of "
-        "fresh episodes of the stochastic policy, shared resets.",
+        "fresh episodes of the stochastic policy, shared resets; seconds = training wall time "
+        "per 100,000 environment steps, one run a core.",
         "",
-        "| environment | method | seeds | final return (mean) | min .. max | steps used (mean) |",
-        "|---|---|---|---|---|---|",
+        "| environment | method | seeds | final return (mean ± s.e.) | min .. max "
+        "| steps used (mean) | s / 100k steps |",
+        "|---|---|---|---|---|---|---|",
     ]
     comparisons = []
     for env_id in sorted({r["env"] for r in results}):
@@ -174,10 +259,12 @@ def report(results: list[dict], budget: int) -> str:
         by = {m: {r["seed"]: r for r in rows if r["method"] == m} for m in methods}
         for method in methods:
             values = [r["return"] for r in by[method].values()]
+            mean, spread = _mean_and_stderr(values)
             steps = np.mean([r["steps"] for r in by[method].values()])
+            rate = np.mean([1e5 * r["seconds"] / r["steps"] for r in by[method].values()])
             lines.append(
-                f"| {env_id} | {method} | {len(values)} | {np.mean(values):.1f} "
-                f"| {min(values):.1f} .. {max(values):.1f} | {steps:,.0f} |"
+                f"| {env_id} | {method} | {len(values)} | {mean:.1f} ± {spread:.1f} "
+                f"| {min(values):.1f} .. {max(values):.1f} | {steps:,.0f} | {rate:,.0f} |"
             )
         tests = []
         for method in methods:
@@ -217,21 +304,98 @@ def report(results: list[dict], budget: int) -> str:
     return "\n".join(lines) + "\n"
 
 
+def smoothed(curve, grid: np.ndarray, window: float) -> np.ndarray:
+    """A run's learning curve on `grid` (steps): at each point, the mean return of the training
+    episodes that ended in the last `window` steps (the last value before, where none did)."""
+    steps = np.array([s for s, _ in curve], dtype=float)
+    returns = np.array([r for _, r in curve], dtype=float)
+    values, last = np.full(len(grid), np.nan), np.nan
+    for i, x in enumerate(grid):
+        inside = (steps > x - window) & (steps <= x)
+        last = returns[inside].mean() if inside.any() else last
+        values[i] = last
+    return values
+
+
+def _band(curves: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Mean and standard error over the runs (rows) of curves (runs, points), each point over
+    the runs that have a value there (NaN where none has; s.e. 0 where one has)."""
+    finite = np.isfinite(curves)
+    count = finite.sum(0)
+    total = np.where(finite, curves, 0.0).sum(0)
+    mean = np.divide(total, count, out=np.full(count.shape, np.nan), where=count > 0)
+    squares = np.where(finite, (curves - mean) ** 2, 0.0).sum(0)
+    variance = np.divide(squares, count - 1, out=np.zeros(count.shape), where=count > 1)
+    return mean, np.sqrt(variance / np.maximum(count, 1))
+
+
+def figure(results: list[dict], out: Path, budget: int, path: Path) -> None:
+    """Return against environment steps: per environment and method, the mean over seeds of
+    each seed's smoothed curve (window budget / 10), with a band of ± one standard error."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    envs = sorted({r["env"] for r in results})
+    grid = np.linspace(budget / 20, budget, 40)
+    fig, axes = plt.subplots(1, len(envs), figsize=(5 * len(envs), 4), squeeze=False)
+    for ax, env_id in zip(axes[0], envs, strict=True):
+        rows = [r for r in results if r["env"] == env_id]
+        for method in sorted({r["method"] for r in rows}, key=lambda m: (m != REFERENCE, m)):
+            curves = []
+            for r in rows:
+                if r["method"] != method:
+                    continue
+                name = method.replace(", ", "_").replace(" ", "_")
+                curve = json.loads(
+                    (out / env_id / name / str(r["seed"]) / "curve.json").read_text()
+                )
+                curves.append(smoothed(curve, grid, budget / 10))
+            mean, spread = _band(np.array(curves))
+            ax.plot(grid, mean, label=method)
+            ax.fill_between(grid, mean - spread, mean + spread, alpha=0.2)
+        ax.set(title=env_id, xlabel="environment steps", ylabel="training episodes' return")
+    axes[0][0].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scale", choices=sorted(SCALES), default="small")
     parser.add_argument("--envs", nargs="+", default=list(ENVS))
-    parser.add_argument("--seeds", type=int, default=5)
-    parser.add_argument("--budget", type=int, default=100_000)
+    parser.add_argument("--seeds", type=int, help="default: the scale's")
+    parser.add_argument("--budget", type=int, help="environment steps a run; default: the scale's")
     parser.add_argument("--episodes", type=int, default=32)
     parser.add_argument("--methods", nargs="+", default=[*PGN, *PEERS])
+    parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--out", type=Path, default=Path("runs/compare"))
+    parser.add_argument("--publish", type=Path, help="also copy gymnasium.md and .png here")
     args = parser.parse_args(argv)
     unknown = [m for m in args.methods if m not in PGN and m not in PEERS]
     if unknown:
         raise SystemExit(f"compare: unknown methods {unknown}; known: {[*PGN, *PEERS]}")
-    results = run(args.envs, args.seeds, args.budget, args.methods, args.episodes, args.out)
-    text = report(results, args.budget)
-    (args.out / "compare.md").write_text("# pgn against TRPO and PPO\n\n" + text)
+    if args.jobs < 1:
+        raise SystemExit(f"compare: --jobs must be >= 1, got {args.jobs}")
+    seeds = args.seeds or SCALES[args.scale]["seeds"]
+    budget = args.budget or SCALES[args.scale]["budget"]
+    begun = time.perf_counter()
+    results = run(args.envs, seeds, budget, args.methods, args.episodes, args.out, args.jobs)
+    figure(results, args.out, budget, args.out / "gymnasium.png")
+    text = (
+        "# pgn against TRPO and PPO on Gymnasium\n\n"
+        f"`python -m pgn.experiments.compare --scale {args.scale} --seeds {seeds} --budget "
+        f"{budget} --jobs {args.jobs}` (this invocation: {time.perf_counter() - begun:,.0f} s; "
+        "runs already in results.jsonl are not re-run). Return against steps: "
+        "[gymnasium.png](gymnasium.png).\n\n" + report(results, budget)
+    )
+    (args.out / "gymnasium.md").write_text(text)
+    if args.publish:
+        args.publish.mkdir(parents=True, exist_ok=True)
+        for name in ("gymnasium.md", "gymnasium.png"):
+            shutil.copy(args.out / name, args.publish / name)
     print(text)
 
 

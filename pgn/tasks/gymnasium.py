@@ -46,6 +46,8 @@ def check(env: GymnasiumEnvConfig, cfg, checks) -> None:
     checks.require("env.baseline", env.baseline in ("none", "mean"), "none or mean")
     for key in ("evaluation_episodes", "final_episodes"):
         checks.require(f"env.{key}", getattr(env, key) >= 2, "must be >= 2")
+    whole = env.evaluation_episodes % env.num_envs == 0  # else a batch's rest is played unused
+    checks.require("env.evaluation_episodes", whole, f"a multiple of env.num_envs={env.num_envs}")
     checks.require("policy.name", cfg.policy.name == "mlp", "mlp")
     checks.require("policy.hidden", all(h >= 1 for h in cfg.policy.hidden), "widths >= 1")
     checks.require("policy.activation", cfg.policy.activation in ("tanh", "relu"), "tanh or relu")
@@ -131,4 +133,5 @@ def task(env: GymnasiumEnvConfig, context: TaskContext) -> Task:
         evaluate=evaluate,
         exact=None,
         final=final,
+        close=vector.close,
     )

@@ -12,6 +12,8 @@ deterministic  estimate's objective and evaluate's score are exact and bitwise e
 diagnose   log how the directions agree on each iteration's statistics
            (pgn.directions.agreement: angles, -H2 against the Fisher)
 instance   the problem instance, for tasks whose lanes batch (pgn.tasks.batch), else None
+close      () -> None: release what the task holds (env=gymnasium's vector environment and,
+           async, its processes); the trainer calls it when the run ends, however it ends
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ class Task:
     deterministic: bool = False
     diagnose: bool = False
     instance: object | None = None
+    close: Callable[[], None] | None = None
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,91 @@
+"""step=kl_radius (pgn/steps/kl_radius.py): the step moves the policy by max_kl of the
+estimator's KL (the discounted sum over each episode's states, averaged over episodes), whatever
+the direction's length; and the trainer hands it the Fisher of the iteration's estimate."""
+
+import pytest
+import torch
+
+from pgn.config import ConfigError
+from pgn.directions import approximate_newton_cg, steepest
+from pgn.estimators.episodes import EpisodeSampling, play
+from pgn.statistics import Direction
+from pgn.steps import KLRadius
+from pgn.train import train
+from tests.test_gymnasium import GYM, Countdown, history, small_policy
+from tests.test_train import config
+
+f64 = torch.float64
+
+
+def discounted_kl(policy, old, new, episodes, gamma):
+    """mean over episodes of sum_t gamma^t KL(pi_old(.|s_t) || pi_new(.|s_t)), by a plain loop
+    over each episode's own steps and both actions."""
+    total = 0.0
+    N = episodes.mask.shape[0]
+    for n in range(N):
+        for t in range(int(episodes.mask[n].sum())):
+            s = episodes.obs[n, t]
+            for a in (torch.tensor(0), torch.tensor(1)):
+                log_old, log_new = policy.log_prob(old, s, a), policy.log_prob(new, s, a)
+                total += gamma**t * (log_old.exp() * (log_old - log_new)).item()
+    return total / N
+
+
+@pytest.mark.parametrize("direction", [steepest, approximate_newton_cg], ids=lambda f: f.__name__)
+def test_the_step_moves_the_policy_by_max_kl(direction):
+    """On Countdown's episodes: the realised discounted KL of the step, against max_kl = 1e-4,
+    to 1% (the KL's third-order term at this radius is smaller)."""
+    env, policy = Countdown(6), small_policy()
+    w = policy.initial()
+    sampling = EpisodeSampling(env, policy, 10, gamma=0.9)
+    stats = sampling(w, seed=3)
+    p = direction(stats) if direction is steepest else direction(stats, 1e-10, None)
+    step = KLRadius(1e-4)(w, p, None, iteration=1, metric=stats.fisher_product)
+    episodes = play(env, policy, w, 3, 10)
+    realised = discounted_kl(policy, w, w + step.size * p.vector, episodes, 0.9)
+    assert realised == pytest.approx(1e-4, rel=1e-2)
+
+
+def test_the_step_does_not_depend_on_the_directions_length():
+    g = torch.Generator().manual_seed(0)
+    a = torch.randn(5, 5, generator=g, dtype=f64)
+    metric = lambda v: a @ a.T @ v  # noqa: E731
+    p = torch.randn(5, generator=g, dtype=f64)
+    rule = KLRadius(0.05)
+    step = rule(None, Direction(p, 1.0, "x"), None, iteration=1, metric=metric)
+    scaled = rule(None, Direction(7.5 * p, 1.0, "x"), None, iteration=1, metric=metric)
+    torch.testing.assert_close(step.size * p, scaled.size * 7.5 * p, rtol=1e-14, atol=0)
+    assert 0.5 * step.size**2 * (p @ metric(p)).item() == pytest.approx(0.05, rel=1e-12)
+
+
+def test_a_direction_the_metric_cannot_measure_takes_no_step():
+    rule = KLRadius(0.01)
+    step = rule(None, Direction(torch.ones(3, dtype=f64), 1.0, "x"), None, iteration=1,
+                metric=lambda v: 0 * v)  # fmt: skip
+    assert (step.size, step.reason) == (0.0, "flat_metric")
+    with pytest.raises(ValueError, match="needs the Fisher product"):
+        rule(None, Direction(torch.ones(3, dtype=f64), 1.0, "x"), None, iteration=1)
+    with pytest.raises(ValueError, match="max_kl must be > 0, got 0"):
+        KLRadius(0.0)
+
+
+def test_a_gymnasium_run_takes_kl_radius_steps(tmp_path):
+    """The trainer passes each lane the Fisher of its own estimate: every step is logged with
+    its curvature p^T G p, and alpha^2 p^T G p / 2 = max_kl."""
+    cfg = config(*GYM, "step=kl_radius", "step.max_kl=0.02", "optimiser.cg_damping=0.1")
+    train(cfg, tmp_path)
+    rows = history(tmp_path)[1:]
+    assert len(rows) == 3
+    for row in rows:
+        kl = 0.5 * row["step/size"] ** 2 * row["step/kl_curvature"]
+        assert kl == pytest.approx(0.02, rel=1e-12)
+        assert row["direction/damping_lambda"] > 0
+
+
+@pytest.mark.parametrize(
+    ("override", "message"),
+    [("step.max_kl=0", "step.max_kl=0"), ("optimiser.cg_damping=-1", "optimiser.cg_damping=-1")],
+)
+def test_bad_radii_and_dampings_are_named(tmp_path, override, message):
+    with pytest.raises(ConfigError, match=message):
+        train(config(*GYM, "step=kl_radius", override), tmp_path)
