@@ -12,7 +12,8 @@ products, damping 0.1, here relative to the curvature along the gradient), and e
 KL radius (step=kl_radius, max_kl = MAX_KL of the estimator's discounted per-episode KL), so that
 the methods differ only in where their directions point. MAX_KL was chosen once, before this
 comparison, from {0.01, 0.1, 1} on seed 1000 (not one of the compared seeds) of all three
-environments at 50,000 steps (README, "Against the peers"). No line search, so every sample a pgn
+environments at 50,000 steps: the best mean rank over the 9 (environment, direction) pairs of the
+training return of the last 5 iterations (README, "Against the peers"). No line search, so every sample a pgn
 run draws estimates a direction. Approximate Newton also runs with the mean baseline (signed
 weights) and, where rewards can be negative, with them shifted to >= 0 (`env.reward_offset` =
 FLOORS), so that both answers to "what if the weights are negative" are measured.
@@ -54,7 +55,7 @@ from pgn.seeds import SeedPlan, generator
 
 ENVS = ("CartPole-v1", "Acrobot-v1", "Pendulum-v1")
 SCALES = {"small": {"seeds": 5, "budget": 100_000}, "full": {"seeds": 10, "budget": 300_000}}
-MAX_KL = 0.1
+MAX_KL = 0.01
 # minus the smallest reward a step can pay: Acrobot's -1; Pendulum's -(pi^2 + 0.1 * 8^2 + 0.001
 # * 2^2) at the largest angle, speed and torque (CartPole's rewards are >= 0 already)
 FLOORS = {"Acrobot-v1": 1.0, "Pendulum-v1": math.pi**2 + 0.1 * 8**2 + 0.001 * 2**2}
