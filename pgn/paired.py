@@ -5,6 +5,9 @@ same random numbers): the tests the reports use to say whether one beat the othe
                       (an instance that never reached the target), ties dropped
     wilcoxon(a, b)    Wilcoxon signed-rank test on the pairs where both are finite
     holm(p)           Holm's step-down adjustment of a family of p-values
+    paired_t(d)       mean of paired differences, its t interval and two-sided p (for log scores,
+                      whose differences are near normal)
+    sample_size(...)  the paired repetitions a t test needs to detect a difference (power)
 
 Verdict rule (`verdict`), for "a is smaller (faster) than b" at level 0.05 after Holm within the
 family: `supported` if the adjusted sign-test p < 0.05 and a wins more pairs than it loses; `not
@@ -69,6 +72,16 @@ def verdict(test: SignTest, adjusted_p: float, level: float = 0.05) -> str:
     return "inconclusive"
 
 
+def verdict_mean(mean: float, adjusted_p: float, level: float = 0.05) -> str:
+    """The verdict rule for a test of a mean difference (paired_t): as `verdict`, with the
+    sign of the mean in place of wins against losses."""
+    if adjusted_p < level and mean > 0:
+        return "supported"
+    if adjusted_p < level and mean < 0:
+        return "not supported"
+    return "inconclusive"
+
+
 @dataclass(frozen=True)
 class MedianInterval:
     median: float  # the sample median of the paired differences
@@ -95,3 +108,45 @@ def median_interval(differences, level: float = 0.95) -> MedianInterval:
     return MedianInterval(
         median, float(d[k - 1]), float(d[n - k]), 1 - 2 * stats.binom.cdf(k - 1, n, 0.5)
     )
+
+
+@dataclass(frozen=True)
+class PairedT:
+    mean: float  # the mean paired difference
+    low: float  # its t interval at the level asked for
+    high: float
+    sd: float  # the differences' standard deviation (ddof 1)
+    p: float  # two-sided p of "the mean difference is 0"
+
+
+def paired_t(differences, level: float = 0.95) -> PairedT:
+    """One-sample t on paired differences (n,), n >= 2, all finite."""
+    d = np.asarray(differences, dtype=float)
+    if d.ndim != 1 or len(d) < 2 or not np.isfinite(d).all():
+        raise ValueError(f"paired_t: need at least 2 finite differences, got {d}")
+    n, mean, sd = len(d), float(d.mean()), float(d.std(ddof=1))
+    half = float(stats.t.ppf(0.5 + level / 2, n - 1)) * sd / n**0.5
+    if sd > 0:
+        p = float(stats.ttest_1samp(d, 0.0).pvalue)
+    else:  # every difference equal: certain, unless they are all 0
+        p = 1.0 if mean == 0 else 0.0
+    return PairedT(mean, mean - half, mean + half, sd, p)
+
+
+def sample_size(sd: float, delta: float, alpha: float = 0.05, power: float = 0.8) -> int:
+    """The fewest pairs n >= 2 at which a two-sided paired t test at level alpha rejects a mean
+    difference of 0 with probability >= power when the true mean is delta and the differences'
+    standard deviation is sd (exact, by the noncentral t distribution)."""
+    if not (sd > 0 and delta != 0 and 0 < alpha < 1 and 0 < power < 1):
+        raise ValueError(
+            f"sample_size: need sd > 0, delta != 0, alpha and power in (0, 1); got sd={sd}, "
+            f"delta={delta}, alpha={alpha}, power={power}"
+        )
+    effect = abs(delta) / sd
+    for n in range(2, 100_000):
+        critical = stats.t.ppf(1 - alpha / 2, n - 1)
+        shift = effect * n**0.5
+        achieved = stats.nct.sf(critical, n - 1, shift) + stats.nct.cdf(-critical, n - 1, shift)
+        if achieved >= power:
+            return n
+    raise ValueError(f"sample_size: more than 100,000 pairs for effect {effect:.3g}")

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from pgn.paired import holm, sign_test, verdict, wilcoxon
+from pgn.paired import holm, paired_t, sample_size, sign_test, verdict, wilcoxon
 
 
 def test_sign_test_counts_censored_pairs_and_matches_the_binomial():
@@ -57,3 +57,24 @@ def test_median_interval_inverts_the_sign_test():
     assert math.isinf(five.low) and math.isinf(five.high) and math.isnan(five.coverage)
     censored = median_interval([-math.inf] * 7 + [1.0])
     assert censored.median == -math.inf and censored.high == 1.0
+
+
+def test_paired_t_matches_scipy_and_its_interval_covers_at_the_level():
+    d = np.array([0.3, -0.1, 0.8, 0.5, 0.2, 0.9, -0.4, 0.6])
+    result = paired_t(d)
+    assert result.p == pytest.approx(stats.ttest_1samp(d, 0.0).pvalue, rel=1e-12)
+    low, high = stats.t.interval(0.95, len(d) - 1, loc=d.mean(), scale=stats.sem(d))
+    assert (result.low, result.high) == pytest.approx((low, high), rel=1e-12)
+    assert paired_t([2.0, 2.0, 2.0]).p == 0.0 and paired_t([0.0, 0.0]).p == 1.0
+    with pytest.raises(ValueError, match="at least 2 finite differences"):
+        paired_t([1.0, np.inf])
+
+
+@pytest.mark.parametrize(("effect", "pairs"), [(1.0, 10), (0.5, 34), (0.2, 199)])
+def test_sample_size_matches_the_tabulated_paired_t_power(effect, pairs):
+    """Cohen's (1988) paired-t sample sizes at alpha 0.05 two-sided, power 0.8 (as G*Power
+    gives them): d = 1, 0.5, 0.2 need 10, 34 and 199 pairs."""
+    assert sample_size(2.0, 2.0 * effect) == pairs
+    assert sample_size(1.0, effect, power=0.8) > sample_size(1.0, effect, power=0.5)
+    with pytest.raises(ValueError, match="sd=0"):
+        sample_size(0.0, 1.0)

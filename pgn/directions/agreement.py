@@ -22,7 +22,7 @@ COMPARED = {
 }
 
 
-def _angle(a: torch.Tensor, b: torch.Tensor) -> float:
+def angle(a: torch.Tensor, b: torch.Tensor) -> float:
     """Degrees between two vectors (nan if either is zero), as 2 atan2(|u - v|, |u + v|) of the
     unit vectors u, v: accurate near 0 and 180 degrees, where acos of the cosine is not."""
     if a.norm() == 0 or b.norm() == 0:
@@ -37,7 +37,7 @@ def agreement(stats: Statistics) -> dict[str, float]:
     vectors = {name: make(stats).vector for name, make in COMPARED.items()}
     names = list(vectors)
     out = {
-        f"angle/{a}-{b}": _angle(vectors[a], vectors[b])
+        f"angle/{a}-{b}": angle(vectors[a], vectors[b])
         for i, a in enumerate(names)
         for b in names[i + 1 :]
     }

@@ -1,0 +1,196 @@
+"""Does approximate Newton beat steepest ascent, natural gradient and its diagonal on Tetris?
+(issue 8, item 3: `experiment=tetris_claim`, conf/experiment/tetris_claim.yaml)
+
+    python -m pgn.experiments.tetris_claim [--repetitions N] [--out runs/tetris_claim]
+        [--publish DIR]
+
+Runs (or resumes) `pgn -m experiment=tetris_claim optimiser=OPTIMISERS seeds.n_experiments=N`,
+every job one core, then reports. Repetition r of every optimiser shares its start, its seed
+matrix and hence every game's pieces (common random numbers across optimisers).
+
+Statistic: per repetition, the log score s = log(1 + L), L the mean lines per game at the
+policy of iteration k (the 1,000 direction games played there; at the last iteration the 1,000
+fresh final games), at the marks k = MARKS. Each pair (approximate Newton, B) is compared on the
+paired differences s_AN - s_B: their mean with its t interval (exp of it: the ratio of 1 + L),
+the paired t p-value, Holm-adjusted over the three pairs of a mark, with the sign test beside
+it. Verdict rule (pgn.paired.verdict_mean): supported if the adjusted t p < 0.05 and the mean
+difference is > 0, not supported if < 0, else inconclusive. The t test is the primary one here
+because log scores of repetitions are near normal and, unlike times to a target, never censored.
+
+Power: from the measured standard deviation sd of each pair's differences, the repetitions a
+paired t test at alpha = 0.05 / 3 (Holm's first, strictest step) needs to detect, with power
+0.8, a 2x difference (log 2) and a 25% one (log 1.25) in 1 + L (pgn.paired.sample_size). The
+repetitions were sized in two stages: a pilot of 4 repetitions measured sd, and the count was
+raised to what the 2x row asks for at both marks (a re-estimate of the sample size from the
+variance, not from the observed difference; README, "Tetris: the claim").
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import shutil
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+from omegaconf import OmegaConf
+
+from pgn.experiments.reproduce import run_jobs
+from pgn.experiments.runs import save
+from pgn.paired import holm, paired_t, sample_size, sign_test, verdict_mean
+
+OPTIMISERS = ("steepest", "natural", "diagonal_newton", "approximate_newton")
+REFERENCE = "approximate_newton"
+MARKS = (12, 30)
+ALPHA, POWER = 0.05 / 3, 0.8
+EFFECTS = {"2x": math.log(2.0), "25%": math.log(1.25)}
+
+
+def sweep(out: Path, repetitions: int) -> Path:
+    directory = out / "sweep"
+    run_jobs(
+        [
+            [
+                "experiment=tetris_claim",
+                f"optimiser={','.join(OPTIMISERS)}",
+                f"seeds.n_experiments={repetitions}",
+                "env.threads=1",
+                "resume=true",
+                "tensorboard=false",
+                f"hydra.sweep.dir={directory}",
+            ]
+        ]
+    )
+    return directory
+
+
+def scores(directory: Path) -> dict[str, dict[int, np.ndarray]]:
+    """{optimiser: {repetition: log(1 + L_k) for k = 0..iterations}} of the finished runs."""
+    out = defaultdict(dict)
+    for path in sorted(directory.rglob("summary.json")):
+        config = OmegaConf.load(path.parent / "config.yaml")
+        rows = [json.loads(x) for x in (path.parent / "history.jsonl").read_text().splitlines()]
+        lines = [r["objective/estimate"] for r in rows[1:]] + [
+            json.loads(path.read_text())["objective"]
+        ]
+        out[config.optimiser.name][int(config.seeds.repetition)] = np.log1p(np.array(lines))
+    return out
+
+
+def pairs(values: dict[str, dict[int, np.ndarray]], mark: int) -> list[dict]:
+    """The three pairs' statistics at one mark (module docstring), Holm within the mark."""
+    found = []
+    for other in OPTIMISERS:
+        if other == REFERENCE or other not in values or REFERENCE not in values:
+            continue
+        shared = sorted(set(values[REFERENCE]) & set(values[other]))
+        if len(shared) < 2:
+            continue
+        ours = np.array([values[REFERENCE][r][mark] for r in shared])
+        theirs = np.array([values[other][r][mark] for r in shared])
+        found.append({"other": other, "n": len(shared), "t": paired_t(ours - theirs),
+                      "sign": sign_test(-ours, -theirs)})  # fmt: skip
+    for entry, p in zip(found, holm([e["t"].p for e in found]) if found else [], strict=True):
+        entry["holm"] = p
+        entry["verdict"] = verdict_mean(entry["t"].mean, p)
+        entry["needed"] = {
+            name: sample_size(entry["t"].sd, delta, ALPHA, POWER) if entry["t"].sd > 0 else 2
+            for name, delta in EFFECTS.items()
+        }
+    return found
+
+
+def report(values: dict[str, dict[int, np.ndarray]], settings: str) -> str:
+    lines = [
+        "# Tetris: does approximate Newton beat the others? (tetris_claim)",
+        "",
+        settings,
+        "",
+        "| optimiser | repetitions | " + " | ".join(
+            f"1 + lines/game at {k} (geometric mean)" for k in MARKS) + " |",
+        "|---|---|" + "---|" * len(MARKS),
+    ]  # fmt: skip
+    for name in OPTIMISERS:
+        if name not in values:
+            continue
+        curves = np.array(list(values[name].values()))
+        means = " | ".join(f"{math.exp(curves[:, k].mean()):,.1f}" for k in MARKS)
+        lines.append(f"| {name} | {len(curves)} | {means} |")
+    lines += [
+        "",
+        "Paired on repetitions: d = log(1 + L_AN) - log(1 + L_B); ratio = exp(mean d) with its "
+        "95% t interval; Holm over the three pairs of a mark; verdict on 'approximate Newton "
+        "scores higher' (pgn.paired.verdict_mean). Power: repetitions a paired t test at alpha "
+        f"{ALPHA:.4f} needs for power {POWER} at the measured sd of d.",
+        "",
+        "| iteration | pair | n | ratio [95% interval] | sd of d | t p | Holm p | sign test "
+        "(won-lost) | verdict | n for 2x | n for 25% |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for mark in MARKS:
+        for e in pairs(values, mark):
+            t = e["t"]
+            lines.append(
+                f"| {mark} | {REFERENCE} vs {e['other']} | {e['n']} | {math.exp(t.mean):.3f} "
+                f"[{math.exp(t.low):.3f}, {math.exp(t.high):.3f}] | {t.sd:.3f} | {t.p:.3g} "
+                f"| {e['holm']:.3g} | {e['sign'].wins}-{e['sign'].losses} (p {e['sign'].p:.3g}) "
+                f"| {e['verdict']} | {e['needed']['2x']} | {e['needed']['25%']} |"
+            )
+    return "\n".join(lines) + "\n"
+
+
+def figure(values: dict[str, dict[int, np.ndarray]], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for name in OPTIMISERS:
+        if name not in values:
+            continue
+        curves = np.array(list(values[name].values()))
+        k = np.arange(curves.shape[1])
+        mean = curves.mean(0)
+        spread = curves.std(0, ddof=1) / len(curves) ** 0.5 if len(curves) > 1 else 0 * mean
+        ax.plot(k, np.expm1(mean), label=f"{name} ({len(curves)})")
+        ax.fill_between(k, np.expm1(mean - spread), np.expm1(mean + spread), alpha=0.2)
+    for mark in MARKS:
+        ax.axvline(mark, color="k", lw=0.5, ls=":")
+    ax.set(yscale="log", xlabel="iteration", ylabel="lines per game (geometric mean, ± s.e.)",
+           title="tetris_claim")  # fmt: skip
+    ax.legend(fontsize=8)
+    save(fig, path)
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repetitions", type=int, default=4)
+    parser.add_argument("--out", type=Path, default=Path("runs/tetris_claim"))
+    parser.add_argument("--publish", type=Path, help="also copy the report and figure here")
+    parser.add_argument("--report-only", action="store_true", help="report the runs found")
+    args = parser.parse_args(argv)
+    if args.repetitions < 2:
+        raise SystemExit(f"tetris_claim: --repetitions must be >= 2, got {args.repetitions}")
+    directory = args.out / "sweep" if args.report_only else sweep(args.out, args.repetitions)
+    values = scores(directory)
+    settings = (
+        f"`python -m pgn.experiments.tetris_claim --repetitions {args.repetitions}` "
+        "(conf/experiment/tetris_claim.yaml: 30 iterations, 1,000 games a direction, step set "
+        "{0.5, 2, 8, 32, 128} on 200 games, games capped at 2,000 placements)."
+    )
+    text = report(values, settings)
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "tetris_claim.md").write_text(text)
+    figure(values, args.out / "tetris_claim.png")
+    if args.publish:
+        args.publish.mkdir(parents=True, exist_ok=True)
+        for name in ("tetris_claim.md", "tetris_claim.png"):
+            shutil.copy(args.out / name, args.publish / name)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()

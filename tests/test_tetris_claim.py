@@ -1,0 +1,40 @@
+"""pgn.experiments.tetris_claim (issue 8, item 3): paired log scores at the marks, Holm over a
+mark's pairs, the verdict, and the repetitions the power calculation asks for."""
+
+import math
+
+import numpy as np
+import pytest
+
+from pgn.experiments import tetris_claim as claim
+from pgn.paired import sample_size
+
+
+def values(ratio, noise, repetitions=8, seed=0):
+    """Curves log(1 + L) over 31 iterations: every optimiser's repetition r shares a level;
+    approximate Newton's is log(ratio) higher, each value with its own N(0, noise) error."""
+    g = np.random.default_rng(seed)
+    levels = g.normal(3.0, 1.0, repetitions)
+    out = {}
+    for name in claim.OPTIMISERS:
+        shift = math.log(ratio) if name == claim.REFERENCE else 0.0
+        out[name] = {r: levels[r] + shift + g.normal(0, noise, 31) for r in range(repetitions)}
+    return out
+
+
+def test_a_twofold_lead_with_some_noise_is_supported_against_every_other():
+    found = claim.pairs(values(2.0, 0.2), 30)
+    assert [e["other"] for e in found] == ["steepest", "natural", "diagonal_newton"]
+    for e in found:
+        assert math.exp(e["t"].mean) == pytest.approx(2.0, rel=0.05)
+        assert e["verdict"] == "supported" and e["holm"] >= e["t"].p
+        assert e["needed"]["2x"] == sample_size(e["t"].sd, math.log(2), claim.ALPHA, 0.8)
+        assert e["needed"]["25%"] > e["needed"]["2x"]
+
+
+def test_no_difference_is_inconclusive_and_the_report_says_so():
+    data = values(1.0, 0.5)
+    found = claim.pairs(data, 12)
+    assert all(e["verdict"] == "inconclusive" for e in found)
+    text = claim.report(data, "settings")
+    assert text.count("| inconclusive |") >= 2 and "| approximate_newton | 8 |" in text
