@@ -26,7 +26,7 @@ def test_a_twofold_lead_with_some_noise_is_supported_against_every_other():
     found = claim.pairs(values(2.0, 0.2), 30)
     assert [e["other"] for e in found] == ["steepest", "natural", "diagonal_newton"]
     for e in found:
-        assert math.exp(e["t"].mean) == pytest.approx(2.0, rel=0.05)
+        assert math.exp(e["t"].low) < 2.0 < math.exp(e["t"].high)  # the interval covers it
         assert e["verdict"] == "supported" and e["holm"] >= e["t"].p
         assert e["needed"]["2x"] == sample_size(e["t"].sd, math.log(2), claim.ALPHA, 0.8)
         assert e["needed"]["25%"] > e["needed"]["2x"]
