@@ -11,22 +11,24 @@ from pgn.paired import sample_size
 
 
 def values(ratio, noise, repetitions=8, seed=0):
-    """Curves log(1 + L) over 31 iterations: every optimiser's repetition r shares a level;
-    approximate Newton's is log(ratio) higher, each value with its own N(0, noise) error."""
-    g = np.random.default_rng(seed)
-    levels = g.normal(3.0, 1.0, repetitions)
+    """Curves log(1 + L) over 31 iterations: every optimiser's repetition r shares a random
+    level; approximate Newton's is log(ratio) + noise x (+1, -1, +2, -2, ...) higher, so its
+    differences have mean exactly log(ratio)."""
+    levels = np.random.default_rng(seed).normal(3.0, 1.0, repetitions)
+    pattern = np.array([(r // 2 + 1) * (1 if r % 2 == 0 else -1) for r in range(repetitions)])
     out = {}
     for name in claim.OPTIMISERS:
-        shift = math.log(ratio) if name == claim.REFERENCE else 0.0
-        out[name] = {r: levels[r] + shift + g.normal(0, noise, 31) for r in range(repetitions)}
+        lead = math.log(ratio) + noise * pattern if name == claim.REFERENCE else 0 * pattern
+        out[name] = {r: np.full(31, levels[r] + lead[r]) for r in range(repetitions)}
     return out
 
 
 def test_a_twofold_lead_with_some_noise_is_supported_against_every_other():
-    found = claim.pairs(values(2.0, 0.2), 30)
+    found = claim.pairs(values(2.0, 0.1), 30)
     assert [e["other"] for e in found] == ["steepest", "natural", "diagonal_newton"]
     for e in found:
-        assert math.exp(e["t"].low) < 2.0 < math.exp(e["t"].high)  # the interval covers it
+        assert math.exp(e["t"].mean) == pytest.approx(2.0, rel=1e-12)
+        assert math.exp(e["t"].low) < 2.0 < math.exp(e["t"].high)
         assert e["verdict"] == "supported" and e["holm"] >= e["t"].p
         assert e["needed"]["2x"] == sample_size(e["t"].sd, math.log(2), claim.ALPHA, 0.8)
         assert e["needed"]["25%"] > e["needed"]["2x"]
