@@ -93,3 +93,23 @@ def test_a_curve_is_the_mean_of_the_episodes_in_the_window_carried_forward():
 def test_unknown_methods_are_named():
     with pytest.raises(SystemExit, match="unknown methods"):
         compare.main(["--methods", "A2C", "--out", "/nonexistent"])
+
+
+def test_a_failed_run_is_named_after_the_others_ran(tmp_path, monkeypatch):
+    def one(env_id, method, seed, budget, episodes, out):
+        if seed == 0:
+            raise SystemExit("compare: the pgn run failed: pgn ...")
+        return rows(method, [0.0, 1.0])[seed]
+
+    monkeypatch.setattr(compare, "run_one", one)
+    with pytest.raises(SystemExit, match=r"1 runs failed: \('CartPole-v1', 'steepest', 0\)"):
+        compare.run(["CartPole-v1"], 2, 1000, ["steepest"], 4, tmp_path)
+    kept = (tmp_path / "results.jsonl").read_text().splitlines()
+    assert [json.loads(line)["seed"] for line in kept] == [1]
+
+
+def test_every_methods_directory_is_a_name_hydra_accepts():
+    names = [compare.directory_name(m) for m in [*compare.PGN, *compare.PEERS]]
+    assert all(set(name) <= set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_.-")
+               for name in names)  # fmt: skip
+    assert len(set(names)) == len(names)

@@ -15,7 +15,7 @@ def fake_runs(lines_per_run):
     """load_runs-shaped runs: row k's estimate measured at the params of row k - 1."""
     return [
         {"path": f"run{r}", "params": [[float(k)] for k in range(len(lines) + 1)],
-         "estimate": np.array([np.nan, *lines])}
+         "estimate": np.array([np.nan, *lines]), "summary": None}
         for r, lines in enumerate(lines_per_run)
     ]  # fmt: skip
 
@@ -31,6 +31,14 @@ def test_policies_spread_evenly_in_log_lines_each_once(monkeypatch):
     assert chosen[-1]["source"] == ["run1", 3]
     with pytest.raises(SystemExit, match="9 policies found, 10 asked for"):
         study.pick_policies(None, 10)
+
+
+def test_a_finished_runs_final_policy_is_a_candidate(monkeypatch):
+    runs = fake_runs([[1.0, 2.0]])
+    runs[0]["summary"] = {"params": [9.0], "objective": 50.0, "iterations": 2}
+    monkeypatch.setattr(study, "load_runs", lambda sweep: runs)
+    chosen = study.pick_policies(None, 3)
+    assert chosen[-1] == {"params": [9.0], "lines": 50.0, "source": ["run0", 2]}
 
 
 def test_a_policy_is_scored_on_held_out_games_with_common_random_numbers():

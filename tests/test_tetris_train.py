@@ -51,6 +51,8 @@ def test_tetris_logs_the_protocol(tmp_path):
         ("step=line_search", "the Tetris objective is sampled"),
         ("env.initial=[1.0,2.0]", "needs 21 weights for bertsekas features"),
         ("env.features=tetrominoes", "bertsekas or dellacherie"),
+        ("env.backend=spark", "env.backend='spark' is invalid: local or ray"),
+        ("env.chunk_games=0", "env.chunk_games=0"),
     ],
 )
 def test_bad_tetris_config_is_named(tmp_path, override, message):

@@ -9,3 +9,7 @@ final_games: 1000
 initial: []
 max_placements: 0
 threads: 1
+backend: local  # local | ray: each iteration's games in chunks on a Ray cluster (same results)
+ray_address: null  # backend ray: the cluster's address (ray start --head); null: a local Ray
+ray_cpus: 2  # backend ray with a local Ray: its CPUs
+chunk_games: 100  # backend ray: games per Ray task

@@ -40,6 +40,7 @@ import argparse
 import json
 import math
 import multiprocessing
+import re
 import shutil
 import subprocess
 import sys
@@ -186,11 +187,17 @@ def peer_run(name: str, env_id: str, seed: int, budget: int, run_dir: Path):
     return act, facts
 
 
+def directory_name(method: str) -> str:
+    """A method's label as a directory name: runs of letters, digits, '.' and '-' joined by '_'
+    (Hydra's override grammar takes no '>' or '=' in hydra.run.dir)."""
+    return "_".join(re.findall(r"[A-Za-z0-9.-]+", method.replace("_", " ")))
+
+
 def run_one(env_id: str, method: str, seed: int, budget: int, episodes: int, out: Path) -> dict:
     """One (environment, method, seed): trained (or resumed), evaluated; its results row. Its
     curve goes to the run's own directory (curve.json), not into the row."""
     torch.set_num_threads(1)
-    run_dir = out / env_id / method.replace(", ", "_").replace(" ", "_") / str(seed)
+    run_dir = out / env_id / directory_name(method) / str(seed)
     evaluation = int(SeedPlan(0, seed + 1, 1).per_experiment("evaluation")[seed])
     if method in PGN:
         facts = pgn_run(env_id, method, seed, budget, run_dir)
@@ -223,15 +230,24 @@ def run(envs, seeds: int, budget: int, methods, episodes: int, out: Path, jobs: 
             handle.write(json.dumps(row) + "\n")
         done[(row["env"], row["method"], row["seed"])] = row
 
+    failed = []
     if jobs == 1:
-        for env_id, method, seed in pending:
-            keep(run_one(env_id, method, seed, budget, episodes, out))
+        for key in pending:
+            try:
+                keep(run_one(*key, budget, episodes, out))
+            except (Exception, SystemExit) as error:  # the others still run; named below
+                failed.append(f"{key}: {error}")
     else:  # spawned, not forked: the parent's torch threads must not be copied mid-state
         context = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(jobs, mp_context=context) as pool:
-            futures = [pool.submit(run_one, *key, budget, episodes, out) for key in pending]
+            futures = {pool.submit(run_one, *key, budget, episodes, out): key for key in pending}
             for future in as_completed(futures):
-                keep(future.result())
+                try:
+                    keep(future.result())
+                except (Exception, SystemExit) as error:
+                    failed.append(f"{futures[future]}: {error}")
+    if failed:
+        raise SystemExit(f"compare: {len(failed)} runs failed: " + "; ".join(failed))
     return [done[key] for key in sorted(done)]
 
 

@@ -1,13 +1,15 @@
 """Which direction is better, at fixed Tetris policies (issue 8, item 2: `tetris_directions`).
 
     python -m pgn.experiments.tetris_directions [--policies 24] [--direction-games 1000]
-        [--scoring-games 500] [--threads 2] [--out runs/tetris_directions] [--publish DIR]
+        [--scoring-games 500] [--threads 2] [--trajectories runs/reproduce/sweeps/small/tetris]
+        [--out runs/tetris_directions] [--publish DIR]
 
 Training runs confound a direction with the path it took; this study holds the policy fixed.
 
-1. Trajectories: the sweep `pgn -m experiment=tetris_small iterations=TRAJECTORY_ITERATIONS
-   optimiser=natural,approximate_newton,diagonal_newton seeds.n_experiments=2` (printed, resumed),
-   whose histories give a policy per iteration and the lines per game of its direction games.
+1. Trajectories: the runs of `make reproduce`'s Tetris sweep (tetris_small: 6 optimisers x 3
+   repetitions x 12 iterations; `--trajectories`, run there first if it holds no runs), whose
+   histories give a policy per iteration with the lines per game of its direction games, and
+   whose summaries give the final policy with its lines on fresh games.
 2. Policies: `--policies` of them, each the unused one nearest in log(1 + lines per game) to
    targets spaced evenly in it between the fewest and the most lines found.
 3. At each policy w, two independent batches of `--direction-games` games of Algorithm 1: every
@@ -42,35 +44,24 @@ import torch
 from pgn.directions.agreement import COMPARED, agreement, angle
 from pgn.envs.tetris.games import game_seeds, play
 from pgn.estimators.tetris_recurrent import games_statistics
-from pgn.experiments.reproduce import run_sweep
+from pgn.experiments.reproduce import SCALES, run_sweep, tetris_sweeps
 from pgn.experiments.runs import load_runs, save
 from pgn.paired import holm, median_interval, sign_test, verdict, wilcoxon
 
 MASTER = 20121203  # the study's seed: every game below comes from it
 STEPS = (0.5, 2.0, 8.0, 32.0, 128.0)  # unit steps scored (issue 8's shorter set)
-TRAJECTORY_ITERATIONS = 20
-TRAJECTORIES = "natural,approximate_newton,diagonal_newton"
 REFERENCE = "approximate_newton"
 
 
-def trajectories(out: Path) -> Path:
-    """The sweep whose runs' policies the study measures (run, or resumed, here)."""
-    sweep = out / "trajectories"
-    run_sweep(
-        [
-            "experiment=tetris_small",
-            f"iterations={TRAJECTORY_ITERATIONS}",
-            f"optimiser={TRAJECTORIES}",
-            "seeds.n_experiments=2",
-            "env.threads=1",
-            "resume=true",
-            "tensorboard=false",
-            "hydra/launcher=joblib",
-            "hydra.launcher.n_jobs=2",
-            f"hydra.sweep.dir={sweep}",
-        ]
-    )
-    return sweep
+def trajectories(directory: Path) -> Path:
+    """The sweep whose runs' policies the study measures: make reproduce's Tetris sweep, run
+    (or resumed) into `directory` unless it already holds finished runs."""
+    if not any(directory.rglob("summary.json")):
+        if directory.name != "tetris":
+            raise SystemExit(f"tetris_directions: no finished runs in {directory}")
+        for overrides in tetris_sweeps(SCALES["small"], directory.parent):
+            run_sweep(overrides)
+    return directory
 
 
 def pick_policies(sweep: Path, count: int) -> list[dict]:
@@ -82,6 +73,10 @@ def pick_policies(sweep: Path, count: int) -> list[dict]:
         for k, (params, lines) in enumerate(zip(run["params"], run["estimate"][1:], strict=False)):
             if params is not None and np.isfinite(lines):
                 found.append({"params": params, "lines": float(lines), "source": [run["path"], k]})
+        summary = run["summary"]
+        if summary is not None and "params" in summary:  # the final policy, on fresh games
+            found.append({"params": summary["params"], "lines": float(summary["objective"]),
+                          "source": [run["path"], summary["iterations"]]})  # fmt: skip
     if len(found) < count:
         raise SystemExit(f"tetris_directions: {len(found)} policies found, {count} asked for")
     logs = np.log1p([f["lines"] for f in found])
@@ -240,6 +235,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--direction-games", type=int, default=1000)
     parser.add_argument("--scoring-games", type=int, default=500)
     parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument(
+        "--trajectories", type=Path, default=Path("runs/reproduce/sweeps/small/tetris")
+    )
     parser.add_argument("--out", type=Path, default=Path("runs/tetris_directions"))
     parser.add_argument("--publish", type=Path, help="also copy the report and figure here")
     args = parser.parse_args(argv)
@@ -247,7 +245,7 @@ def main(argv: list[str] | None = None) -> None:
         if getattr(args, key) < (2 if key != "threads" else 1):
             raise SystemExit(f"tetris_directions: --{key.replace('_', '-')} is too small")
     begun = time.perf_counter()
-    policies = pick_policies(trajectories(args.out), args.policies)
+    policies = pick_policies(trajectories(args.trajectories), args.policies)
     (args.out / "policies").mkdir(parents=True, exist_ok=True)
     records = []
     for index, policy in enumerate(policies):

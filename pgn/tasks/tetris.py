@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 
 import numpy as np
 import torch
 from tqdm import tqdm
 
 from pgn.config import CONJUGATE_GRADIENT
+from pgn.envs.tetris.cluster import connect, play_on_ray
 from pgn.envs.tetris.games import Games, game_seeds, n_features, play
 from pgn.estimators.tetris_recurrent import games_statistics
 from pgn.steps.base import Evaluation
@@ -28,7 +29,11 @@ class TetrisEnvConfig:
     final_games: int = 1000  # fresh games that evaluate the final policy (Gibbs and greedy)
     initial: list[float] = field(default_factory=list)  # w0; empty: -1 on holes, 0 elsewhere
     max_placements: int = 0  # cap on a game's placements (0: none; a capped game is biased)
-    threads: int = 1  # numba threads playing the games
+    threads: int = 1  # numba threads playing the games (backend local)
+    backend: str = "local"  # local (numba threads here) | ray (chunks on a Ray cluster)
+    ray_address: str | None = None  # backend ray: the cluster; None starts a local Ray
+    ray_cpus: int = 2  # backend ray, local Ray only: its CPUs (one game chunk each)
+    chunk_games: int = 100  # backend ray: games a Ray task plays
 
 
 CONFIG = TetrisEnvConfig
@@ -50,6 +55,9 @@ def check(env: TetrisEnvConfig, cfg, checks) -> None:
     for key in ("direction_games", "evaluation_games", "final_games"):
         checks.require(f"env.{key}", getattr(env, key) >= 2, "must be >= 2")
     checks.require("env.max_placements", env.max_placements >= 0, "must be >= 0")
+    checks.require("env.backend", env.backend in ("local", "ray"), "local or ray")
+    checks.require("env.ray_cpus", env.ray_cpus >= 1, "must be >= 1")
+    checks.require("env.chunk_games", env.chunk_games >= 1, "must be >= 1")
     cores = os.cpu_count() or 1
     checks.require(
         "env.threads", 1 <= env.threads <= cores, f"must lie in [1, {cores}] (the cores)"
@@ -96,19 +104,26 @@ def task(env: TetrisEnvConfig, context: TaskContext) -> Task:
         "width": env.width,
         "height": env.height,
         "max_placements": env.max_placements,
-        "threads": env.threads,
     }
+    if env.backend == "ray":
+        connect(env.ray_address, env.ray_cpus)
 
     def games(params: torch.Tensor, seed: int, n: int, mode: str):
-        seeds = game_seeds(seed, n)
-        if not progress:
-            return play(params.numpy(), seeds, mode=mode, **rules)
-        chunk, parts = max(1, math.ceil(n / 20)), []
-        with tqdm(total=n, desc=f"{mode} games", unit="game", leave=False, position=1) as bar:
+        seeds, weights = game_seeds(seed, n), params.numpy()
+        bar = tqdm(total=n, desc=f"{mode} games", unit="game", leave=False, position=1,
+                   disable=not progress)  # fmt: skip
+        with bar:
+            if env.backend == "ray":
+                return play_on_ray(weights, seeds, mode=mode, chunk_games=env.chunk_games,
+                                   rules=rules, done=bar.update)  # fmt: skip
+            if not progress:
+                return play(weights, seeds, mode=mode, threads=env.threads, **rules)
+            chunk, parts = max(1, math.ceil(n / 20)), []
             for first in range(0, n, chunk):
-                parts.append(play(params.numpy(), seeds[first : first + chunk], mode=mode, **rules))
-                bar.update(len(parts[-1].lines))
-        return Games(*(np.concatenate([getattr(p, f.name) for p in parts]) for f in fields(Games)))
+                part = seeds[first : first + chunk]
+                parts.append(play(weights, part, mode=mode, threads=env.threads, **rules))
+                bar.update(len(part))
+            return Games.joined(parts)
 
     def estimate(params, seed):
         return games_statistics(games(params, seed, env.direction_games, "traces"))

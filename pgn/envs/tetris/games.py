@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from functools import lru_cache
 
 import numba
@@ -51,6 +51,11 @@ class Games:
     fisher: np.ndarray
     h1: np.ndarray
     slots: np.ndarray
+
+    @staticmethod
+    def joined(parts: list[Games]) -> Games:
+        """The batches `parts` (of consecutive games) as one, in order."""
+        return Games(*(np.concatenate([getattr(p, f.name) for p in parts]) for f in fields(Games)))
 
 
 def play(

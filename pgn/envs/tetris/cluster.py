@@ -1,0 +1,77 @@
+"""Tetris games on a Ray cluster (issue 8, item 4; `env.backend=ray`).
+
+The games of one call are split into chunks of consecutive games; each chunk is played by the
+numba kernel (pgn.envs.tetris.games.play, one thread) in a Ray worker, and the chunks' outcomes
+are joined in order. Every game is seeded on its own (game_seeds), so the outcome is bitwise the
+local kernel's, whatever the chunk size, the number of workers or the order they finish in.
+
+`connect(address, cpus)`: address None starts a local Ray of `cpus` CPUs in this process (the
+default); otherwise it joins the cluster at `address` (`ray start --head` prints it; every node
+needs pgn installed, as `pip install pgn` or the same editable checkout).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from functools import cache
+
+import numpy as np
+
+from pgn.envs.tetris.games import Games, play
+
+
+def connect(address: str | None, cpus: int) -> None:
+    """Join (or start) the Ray cluster once per process."""
+    try:
+        import ray
+    except ImportError:
+        raise ImportError(
+            "tetris: env.backend=ray needs ray (`pip install ray`, a pgn dependency)"
+        ) from None
+    if ray.is_initialized():
+        return
+    if address is None:
+        ray.init(num_cpus=cpus, include_dashboard=False, log_to_driver=False)
+    else:
+        ray.init(address=address, log_to_driver=False)
+
+
+@cache
+def _chunk_player():
+    import ray
+
+    @ray.remote(num_cpus=1)
+    def play_chunk(weights: np.ndarray, seeds: np.ndarray, mode: str, rules: dict) -> Games:
+        return play(weights, seeds, mode=mode, threads=1, **rules)
+
+    return play_chunk
+
+
+def play_on_ray(
+    weights,
+    seeds: np.ndarray,
+    *,
+    mode: str,
+    chunk_games: int,
+    rules: dict,
+    done: Callable[[int], None] | None = None,
+) -> Games:
+    """play(weights, seeds, mode=mode, **rules) with the games (G = len(seeds)) spread over the
+    cluster `chunk_games` at a time; done(n) is called as each chunk of n games comes back."""
+    import ray
+
+    if chunk_games < 1:
+        raise ValueError(f"tetris: chunk_games must be >= 1, got {chunk_games}")
+    player = _chunk_player()
+    shared = ray.put(np.ascontiguousarray(np.asarray(weights, dtype=np.float64)))
+    starts = range(0, len(seeds), chunk_games)
+    futures = [player.remote(shared, seeds[a : a + chunk_games], mode, rules) for a in starts]
+    order = {future: i for i, future in enumerate(futures)}
+    parts, pending = [None] * len(futures), list(futures)
+    while pending:
+        finished, pending = ray.wait(pending, num_returns=1)
+        for future in finished:
+            parts[order[future]] = ray.get(future)
+            if done is not None:
+                done(len(parts[order[future]].lines))
+    return Games.joined(parts)

@@ -1,0 +1,49 @@
+"""env.backend=ray (issue 8, item 4): Tetris games in chunks on a local Ray of 2 CPUs are bitwise
+the local kernel's, alone and through the trainer; a resumed run may change backend."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+import ray
+
+from pgn.envs.tetris import game_seeds, play
+from pgn.envs.tetris.cluster import connect, play_on_ray
+from pgn.train import train
+from tests.test_tetris_train import TINY
+from tests.test_train import config, history
+
+WEIGHTS = np.array([0.0] * 10 + [-1.0] * 9 + [-1.0, -4.0])  # about 100 lines a game
+RULES = {"feature_set": "bertsekas", "width": 10, "height": 20, "max_placements": 0}
+
+
+@pytest.fixture(scope="module")
+def local_ray():
+    connect(None, 2)
+    yield
+    ray.shutdown()
+
+
+@pytest.mark.parametrize("mode", ["traces", "gibbs"])
+def test_games_on_ray_are_bitwise_the_local_kernels(local_ray, mode):
+    """23 games in chunks of 5 (the last short), reported as they finish: every field of every
+    game equal to the local kernel's with 2 threads."""
+    seeds = game_seeds(7, 23)
+    local = play(WEIGHTS, seeds, mode=mode, threads=2, **RULES)
+    counted = []
+    remote = play_on_ray(WEIGHTS, seeds, mode=mode, chunk_games=5, rules=RULES,
+                         done=counted.append)  # fmt: skip
+    assert sorted(counted) == [3, 5, 5, 5, 5]
+    for field in dataclasses.fields(local):
+        np.testing.assert_array_equal(getattr(remote, field.name), getattr(local, field.name))
+
+
+def test_a_tetris_run_on_ray_is_bitwise_the_local_run_and_resumes_locally(local_ray, tmp_path):
+    ray_run = [*TINY, "env.backend=ray", "env.chunk_games=7"]
+    train(config(*ray_run), tmp_path / "ray")
+    train(config(*TINY), tmp_path / "local")
+    assert history(tmp_path / "ray") == history(tmp_path / "local")
+    # the backend changes no number: a ray run resumes on the local kernel
+    train(config(*TINY, "iterations=5", "resume=true"), tmp_path / "ray")
+    train(config(*TINY, "iterations=5"), tmp_path / "local5")
+    assert history(tmp_path / "ray") == history(tmp_path / "local5")
