@@ -42,15 +42,49 @@ def _rates(weights, games: int, threads: int, repeats: int = 5) -> dict[str, tup
     }
 
 
-def _iteration(weights, threads: int) -> tuple[float, float]:
-    """Seconds of one paper iteration at these weights, and its placements."""
+def _iteration(weights, threads: int, player=None) -> tuple[float, float]:
+    """Seconds of one paper iteration at these weights, and its placements; `player(weights,
+    seeds, mode)` plays the games (default: the local kernel on `threads` threads)."""
+    if player is None:
+        player = lambda w, seeds, mode: play(w, seeds, mode=mode, threads=threads)  # noqa: E731
     start = time.perf_counter()
-    placements = play(weights, game_seeds(2, 1000), mode="traces", threads=threads).placements.sum()
+    placements = player(weights, game_seeds(2, 1000), "traces").placements.sum()
     for _ in range(10):  # one policy stands in for the ten step sizes
-        placements += play(
-            weights, game_seeds(3, 1000), mode="gibbs", threads=threads
-        ).placements.sum()
+        placements += player(weights, game_seeds(3, 1000), "gibbs").placements.sum()
     return time.perf_counter() - start, float(placements)
+
+
+RULES = {"feature_set": "bertsekas", "width": 10, "height": 20, "max_placements": 0}
+
+
+def ray_rows(repeats: int = 3) -> list[str]:
+    """One paper iteration on a local Ray of 2 workers (chunks of 100 games) against the numba
+    kernel on 2 threads, interleaved, after a warm-up that starts the workers (issue 8)."""
+    import ray
+
+    from pgn.envs.tetris.cluster import connect, play_on_ray
+
+    connect(None, 2)
+    on_ray = lambda w, seeds, mode: play_on_ray(  # noqa: E731
+        w, seeds, mode=mode, chunk_games=100, rules=RULES
+    )
+    rows = [
+        "| one paper iteration, 2 cores | seconds, numba 2 threads | seconds, Ray 2 workers "
+        "| Ray / numba |",
+        "|---|---|---|---|",
+    ]
+    for name, weights in (("mediocre weights", MEDIOCRE), ("learned weights", LEARNED)):
+        seconds = interleaved(
+            {"local": lambda w=weights: _iteration(w, 2), "ray": lambda w=weights: _iteration(
+                w, 2, on_ray)},
+            repeats,
+        )  # fmt: skip
+        rows.append(
+            f"| {name} | {seconds['local']:.1f} | {seconds['ray']:.1f} "
+            f"| {seconds['ray'] / seconds['local']:.2f} |"
+        )
+    ray.shutdown()
+    return rows
 
 
 def run() -> list[str]:
@@ -81,4 +115,4 @@ def run() -> list[str]:
         s1, placements = _iteration(weights, 1)
         s2, _ = _iteration(weights, 2)
         rows.append(f"| {name} | {lines:,.0f} | {placements:,.0f} | {s1:.1f} | {s2:.1f} |")
-    return rows
+    return [*rows, "", *ray_rows()]

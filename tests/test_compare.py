@@ -113,3 +113,13 @@ def test_every_methods_directory_is_a_name_hydra_accepts():
     assert all(set(name) <= set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_.-")
                for name in names)  # fmt: skip
     assert len(set(names)) == len(names)
+
+
+def test_the_figure_reads_each_methods_curves_from_its_run_directory(tmp_path):
+    results = rows(compare.SHIFTED, [1.0, 2.0], env="Acrobot-v1")
+    for r in results:
+        run_dir = tmp_path / "Acrobot-v1" / compare.directory_name(r["method"]) / str(r["seed"])
+        run_dir.mkdir(parents=True)
+        (run_dir / "curve.json").write_text(json.dumps([[100, -500.0], [900, -300.0]]))
+    compare.figure(results, tmp_path, 1000, tmp_path / "curves.png")
+    assert (tmp_path / "curves.png").stat().st_size > 0

@@ -365,10 +365,8 @@ def figure(results: list[dict], out: Path, budget: int, path: Path) -> None:
             for r in rows:
                 if r["method"] != method:
                     continue
-                name = method.replace(", ", "_").replace(" ", "_")
-                curve = json.loads(
-                    (out / env_id / name / str(r["seed"]) / "curve.json").read_text()
-                )
+                run_dir = out / env_id / directory_name(method) / str(r["seed"])
+                curve = json.loads((run_dir / "curve.json").read_text())
                 curves.append(smoothed(curve, grid, budget / 10))
             mean, spread = _band(np.array(curves))
             ax.plot(grid, mean, label=method)
