@@ -52,7 +52,7 @@ import numpy as np
 import torch
 
 from pgn.envs.gymnasium_env import GymnasiumVector
-from pgn.paired import holm, median_interval, sign_test, verdict, wilcoxon
+from pgn.paired import holm, median_interval, paired_t, sign_test, verdict, wilcoxon
 from pgn.seeds import SeedPlan, generator
 
 ENVS = ("CartPole-v1", "Acrobot-v1", "Pendulum-v1")
@@ -300,23 +300,28 @@ def report(results: list[dict], budget: int) -> str:
         adjusted = holm([t[2].p for t in tests]) if tests else []
         for (method, differences, sign, (_, wilcoxon_p)), p in zip(tests, adjusted, strict=True):
             interval = median_interval(differences)
+            t = paired_t(differences) if len(differences) > 1 else None
+            mean = f"{t.mean:+.1f} [{t.low:+.1f}, {t.high:+.1f}] | {t.p:.3g}" if t else "- | -"
             comparisons.append(
                 f"| {env_id} | {REFERENCE} - {method} | {len(differences)} "
                 f"| {interval.median:+.1f} [{interval.low:+.1f}, {interval.high:+.1f}] "
-                f"| {sign.wins}-{sign.losses} | {sign.p:.3g} | {wilcoxon_p:.3g} | {p:.3g} "
-                f"| {verdict(sign, p)} |"
+                f"| {mean} | {sign.wins}-{sign.losses} | {sign.p:.3g} | {wilcoxon_p:.3g} "
+                f"| {p:.3g} | {verdict(sign, p)} |"
             )
     if comparisons:
         lines += [
             "",
             "Paired on seeds: the median difference of final return with its distribution-free "
-            "95% interval (infinite below 6 seeds), wins-losses, the sign test, Wilcoxon, Holm "
+            "95% interval (infinite below 6 seeds), the mean difference with its t interval and "
+            "paired t p (a reading, not the verdict), wins-losses, the sign test, Wilcoxon, Holm "
             "across the methods of an environment; verdict on 'approximate Newton (CG) returns "
-            "more' (pgn.paired).",
+            "more' (pgn.paired's rule, on the Holm-adjusted sign test: it cannot reject below 6 "
+            "seeds, nor below 8 across 6 methods).",
             "",
-            "| environment | paired difference | seeds | median [95% interval] | wins-losses "
-            "| sign test p | Wilcoxon p | Holm p (sign) | verdict |",
-            "|---|---|---|---|---|---|---|---|---|",
+            "| environment | paired difference | seeds | median [95% interval] "
+            "| mean [95% t interval] | t p | wins-losses | sign test p | Wilcoxon p "
+            "| Holm p (sign) | verdict |",
+            "|---|---|---|---|---|---|---|---|---|---|---|",
             *comparisons,
         ]
     return "\n".join(lines) + "\n"
@@ -356,6 +361,8 @@ def figure(results: list[dict], out: Path, budget: int, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     envs = sorted({r["env"] for r in results})
+    order = sorted({r["method"] for r in results}, key=lambda m: (m != REFERENCE, m))
+    colours = {method: f"C{i}" for i, method in enumerate(order)}  # one colour a method
     grid = np.linspace(budget / 20, budget, 40)
     fig, axes = plt.subplots(1, len(envs), figsize=(5 * len(envs), 4), squeeze=False)
     for ax, env_id in zip(axes[0], envs, strict=True):
@@ -369,11 +376,13 @@ def figure(results: list[dict], out: Path, budget: int, path: Path) -> None:
                 curve = json.loads((run_dir / "curve.json").read_text())
                 curves.append(smoothed(curve, grid, budget / 10))
             mean, spread = _band(np.array(curves))
-            ax.plot(grid, mean, label=method)
-            ax.fill_between(grid, mean - spread, mean + spread, alpha=0.2)
+            ax.plot(grid, mean, label=method, color=colours[method])
+            ax.fill_between(grid, mean - spread, mean + spread, alpha=0.2, color=colours[method])
         ax.set(title=env_id, xlabel="environment steps", ylabel="training episodes' return")
-    axes[0][0].legend(fontsize=7)
-    fig.tight_layout()
+    handles = {h.get_label(): h for ax in axes[0] for h in ax.get_lines()}
+    fig.legend([handles[m] for m in order], order, loc="lower center", ncol=len(order),
+               fontsize=7)  # fmt: skip
+    fig.tight_layout(rect=(0, 0.08, 1, 1))
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
