@@ -409,12 +409,17 @@ def main(argv: list[str] | None = None) -> None:
     begun = time.perf_counter()
     results = run(args.envs, seeds, budget, args.methods, args.episodes, args.out, args.jobs)
     figure(results, args.out, budget, args.out / "gymnasium.png")
+    # the wall time of every invocation that worked on this directory, resumed ones included
+    clock = args.out / "wall_seconds.json"
+    wall = json.loads(clock.read_text()) if clock.exists() else 0.0
+    wall += time.perf_counter() - begun
+    clock.write_text(json.dumps(wall))
     text = (
         "# pgn against TRPO and PPO on Gymnasium\n\n"
         f"`python -m pgn.experiments.compare --scale {args.scale} --seeds {seeds} --budget "
-        f"{budget} --jobs {args.jobs}` (this invocation: {time.perf_counter() - begun:,.0f} s; "
-        "runs already in results.jsonl are not re-run). Return against steps: "
-        "[gymnasium.png](gymnasium.png).\n\n" + report(results, budget)
+        f"{budget} --jobs {args.jobs}`: {wall / 60:,.0f} minutes of wall time on this "
+        f"machine, summed over the invocations that ran it (a killed comparison resumes). "
+        "Return against steps: [gymnasium.png](gymnasium.png).\n\n" + report(results, budget)
     )
     (args.out / "gymnasium.md").write_text(text)
     if args.publish:
