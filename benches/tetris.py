@@ -5,11 +5,13 @@ of one full paper iteration (1000 direction games + 10 x 1000 line-search games)
 from __future__ import annotations
 
 import time
+from functools import partial
 
 import numpy as np
 
 from benches.common import interleaved
 from pgn.envs.tetris import game_seeds, play
+from pgn.estimators.tetris_traces import play_traced
 
 # (|dh| -1, max height -1, holes -4): about 100 lines per game under Gibbs play
 MEDIOCRE = np.array([0.0] * 10 + [-1.0] * 9 + [-1.0, -4.0])
@@ -27,7 +29,10 @@ def _rates(weights, games: int, threads: int, repeats: int = 5) -> dict[str, tup
 
     def case(mode):
         def run():
-            results[mode] = play(weights, seeds, mode=mode, threads=threads)
+            if mode == "traces":
+                results[mode] = play_traced(weights, seeds, threads=threads)
+            else:
+                results[mode] = play(weights, seeds, mode=mode, threads=threads)
 
         return run
 
@@ -46,7 +51,11 @@ def _iteration(weights, threads: int, player=None) -> tuple[float, float]:
     """Seconds of one paper iteration at these weights, and its placements; `player(weights,
     seeds, mode)` plays the games (default: the local kernel on `threads` threads)."""
     if player is None:
-        player = lambda w, seeds, mode: play(w, seeds, mode=mode, threads=threads)  # noqa: E731
+        player = lambda w, seeds, mode: (  # noqa: E731
+            play_traced(w, seeds, threads=threads)
+            if mode == "traces"
+            else play(w, seeds, mode=mode, threads=threads)
+        )
     start = time.perf_counter()
     placements = player(weights, game_seeds(2, 1000), "traces").placements.sum()
     for _ in range(10):  # one policy stands in for the ten step sizes
@@ -66,7 +75,10 @@ def ray_rows(repeats: int = 3) -> list[str]:
 
     connect(None, 2)
     on_ray = lambda w, seeds, mode: play_on_ray(  # noqa: E731
-        w, seeds, mode=mode, chunk_games=100, rules=RULES
+        partial(play_traced, **RULES) if mode == "traces" else partial(play, mode=mode, **RULES),
+        w,
+        seeds,
+        chunk_games=100,
     )
     rows = [
         "| one paper iteration, 2 cores | seconds, numba 2 threads | seconds, Ray 2 workers "
@@ -88,7 +100,7 @@ def ray_rows(repeats: int = 3) -> list[str]:
 
 
 def run() -> list[str]:
-    play(MEDIOCRE, game_seeds(0, 4), mode="traces")  # compile or load the cache
+    play_traced(MEDIOCRE, game_seeds(0, 4))  # compile or load the cache
     one = _rates(MEDIOCRE, 400, threads=1)
     two = _rates(MEDIOCRE, 400, threads=2)
     rows = [

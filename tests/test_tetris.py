@@ -16,6 +16,7 @@ from pgn.envs.tetris import (
     play,
     rows_to_grid,
 )
+from pgn.estimators.tetris_traces import play_traced
 from pgn.policies import GibbsPolicy
 from tests.tetris_reference import play_reference
 
@@ -136,8 +137,8 @@ def test_kernel_matches_the_reference_on_200_games(mode):
 
 def test_outcomes_do_not_depend_on_batch_size_position_or_threads():
     seeds = game_seeds(11, 200)
-    full = play(WEAK, seeds, mode="traces", threads=1)
-    part = play(WEAK, seeds[50:80], mode="traces", threads=2)
+    full = play_traced(WEAK, seeds, threads=1)
+    part = play_traced(WEAK, seeds[50:80], threads=2)
     assert np.array_equal(full.lines[50:80], part.lines)
     assert np.array_equal(full.placements[50:80], part.placements)
     assert np.array_equal(full.h2[50:80], part.h2) and np.array_equal(full.grad[50:80], part.grad)
@@ -148,7 +149,7 @@ def test_traces_equal_algorithm_1_with_torch_func_derivatives():
     """Kernel's per-game Delta1, Delta2, H1' and Fisher (deferred Gram matrices) against Algorithm 1
     written out with GibbsPolicy's torch.func score and Hessian on the recorded states."""
     seeds = game_seeds(13, 6)
-    kernel = play(WEAK, seeds, mode="traces")
+    kernel = play_traced(WEAK, seeds)
     policy = GibbsPolicy(21)
     w = torch.tensor(WEAK)
     for g in range(6):
@@ -177,7 +178,7 @@ def test_traces_equal_algorithm_1_with_torch_func_derivatives():
 
 
 def test_estimates_are_definite():
-    games = play(WEAK, game_seeds(17, 300), mode="traces")
+    games = play_traced(WEAK, game_seeds(17, 300))
     h2, fisher = games.h2.mean(0), games.fisher.mean(0)
     assert np.linalg.eigvalsh(h2).max() <= 1e-9 * np.abs(h2).max()
     assert np.linalg.eigvalsh(fisher).min() >= -1e-9 * np.abs(fisher).max()
@@ -201,3 +202,16 @@ def test_effective_sample_size_of_the_games():
     one = torch.zeros(10, 3, 3, dtype=torch.float64)
     one[4] = torch.eye(3)
     assert _effective_size(one) == pytest.approx(1)
+
+
+def test_traced_games_are_the_gibbs_games_and_play_refuses_traces():
+    """The estimator's loop plays the kernel's Gibbs games, placement for placement (same pieces,
+    same action noise), and the kernel's play points to it for traces."""
+    seeds = game_seeds(19, 40)
+    gibbs, traced = play(WEAK, seeds, mode="gibbs"), play_traced(WEAK, seeds)
+    for field in ("lines", "placements", "evaluated", "capped"):
+        assert np.array_equal(getattr(gibbs, field), getattr(traced, field))
+    capped = play_traced(WEAK, seeds, max_placements=5)
+    assert (capped.placements <= 5).all() and capped.capped.any()
+    with pytest.raises(ValueError, match="tetris_traces.play_traced"):
+        play(WEAK, seeds, mode="traces")

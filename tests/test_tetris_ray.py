@@ -2,6 +2,7 @@
 the local kernel's, alone and through the trainer; a resumed run may change backend."""
 
 import dataclasses
+from functools import partial
 
 import numpy as np
 import pytest
@@ -9,6 +10,7 @@ import ray
 
 from pgn.envs.tetris import game_seeds, play
 from pgn.envs.tetris.cluster import connect, play_on_ray
+from pgn.estimators.tetris_traces import play_traced
 from pgn.train import train
 from tests.test_tetris_train import TINY
 from tests.test_train import config, history
@@ -27,11 +29,15 @@ def local_ray():
 @pytest.mark.parametrize("mode", ["traces", "gibbs"])
 def test_games_on_ray_are_bitwise_the_local_kernels(local_ray, mode):
     """23 games in chunks of 5 (the last short), reported as they finish: every field of every
-    game equal to the local kernel's with 2 threads."""
+    game equal to the local kernel's (the estimator's, traced) on 2 threads."""
     seeds = game_seeds(7, 23)
-    local = play(WEIGHTS, seeds, mode=mode, threads=2, **RULES)
+    if mode == "traces":
+        player = partial(play_traced, **RULES)
+    else:
+        player = partial(play, mode=mode, **RULES)
+    local = player(WEIGHTS, seeds, threads=2)
     counted = []
-    remote = play_on_ray(WEIGHTS, seeds, mode=mode, chunk_games=5, rules=RULES,
+    remote = play_on_ray(partial(player, threads=1), WEIGHTS, seeds, chunk_games=5,
                          done=counted.append)  # fmt: skip
     assert sorted(counted) == [3, 5, 5, 5, 5]
     for field in dataclasses.fields(local):

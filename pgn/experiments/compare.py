@@ -41,7 +41,6 @@ import json
 import math
 import multiprocessing
 import re
-import shutil
 import subprocess
 import sys
 import time
@@ -52,6 +51,7 @@ import numpy as np
 import torch
 
 from pgn.envs.gymnasium_env import GymnasiumVector
+from pgn.experiments.runs import copy_out
 from pgn.paired import holm, median_interval, paired_t, sign_test, verdict, wilcoxon
 from pgn.seeds import SeedPlan, generator
 
@@ -422,10 +422,7 @@ def main(argv: list[str] | None = None) -> None:
         "Return against steps: [gymnasium.png](gymnasium.png).\n\n" + report(results, budget)
     )
     (args.out / "gymnasium.md").write_text(text)
-    if args.publish:
-        args.publish.mkdir(parents=True, exist_ok=True)
-        for name in ("gymnasium.md", "gymnasium.png"):
-            shutil.copy(args.out / name, args.publish / name)
+    copy_out([args.out / "gymnasium.md", args.out / "gymnasium.png"], args.publish)
     print(text)
 
 

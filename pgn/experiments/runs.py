@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -57,6 +58,16 @@ def publish(prefix: Path, title: str, draw, text: str) -> str:
     draw(prefix.with_suffix(".png"))
     prefix.with_suffix(".md").write_text(f"# {title}\n\n{text}")
     return text
+
+
+def copy_out(paths: list[Path], destination: Path | None) -> None:
+    """Copy a report's files (its Markdown, its figure) into `destination` (an experiment's
+    --publish, e.g. docs/results), if one is given."""
+    if destination is None:
+        return
+    destination.mkdir(parents=True, exist_ok=True)
+    for path in paths:
+        shutil.copy(path, destination / path.name)
 
 
 def command_line(report_function, doc: str, title: str) -> None:

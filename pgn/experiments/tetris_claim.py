@@ -30,7 +30,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import shutil
 from collections import defaultdict
 from pathlib import Path
 
@@ -38,7 +37,7 @@ import numpy as np
 from omegaconf import OmegaConf
 
 from pgn.experiments.reproduce import run_jobs
-from pgn.experiments.runs import save
+from pgn.experiments.runs import copy_out, save
 from pgn.paired import holm, paired_t, sample_size, sign_test, verdict_mean
 
 OPTIMISERS = ("steepest", "natural", "diagonal_newton", "approximate_newton")
@@ -185,10 +184,7 @@ def main(argv: list[str] | None = None) -> None:
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "tetris_claim.md").write_text(text)
     figure(values, args.out / "tetris_claim.png")
-    if args.publish:
-        args.publish.mkdir(parents=True, exist_ok=True)
-        for name in ("tetris_claim.md", "tetris_claim.png"):
-            shutil.copy(args.out / name, args.publish / name)
+    copy_out([args.out / "tetris_claim.md", args.out / "tetris_claim.png"], args.publish)
     print(text)
 
 

@@ -34,7 +34,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import shutil
 import time
 from pathlib import Path
 
@@ -44,8 +43,9 @@ import torch
 from pgn.directions.agreement import COMPARED, agreement, angle
 from pgn.envs.tetris.games import game_seeds, play
 from pgn.estimators.tetris_recurrent import games_statistics
+from pgn.estimators.tetris_traces import play_traced
 from pgn.experiments.reproduce import SCALES, run_sweep, tetris_sweeps
-from pgn.experiments.runs import load_runs, save
+from pgn.experiments.runs import copy_out, load_runs, save
 from pgn.paired import holm, median_interval, sign_test, verdict, wilcoxon
 
 MASTER = 20121203  # the study's seed: every game below comes from it
@@ -96,7 +96,7 @@ def measure(policy: dict, index: int, direction_games: int, scoring_games: int, 
     w = np.asarray(policy["params"], dtype=np.float64)
     seeds = [int(np.random.SeedSequence([MASTER, index, b]).generate_state(1)[0]) for b in range(3)]
     batches = [
-        games_statistics(play(w, game_seeds(s, direction_games), mode="traces", threads=threads))
+        games_statistics(play_traced(w, game_seeds(s, direction_games), threads=threads))
         for s in seeds[:2]
     ]
     first, second = (directions_of(stats) for stats in batches)
@@ -264,10 +264,7 @@ def main(argv: list[str] | None = None) -> None:
     text = report(records, settings)
     (args.out / "tetris_directions.md").write_text(text)
     figure(records, args.out / "tetris_directions.png")
-    if args.publish:
-        args.publish.mkdir(parents=True, exist_ok=True)
-        for name in ("tetris_directions.md", "tetris_directions.png"):
-            shutil.copy(args.out / name, args.publish / name)
+    copy_out([args.out / "tetris_directions.md", args.out / "tetris_directions.png"], args.publish)
     print(text)
 
 

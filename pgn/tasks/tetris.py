@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass, field
+from functools import partial
 
 import numpy as np
 import torch
@@ -14,6 +15,7 @@ from pgn.config import CONJUGATE_GRADIENT
 from pgn.envs.tetris.cluster import connect, play_on_ray
 from pgn.envs.tetris.games import Games, game_seeds, n_features, play
 from pgn.estimators.tetris_recurrent import games_statistics
+from pgn.estimators.tetris_traces import play_traced
 from pgn.steps.base import Evaluation
 from pgn.tasks.task import Task, TaskContext
 
@@ -108,20 +110,27 @@ def task(env: TetrisEnvConfig, context: TaskContext) -> Task:
     if env.backend == "ray":
         connect(env.ray_address, env.ray_cpus)
 
+    def player(mode: str, threads: int):
+        """(weights, seeds) -> Games: the estimator's traced games, or the kernel's."""
+        if mode == "traces":
+            return partial(play_traced, threads=threads, **rules)
+        return partial(play, mode=mode, threads=threads, **rules)
+
     def games(params: torch.Tensor, seed: int, n: int, mode: str):
         seeds, weights = game_seeds(seed, n), params.numpy()
         bar = tqdm(total=n, desc=f"{mode} games", unit="game", leave=False, position=1,
                    disable=not progress)  # fmt: skip
         with bar:
             if env.backend == "ray":
-                return play_on_ray(weights, seeds, mode=mode, chunk_games=env.chunk_games,
-                                   rules=rules, done=bar.update)  # fmt: skip
+                return play_on_ray(player(mode, 1), weights, seeds, chunk_games=env.chunk_games,
+                                   done=bar.update)  # fmt: skip
+            here = player(mode, env.threads)
             if not progress:
-                return play(weights, seeds, mode=mode, threads=env.threads, **rules)
+                return here(weights, seeds)
             chunk, parts = max(1, math.ceil(n / 20)), []
             for first in range(0, n, chunk):
                 part = seeds[first : first + chunk]
-                parts.append(play(weights, part, mode=mode, threads=env.threads, **rules))
+                parts.append(here(weights, part))
                 bar.update(len(part))
             return Games.joined(parts)
 

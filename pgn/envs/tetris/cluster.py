@@ -1,8 +1,9 @@
 """Tetris games on a Ray cluster (issue 8, item 4; `env.backend=ray`).
 
-The games of one call are split into chunks of consecutive games; each chunk is played by the
-numba kernel (pgn.envs.tetris.games.play, one thread) in a Ray worker, and the chunks' outcomes
-are joined in order. Every game is seeded on its own (game_seeds), so the outcome is bitwise the
+The games of one call are split into chunks of consecutive games; each chunk is played on one
+thread in a Ray worker by the function it is given (the numba kernel's pgn.envs.tetris.play, or
+the traced games of pgn.estimators.tetris_traces.play_traced), and the chunks' outcomes are joined
+in order. Every game is seeded on its own (game_seeds), so the outcome is bitwise the
 local kernel's, whatever the chunk size, the number of workers or the order they finish in.
 
 `connect(address, cpus)`: address None starts a local Ray of `cpus` CPUs in this process (the
@@ -17,7 +18,7 @@ from functools import cache
 
 import numpy as np
 
-from pgn.envs.tetris.games import Games, play
+from pgn.envs.tetris.games import Games
 
 
 def connect(address: str | None, cpus: int) -> None:
@@ -41,31 +42,31 @@ def _chunk_player():
     import ray
 
     @ray.remote(num_cpus=1)
-    def play_chunk(weights: np.ndarray, seeds: np.ndarray, mode: str, rules: dict) -> Games:
-        return play(weights, seeds, mode=mode, threads=1, **rules)
+    def play_chunk(player, weights: np.ndarray, seeds: np.ndarray) -> Games:
+        return player(weights, seeds)
 
     return play_chunk
 
 
 def play_on_ray(
+    player: Callable[[np.ndarray, np.ndarray], Games],
     weights,
     seeds: np.ndarray,
     *,
-    mode: str,
     chunk_games: int,
-    rules: dict,
     done: Callable[[int], None] | None = None,
 ) -> Games:
-    """play(weights, seeds, mode=mode, **rules) with the games (G = len(seeds)) spread over the
-    cluster `chunk_games` at a time; done(n) is called as each chunk of n games comes back."""
+    """player(weights, seeds) -> Games (a picklable function of one thread: the kernel's play or
+    the estimator's play_traced with the rules bound) with the games (G = len(seeds)) spread over
+    the cluster `chunk_games` at a time; done(n) is called as each chunk of n games comes back."""
     import ray
 
     if chunk_games < 1:
         raise ValueError(f"tetris: chunk_games must be >= 1, got {chunk_games}")
-    player = _chunk_player()
+    remote = _chunk_player()
     shared = ray.put(np.ascontiguousarray(np.asarray(weights, dtype=np.float64)))
     starts = range(0, len(seeds), chunk_games)
-    futures = [player.remote(shared, seeds[a : a + chunk_games], mode, rules) for a in starts]
+    futures = [remote.remote(player, shared, seeds[a : a + chunk_games]) for a in starts]
     order = {future: i for i, future in enumerate(futures)}
     parts, pending = [None] * len(futures), list(futures)
     while pending:

@@ -13,7 +13,7 @@ from pgn.envs.tetris import kernel
 from pgn.envs.tetris.pieces import placement_table
 
 FEATURE_SETS = {"bertsekas": kernel.BERTSEKAS, "dellacherie": kernel.DELLACHERIE, "all": kernel.ALL}
-MODES = {"greedy": kernel.GREEDY, "gibbs": kernel.GIBBS, "traces": kernel.TRACES}
+MODES = {"greedy": kernel.GREEDY, "gibbs": kernel.GIBBS}  # traces: pgn.estimators.tetris_traces
 OVERFLOW = {"illegal": kernel.ILLEGAL, "zero": kernel.ZERO, "rated": kernel.RATED}
 
 
@@ -36,11 +36,10 @@ def game_seeds(seed: int, n_games: int) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Games:
-    """Outcome of a batch: lines, placements, afterstates evaluated, capped (G,); in traces mode
-    the per-game Algorithm 1 accumulators grad (G, d), h2 (G, d, d), fisher (G, d, d) and H1' h1
-    (G, d, d); the
-    placement-table slot of each game's first `record` placements, slots (G, record) (-1 after
-    the game's end)."""
+    """Outcome of a batch: lines, placements, afterstates evaluated, capped (G,); for traced games
+    (pgn.estimators.tetris_traces) the per-game Algorithm 1 accumulators grad (G, d), h2, fisher
+    and H1' h1 (G, d, d), else empty (0, d), (0, d, d); the placement-table slot of each game's
+    first `record` placements, slots (G, record) (-1 after the game's end)."""
 
     lines: np.ndarray
     placements: np.ndarray
@@ -58,35 +57,9 @@ class Games:
         return Games(*(np.concatenate([getattr(p, f.name) for p in parts]) for f in fields(Games)))
 
 
-def play(
-    weights,
-    seeds: np.ndarray,
-    *,
-    mode: str = "gibbs",
-    feature_set: str = "bertsekas",
-    width: int = 10,
-    height: int = 20,
-    max_placements: int = 0,
-    threads: int = 1,
-    reward_weight: float = 0.0,
-    overflow: str = "illegal",
-    record: int = 0,
-) -> Games:
-    """Play one game per row of `seeds` (from game_seeds) with the given weights (d,).
-
-    A placement scores reward_weight x (lines cleared) + weights . features (kernel docstring);
-    `overflow` rates a placement that sticks out above the top: "illegal", "zero" or "rated" by its
-    features. The Gibbs policy (modes gibbs, traces) is exp(weights . features) over legal slots,
-    so it takes neither."""
-    if mode not in MODES:
-        raise ValueError(f"tetris: mode must be one of {sorted(MODES)}, got {mode!r}")
-    if overflow not in OVERFLOW:
-        raise ValueError(f"tetris: overflow must be one of {sorted(OVERFLOW)}, got {overflow!r}")
-    if mode != "greedy" and (overflow != "illegal" or reward_weight != 0.0):
-        raise ValueError(
-            f"tetris: mode {mode!r} plays the Gibbs policy, which has no reward term or "
-            f"overflow rating (got reward_weight={reward_weight}, overflow={overflow!r})"
-        )
+def checked_rules(weights, seeds, feature_set: str, width: int, height: int):
+    """The arguments every game loop takes, checked with errors that name the bad value:
+    (weights (d,) float64, seeds (G, 2) uint64, the feature set's code, the placement table)."""
     if feature_set not in FEATURE_SETS:
         raise ValueError(
             f"tetris: feature_set must be one of {sorted(FEATURE_SETS)}, got {feature_set!r}"
@@ -103,16 +76,54 @@ def play(
     if not np.isfinite(weights).all():
         raise ValueError(f"tetris: weights must be finite, got {weights}")
     seeds = np.ascontiguousarray(seeds, dtype=np.uint64)
+    return weights, seeds, FEATURE_SETS[feature_set], _table(width)
+
+
+def play(
+    weights,
+    seeds: np.ndarray,
+    *,
+    mode: str = "gibbs",
+    feature_set: str = "bertsekas",
+    width: int = 10,
+    height: int = 20,
+    max_placements: int = 0,
+    threads: int = 1,
+    reward_weight: float = 0.0,
+    overflow: str = "illegal",
+    record: int = 0,
+) -> Games:
+    """Play one game per row of `seeds` (from game_seeds) with the given weights (d,), greedy or
+    Gibbs (Gibbs games with Algorithm 1's traces: pgn.estimators.tetris_traces.play_traced).
+
+    A placement scores reward_weight x (lines cleared) + weights . features (kernel docstring);
+    `overflow` rates a placement that sticks out above the top: "illegal", "zero" or "rated" by its
+    features. The Gibbs policy is exp(weights . features) over legal slots, so it takes
+    neither."""
+    if mode == "traces":
+        raise ValueError(
+            "tetris: traced games are the estimator's: pgn.estimators.tetris_traces.play_traced"
+        )
+    if mode not in MODES:
+        raise ValueError(f"tetris: mode must be one of {sorted(MODES)}, got {mode!r}")
+    if overflow not in OVERFLOW:
+        raise ValueError(f"tetris: overflow must be one of {sorted(OVERFLOW)}, got {overflow!r}")
+    if mode != "greedy" and (overflow != "illegal" or reward_weight != 0.0):
+        raise ValueError(
+            f"tetris: mode {mode!r} plays the Gibbs policy, which has no reward term or "
+            f"overflow rating (got reward_weight={reward_weight}, overflow={overflow!r})"
+        )
+    weights, seeds, feature_code, table = checked_rules(weights, seeds, feature_set, width, height)
     # numba's OpenMP layer shares the thread count with torch's: restore torch's afterwards
     torch_threads = torch.get_num_threads()
     numba.set_num_threads(threads)
-    result = kernel.play_games(
+    lines, placements, evaluated, capped, slots = kernel.play_games(
         seeds,
         weights,
         height,
         width,
-        FEATURE_SETS[feature_set],
-        _table(width),
+        feature_code,
+        table,
         MODES[mode],
         max_placements,
         float(reward_weight),
@@ -120,4 +131,6 @@ def play(
         int(record),
     )
     torch.set_num_threads(torch_threads)
-    return Games(*result)
+    d = weights.shape[0]
+    empty = np.zeros((0, d)), np.zeros((0, d, d))
+    return Games(lines, placements, evaluated, capped, empty[0], *[empty[1]] * 3, slots)

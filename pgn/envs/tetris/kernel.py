@@ -7,8 +7,10 @@ games, the game's position, or the thread count. Compiled functions are cached o
 (`cache=True`), so only the first run on a machine pays for compilation.
 
 Modes: GREEDY (MDPTetris's evaluation rule: the first placement whose score beats the best so far
-by more than 1e-30 wins, the best starting at -1e100 with slot 0), GIBBS (softmax sampling), TRACES
-(Gibbs play while accumulating supplement Algorithm 1's traces, with the empty board as s*).
+by more than 1e-30 wins, the best starting at -1e100 with slot 0), GIBBS (softmax sampling). The
+game's primitives (new_game, next_piece, choose, place) are what a loop over a game is made of:
+play_games's, and the estimator's that plays Gibbs games while accumulating supplement Algorithm
+1's traces (pgn.estimators.tetris_traces, mode TRACES: choose treats it as GIBBS).
 A placement's score is reward_weight x (lines it clears) + weights . features of its afterstate.
 
 Feature sets: BERTSEKAS (W heights, W - 1 differences, wall height, holes), DELLACHERIE (the six),
@@ -17,6 +19,8 @@ heights, W - 1 differences; 2W + 7 in all).
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit, prange
@@ -261,126 +265,30 @@ def gibbs_probabilities(scores, legal, n, probs):
         probs[k] /= total
 
 
-@njit(cache=True)
-def gibbs_score(phi, probs, n, chosen, mean, score):
-    """Closed form of the Gibbs score at one state: mean = E_pi[phi] (d,), and
-    score = phi_chosen - mean = grad_w log pi(chosen) (d,)."""
-    d = mean.shape[0]
-    mean[:] = 0.0
-    for k in range(n):
-        if probs[k] > 0.0:
-            for i in range(d):
-                mean[i] += probs[k] * phi[k, i]
-    for i in range(d):
-        score[i] = phi[chosen, i] - mean[i]
+class Game(NamedTuple):
+    """One game's state and workspace: the two random streams (1,) uint64, the board's rows
+    (height + 4,) int64 with its column heights (width,), scratch rows and heights, and per slot
+    of the current piece (A, the most slots of any piece): features phi (A, d), scores,
+    probabilities, legal, overflowing, lines cleared and landing row."""
 
-
-@njit(cache=True, fastmath=True)
-def gibbs_covariance(phi, probs, n, mean, cov):
-    """Adds Cov_pi[phi] (= -grad grad^T log pi, also the per-state Fisher) to cov (d, d)."""
-    d = mean.shape[0]
-    for k in range(n):
-        p = probs[k]
-        if p > 0.0:
-            for i in range(d):
-                pi = p * (phi[k, i] - mean[i])
-                for j in range(d):
-                    cov[i, j] += pi * (phi[k, j] - mean[j])
-
-
-BUFFER = 256  # columns of the deferred Gram buffer: (d, 256) float64 stays in L1/L2
-
-
-@njit(cache=True, fastmath=True)
-def _flush(buffer, weights, fill, plain, weighted):
-    """plain += X X^T and weighted += X diag(c) X^T over the buffer's first `fill` columns, on
-    the upper triangle (entries below it get partial sums that _mirror overwrites). Four rows of
-    X share each load of a fifth, so the contiguous dot products are compute-bound."""
-    d = buffer.shape[0]
-    for i0 in range(0, d, 4):
-        i1, i2, i3 = min(i0 + 1, d - 1), min(i0 + 2, d - 1), min(i0 + 3, d - 1)
-        for j in range(i0, d):
-            a0 = a1 = a2 = a3 = 0.0
-            b0 = b1 = b2 = b3 = 0.0
-            for r in range(fill):
-                x = buffer[j, r]
-                y = weights[r] * x
-                a0 += buffer[i0, r] * x
-                a1 += buffer[i1, r] * x
-                a2 += buffer[i2, r] * x
-                a3 += buffer[i3, r] * x
-                b0 += buffer[i0, r] * y
-                b1 += buffer[i1, r] * y
-                b2 += buffer[i2, r] * y
-                b3 += buffer[i3, r] * y
-            plain[i0, j] += a0
-            weighted[i0, j] += b0
-            if i0 + 1 < d:
-                plain[i1, j] += a1
-                weighted[i1, j] += b1
-            if i0 + 2 < d:
-                plain[i2, j] += a2
-                weighted[i2, j] += b2
-            if i0 + 3 < d:
-                plain[i3, j] += a3
-                weighted[i3, j] += b3
+    pieces_state: np.ndarray
+    noise_state: np.ndarray
+    rows: np.ndarray
+    scratch: np.ndarray
+    heights: np.ndarray
+    hbuf: np.ndarray
+    phi: np.ndarray
+    scores: np.ndarray
+    probs: np.ndarray
+    legal: np.ndarray
+    over: np.ndarray
+    lines: np.ndarray
+    landing: np.ndarray
 
 
 @njit(cache=True)
-def _close_segment(buffer, weights, fill, seg_a, seg_b, total, h2, fisher):
-    """End of a trace segment (the next visit to s*, or game over). With A = sum_tau Cov_tau and
-    B = sum_tau C_tau Cov_tau over its steps (C_tau: reward before tau in the segment, L: the
-    segment's reward), Algorithm 1's Delta2 = sum_t R_t Phi2_t gains -(L A - B), because
-    sum_{t >= tau} R_t = L - C_tau; the Fisher gains A."""
-    _flush(buffer, weights, fill, seg_a, seg_b)
-    d = seg_a.shape[0]
-    for i in range(d):
-        for j in range(i, d):
-            h2[i, j] -= total * seg_a[i, j] - seg_b[i, j]
-            fisher[i, j] += seg_a[i, j]
-    seg_a[:, :] = 0.0
-    seg_b[:, :] = 0.0
-
-
-@njit(cache=True)
-def _close_scores(buffer, weights, fill, seg_a, seg_b, total, h1):
-    """The same for H1' = sum_tau s_tau s_tau^T sum_{t >= tau} R_t (paper-notes 3.3), s_tau the
-    chosen placement's score: with A' = sum_tau s s^T and B' = sum_tau C_tau s s^T it gains
-    L A' - B'."""
-    _flush(buffer, weights, fill, seg_a, seg_b)
-    d = seg_a.shape[0]
-    for i in range(d):
-        for j in range(i, d):
-            h1[i, j] += total * seg_a[i, j] - seg_b[i, j]
-    seg_a[:, :] = 0.0
-    seg_b[:, :] = 0.0
-
-
-@njit(cache=True)
-def _end_traces(grams, scores, fill, score_fill, total, h2, fisher, h1):
-    """Game over or capped: close the last segment and fill in the lower triangles."""
-    _close_segment(grams[0], grams[1], fill, grams[2], grams[3], total, h2, fisher)
-    _close_scores(scores[0], scores[1], score_fill, scores[2], scores[3], total, h1)
-    _mirror(h2)
-    _mirror(fisher)
-    _mirror(h1)
-
-
-@njit(cache=True)
-def _mirror(matrix):
-    for i in range(matrix.shape[0]):
-        for j in range(i):
-            matrix[i, j] = matrix[j, i]
-
-
-@njit(cache=True)
-def _play_one(seeds, weights, table, rules, grad, h2, fisher, h1, log):
-    """One game from the empty board, under rules = (height, width, feature_set, mode,
-    max_placements, reward_weight, overflow) as play_games takes them. Returns (lines, placements,
-    afterstates evaluated, capped); the table slot of each of the first len(log) placements goes
-    into log."""
-    height, width, feature_set, mode, max_placements, reward_weight, overflow = rules
-    d = weights.shape[0]
+def new_game(seeds, height, width, table, d):
+    """The empty board of a game seeded by seeds (2,) uint64 (pieces, action noise)."""
     A = 0
     for p in range(7):
         A = max(A, table[1][p])
@@ -388,155 +296,128 @@ def _play_one(seeds, weights, table, rules, grad, h2, fisher, h1, log):
     pieces_state[0] = seeds[0]
     noise_state = np.empty(1, np.uint64)
     noise_state[0] = seeds[1]
-    rows = np.zeros(height + 4, np.int64)
-    scratch = np.zeros(height + 4, np.int64)
-    heights = np.zeros(width, np.int64)
-    hbuf = np.zeros(width, np.int64)
-    phi = np.zeros((A, d))
-    scores = np.zeros(A)
-    probs = np.zeros(A)
-    legal = np.zeros(A, np.bool_)
-    over = np.zeros(A, np.bool_)
-    lines = np.zeros(A, np.int64)
-    landing = np.zeros(A, np.int64)
-    mean = np.zeros(d)
-    score = np.zeros(d)
-    phi1 = np.zeros(d)
-    traced = mode == TRACES
-    # Cov_t = sum_k p_k (phi_k - mean)(phi_k - mean)^T is deferred: columns sqrt(p_k)(phi_k -
-    # mean) wait in a buffer, weighted by C_t, and become the Gram matrices A and B in batches.
-    buffer = np.zeros((d if traced else 0, BUFFER))
-    buffer_weights = np.zeros(BUFFER)
-    fill = 0
-    seg_a = np.zeros((d if traced else 0, d))
-    seg_b = np.zeros((d if traced else 0, d))
-    # H1' defers the chosen score's outer product the same way, one column per step
-    score_buffer = np.zeros((d if traced else 0, BUFFER))
-    score_weights = np.zeros(BUFFER)
-    score_fill = 0
-    score_a = np.zeros((d if traced else 0, d))
-    score_b = np.zeros((d if traced else 0, d))
-    grams = (buffer, buffer_weights, seg_a, seg_b)
-    score_grams = (score_buffer, score_weights, score_a, score_b)
-    seg_total = 0.0  # L: reward of the current segment
-    seg_before = 0.0  # C: reward of the segment before this step
-    full = (np.int64(1) << width) - 1
-    cells = 0
-    total_lines = 0
-    placements = 0
-    evaluated = 0
+    return Game(
+        pieces_state,
+        noise_state,
+        np.zeros(height + 4, np.int64),
+        np.zeros(height + 4, np.int64),
+        np.zeros(width, np.int64),
+        np.zeros(width, np.int64),
+        np.zeros((A, d)),
+        np.zeros(A),
+        np.zeros(A),
+        np.zeros(A, np.bool_),
+        np.zeros(A, np.bool_),
+        np.zeros(A, np.int64),
+        np.zeros(A, np.int64),
+    )
+
+
+@njit(cache=True)
+def next_piece(game, cells, weights, table, rules):
+    """Draw the next piece and evaluate its slots (evaluate_afterstates): (piece, slot count)."""
+    height, width, feature_set, _, _, reward_weight, overflow = rules
+    piece = _piece(game.pieces_state)
+    n = evaluate_afterstates(
+        game.rows,
+        game.heights,
+        cells,
+        piece,
+        height,
+        width,
+        feature_set,
+        table,
+        weights,
+        reward_weight,
+        overflow,
+        game.scratch,
+        game.hbuf,
+        game.phi,
+        game.scores,
+        game.legal,
+        game.over,
+        game.lines,
+        game.landing,
+    )
+    return piece, n
+
+
+@njit(cache=True)
+def choose(game, n, mode):
+    """The slot played among the first n, or -1 if none is legal. GREEDY: MDPTetris's rule
+    (module docstring). GIBBS (and TRACES): a draw from the softmax, which it leaves in
+    game.probs."""
+    scores, legal, probs = game.scores, game.legal, game.probs
+    if mode == GREEDY:
+        best = -1e100
+        chosen = 0
+        for k in range(n):
+            if legal[k] and scores[k] - best > 1e-30:
+                best = scores[k]
+                chosen = k
+        return chosen if legal[chosen] else -1
+    chosen = -1
+    for k in range(n):
+        if legal[k]:
+            chosen = k
+    if chosen >= 0:
+        gibbs_probabilities(scores, legal, n, probs)
+        for k in range(n):
+            if probs[k] > 0.0:
+                chosen = k  # the last slot with mass, should rounding leave u >= sum
+        u = _uniform(game.noise_state)
+        acc = 0.0
+        for k in range(n):
+            if probs[k] > 0.0:
+                acc += probs[k]
+                if u < acc:
+                    chosen = k
+                    break
+    return chosen
+
+
+@njit(cache=True)
+def place(game, table, piece, chosen, width):
+    """Drop the piece in slot `chosen` and clear full rows; returns the lines cleared."""
+    reward = game.lines[chosen]
+    rows, heights = game.rows, game.heights
+    slot = table[0][piece] + chosen
+    y = game.landing[chosen]
+    for r in range(table[4][slot]):
+        rows[y + r] |= table[5][slot, r]
+    if reward > 0:
+        stack = 0
+        for c in range(width):
+            stack = max(stack, heights[c])
+        top_row = max(stack, y + table[4][slot])
+        _clear(rows, top_row, (np.int64(1) << width) - 1)
+        _recompute_heights(rows, top_row, width, heights)
+    else:
+        for j in range(table[3][slot]):
+            heights[table[2][slot] + j] = y + table[7][slot, j]
+    return reward
+
+
+@njit(cache=True)
+def _play_one(seeds, weights, table, rules, log):
+    """One game from the empty board, greedy or Gibbs, under rules = (height, width,
+    feature_set, mode, max_placements, reward_weight, overflow) as play_games takes them.
+    Returns (lines, placements, afterstates evaluated, capped); the table slot of each of the
+    first len(log) placements goes into log."""
+    height, width, _, mode, max_placements, _, _ = rules
+    game = new_game(seeds, height, width, table, weights.shape[0])
+    cells = total_lines = placements = evaluated = 0
     while True:
         if max_placements > 0 and placements >= max_placements:
-            if traced:
-                _end_traces(grams, score_grams, fill, score_fill, seg_total, h2, fisher, h1)
             return total_lines, placements, evaluated, True
-        piece = _piece(pieces_state)
-        n = evaluate_afterstates(
-            rows,
-            heights,
-            cells,
-            piece,
-            height,
-            width,
-            feature_set,
-            table,
-            weights,
-            reward_weight,
-            overflow,
-            scratch,
-            hbuf,
-            phi,
-            scores,
-            legal,
-            over,
-            lines,
-            landing,
-        )
+        piece, n = next_piece(game, cells, weights, table, rules)
         evaluated += n
-        chosen = -1
-        if mode == GREEDY:
-            best = -1e100
-            chosen = 0
-            for k in range(n):
-                if legal[k] and scores[k] - best > 1e-30:
-                    best = scores[k]
-                    chosen = k
-            if not legal[chosen]:
-                chosen = -1
-        else:
-            for k in range(n):
-                if legal[k]:
-                    chosen = k
-            if chosen >= 0:
-                gibbs_probabilities(scores, legal, n, probs)
-                for k in range(n):
-                    if probs[k] > 0.0:
-                        chosen = k  # the last slot with mass, should rounding leave u >= sum
-                u = _uniform(noise_state)
-                acc = 0.0
-                for k in range(n):
-                    if probs[k] > 0.0:
-                        acc += probs[k]
-                        if u < acc:
-                            chosen = k
-                            break
-        if chosen < 0 or over[chosen]:  # no legal placement, or an overflowing one chosen
-            if traced:
-                _end_traces(grams, score_grams, fill, score_fill, seg_total, h2, fisher, h1)
+        chosen = choose(game, n, mode)
+        if chosen < 0 or game.over[chosen]:  # no legal placement, or an overflowing one chosen
             return total_lines, placements, evaluated, False
-        reward = lines[chosen]
-        if traced:
-            gibbs_score(phi, probs, n, chosen, mean, score)
-            if cells == 0:  # s*, the empty board: a new segment, the traces reset
-                _close_segment(buffer, buffer_weights, fill, seg_a, seg_b, seg_total, h2, fisher)
-                _close_scores(
-                    score_buffer, score_weights, score_fill, score_a, score_b, seg_total, h1
-                )
-                fill = 0
-                score_fill = 0
-                seg_total = 0.0
-                seg_before = 0.0
-                phi1[:] = 0.0
-                gibbs_covariance(phi, probs, n, mean, fisher)  # Kakade: every visited state
-            else:
-                phi1 += score
-                if score_fill == BUFFER:
-                    _flush(score_buffer, score_weights, score_fill, score_a, score_b)
-                    score_fill = 0
-                score_buffer[:, score_fill] = score
-                score_weights[score_fill] = seg_before
-                score_fill += 1
-                for k in range(n):
-                    if probs[k] > 0.0:
-                        if fill == BUFFER:
-                            _flush(buffer, buffer_weights, fill, seg_a, seg_b)
-                            fill = 0
-                        root = np.sqrt(probs[k])
-                        for i in range(d):
-                            buffer[i, fill] = root * (phi[k, i] - mean[i])
-                        buffer_weights[fill] = seg_before
-                        fill += 1
-            if reward > 0:
-                for i in range(d):
-                    grad[i] += reward * phi1[i]
-            seg_total += reward
-            seg_before += reward
-        slot = table[0][piece] + chosen
         if placements < log.shape[0]:
-            log[placements] = slot
-        y = landing[chosen]
-        for r in range(table[4][slot]):
-            rows[y + r] |= table[5][slot, r]
-        if reward > 0:
-            stack = 0
-            for c in range(width):
-                stack = max(stack, heights[c])
-            top_row = max(stack, y + table[4][slot])
-            _clear(rows, top_row, full)
-            _recompute_heights(rows, top_row, width, heights)
-        else:
-            for j in range(table[3][slot]):
-                heights[table[2][slot] + j] = y + table[7][slot, j]
+            log[placements] = table[0][piece] + chosen
+        reward = place(game, table, piece, chosen, width)
         cells += 4 - width * reward
         total_lines += reward
         placements += 1
@@ -556,42 +437,22 @@ def play_games(
     overflow,
     record,
 ):
-    """Play len(seeds) games. seeds (G, 2) uint64; weights (d,); reward_weight and overflow as in
-    the module's docstring (0 and ILLEGAL for the Gibbs policy); record: how many placements of
-    each game to log (slots (G, record) int64, -1 past the game's end). Returns lines (G,),
-    placements (G,), evaluated (G,), capped (G,) and, in TRACES mode, per-game Algorithm 1
-    accumulators grad (G, d), h2 (G, d, d), fisher (G, d, d), h1 (G, d, d) (zeros otherwise)."""
+    """Play len(seeds) games, GREEDY or GIBBS (the traced games of Algorithm 1 are the
+    estimator's: pgn.estimators.tetris_traces). seeds (G, 2) uint64; weights (d,);
+    reward_weight and overflow as in the module's docstring (0 and ILLEGAL for the Gibbs
+    policy); record: how many placements of each game to log (slots (G, record) int64, -1 past
+    the game's end). Returns lines (G,), placements (G,), evaluated (G,), capped (G,), slots."""
     G = seeds.shape[0]
-    d = weights.shape[0]
-    tracing = 1 if mode == TRACES else 0
-    traced = G if tracing else 1  # one unused row when not tracing (never written)
     out_lines = np.zeros(G, np.int64)
     out_placements = np.zeros(G, np.int64)
     out_evaluated = np.zeros(G, np.int64)
     out_capped = np.zeros(G, np.bool_)
-    grad = np.zeros((traced, d))
-    h2 = np.zeros((traced, d, d))
-    fisher = np.zeros((traced, d, d))
-    h1 = np.zeros((traced, d, d))
     slots = np.full((G, record), -1, np.int64)
     rules = (height, width, feature_set, mode, max_placements, reward_weight, overflow)
     for g in prange(G):
-        row = g * tracing
-        lines, placements, evaluated, capped = _play_one(
-            seeds[g], weights, table, rules, grad[row], h2[row], fisher[row], h1[row], slots[g]
-        )
+        lines, placements, evaluated, capped = _play_one(seeds[g], weights, table, rules, slots[g])
         out_lines[g] = lines
         out_placements[g] = placements
         out_evaluated[g] = evaluated
         out_capped[g] = capped
-    return (
-        out_lines,
-        out_placements,
-        out_evaluated,
-        out_capped,
-        grad[: G * tracing],
-        h2[: G * tracing],
-        fisher[: G * tracing],
-        h1[: G * tracing],
-        slots,
-    )
+    return out_lines, out_placements, out_evaluated, out_capped, slots
