@@ -39,4 +39,5 @@ hydra:
       override_dirname:
         kv_sep: "="
         item_sep: /
-        exclude_keys: [resume, progress, tensorboard, threads, checkpoint_every, history]
+        exclude_keys: [resume, progress, tensorboard, threads, checkpoint_every, history,
+                       seeds.n_experiments]

@@ -53,9 +53,11 @@ _RUN_ONLY_KEYS = ("resume", "progress", "sweeps")  # left out of a run's identit
 # may differ between a run and its resumption: they change no number (Tetris games are seeded per
 # game, so the numba thread count changes no outcome, tested); `iterations` may grow, except under
 # a schedule that depends on it
-# keys that change no number of a run (Tetris's backend: the same games, played elsewhere)
+# keys that change no number of a run (Tetris's backend: the same games, played elsewhere; the
+# seed plan's rows are prefix-stable, so a repetition's seeds do not depend on n_experiments)
 _HARMLESS = ("tensorboard", "threads", "env.threads", "checkpoint_every", "history",
-             "env.backend", "env.ray_address", "env.ray_cpus", "env.chunk_games")  # fmt: skip
+             "env.backend", "env.ray_address", "env.ray_cpus", "env.chunk_games",
+             "seeds.n_experiments")  # fmt: skip
 # keys added to the config after runs were first written, with the value that reproduces those
 # runs: a checkpoint that lacks one resumes when the run keeps that value, Config's default (a
 # group, like policy, stands for all its keys)

@@ -451,3 +451,14 @@ def test_each_preset_keeps_its_own_first_trial_bound():
     # with the bound, approximate Newton's exact-statistics runs fell from 8/8 to 0/8 at 99%
     assert config("experiment=arm_small").step.first_trial_max == 1.0
     assert config("experiment=tabular_compare").step.first_trial_max is None
+
+
+def test_more_repetitions_resume_a_run_to_the_same_numbers(tmp_path, monkeypatch):
+    """Repetition 1 of a 2-repetition plan, killed and resumed in a 6-repetition plan, equals
+    repetition 1 run whole in the 6-repetition plan: the plan's rows are prefix-stable, so
+    seeds.n_experiments is a harmless key."""
+    small = ["iterations=4", "seeds.repetition=1", *SAMPLED]
+    train_killed_after(2, config(*small, "seeds.n_experiments=2"), tmp_path / "grown", monkeypatch)
+    train(config(*small, "seeds.n_experiments=6", "resume=true"), tmp_path / "grown")
+    train(config(*small, "seeds.n_experiments=6"), tmp_path / "whole")
+    assert history(tmp_path / "grown") == history(tmp_path / "whole")
