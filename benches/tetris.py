@@ -66,9 +66,10 @@ def _iteration(weights, threads: int, player=None) -> tuple[float, float]:
 RULES = {"feature_set": "bertsekas", "width": 10, "height": 20, "max_placements": 0}
 
 
-def ray_rows(repeats: int = 3) -> list[str]:
+def ray_rows() -> list[str]:
     """One paper iteration on a local Ray of 2 workers (chunks of 100 games) against the numba
-    kernel on 2 threads, interleaved, after a warm-up that starts the workers (issue 8)."""
+    kernel on 2 threads, interleaved after a warm-up that starts the workers (issue 8): medians of
+    3 at mediocre weights, one run each at learned ones (a minute apiece)."""
     import ray
 
     from pgn.envs.tetris.cluster import connect, play_on_ray
@@ -85,7 +86,10 @@ def ray_rows(repeats: int = 3) -> list[str]:
         "| Ray / numba |",
         "|---|---|---|---|",
     ]
-    for name, weights in (("mediocre weights", MEDIOCRE), ("learned weights", LEARNED)):
+    for name, weights, repeats in (
+        ("mediocre weights", MEDIOCRE, 3),
+        ("learned weights", LEARNED, 1),
+    ):
         seconds = interleaved(
             {"local": lambda w=weights: _iteration(w, 2), "ray": lambda w=weights: _iteration(
                 w, 2, on_ray)},
