@@ -86,3 +86,35 @@ def test_the_nonlinear_grids_come_from_the_preset_and_tune_on_its_tuning_rows(tm
     evaluated = reproduce.nonlinear_sweeps(small, tmp_path, best)
     assert evaluated[0][3:5] == ["step.alpha=24", "seeds.repetition=range(0,50)"]
     assert evaluated[-1][1:3] == ["optimiser=em", "step=fixed"]
+
+
+def test_the_tetris_claim_rows_carry_the_paired_t_verdicts(monkeypatch):
+    from pgn.experiments import tetris_claim
+    from tests.test_tetris_claim import values
+
+    monkeypatch.setattr(tetris_claim, "scores", lambda sweep: values(2.0, 0.1))
+    rows = claims.tetris_claim_rows(None)
+    assert len(rows) == 6 and {r.verdict for r in rows} == {"supported"}
+    assert rows[0].claim == "approximate Newton beats steepest ascent"
+    assert rows[0].experiment == "Tetris (tetris_claim), iteration 12" and rows[0].estimate == "2"
+
+
+def test_the_tetris_direction_rows_pair_gains_on_policies(tmp_path):
+    """8 policies, approximate Newton's gain 0.1 above steepest ascent's at each: 8/0 wins, and
+    the finding row reports the median angle to natural gradient."""
+    import json
+
+    from pgn.experiments import tetris_directions
+
+    for i in range(8):
+        gain = {name: 0.05 * i for name in tetris_directions.COMPARED}
+        gain["steepest"] -= 0.1
+        record = {"index": i, "gain": gain,
+                  "agreement": {"angle/natural-approximate_newton": 1.0 + i,
+                                "h2_fisher_residual": 0.01}}  # fmt: skip
+        (tmp_path / f"{i}.json").write_text(json.dumps(record))
+    rows = claims.tetris_direction_rows(tmp_path)
+    steepest = next(r for r in rows if r.claim == "approximate Newton beats steepest ascent")
+    assert steepest.verdict == "supported" and "8/0/0" in steepest.statistic
+    assert rows[-1].verdict == "reported" and rows[-1].estimate == "4.5 degrees"
+    assert claims.tetris_direction_rows(tmp_path / "none") == []

@@ -24,6 +24,7 @@ verdict is "supported" when the worst case is within the tolerance the row state
 from __future__ import annotations
 
 import argparse
+import json
 import math
 from collections import defaultdict
 from dataclasses import dataclass
@@ -161,6 +162,67 @@ def tetris_rows(sweep: Path) -> list[Row]:
         True,
         "tetris.png",
     )
+
+
+def tetris_claim_rows(sweep: Path) -> list[Row]:
+    """tetris_claim (pgn.experiments.tetris_claim): approximate Newton against each optimiser at
+    iterations 12 and 30, on the paired t of log(1 + lines per game), Holm within a mark."""
+    from pgn.experiments import tetris_claim  # here: it imports reproduce, which imports claims
+
+    values = tetris_claim.scores(sweep)
+    rows = []
+    for mark in tetris_claim.MARKS:
+        for e in tetris_claim.pairs(values, mark):
+            t = e["t"]
+            rows.append(
+                Row(
+                    f"{NAMES[AN]} beats {NAMES.get(e['other'], e['other'])}",
+                    f"Tetris (tetris_claim), iteration {mark}",
+                    f"ratio of 1 + lines per game, exp(mean paired log difference); paired t p "
+                    f"{t.p:.3g}, Holm {e['holm']:.3g}; sign test {e['sign'].wins}/"
+                    f"{e['sign'].losses}",
+                    f"{math.exp(t.mean):.3g}",
+                    f"[{math.exp(t.low):.3g}, {math.exp(t.high):.3g}]",
+                    str(e["n"]),
+                    e["verdict"],
+                    "tetris_claim.png",
+                )
+            )
+    return rows
+
+
+def tetris_direction_rows(policies: Path) -> list[Row]:
+    """tetris_directions (pgn.experiments.tetris_directions): approximate Newton's held-out gain
+    against each direction's at fixed policies, and how far apart it and natural gradient are."""
+    from pgn.experiments import tetris_directions  # here: it imports reproduce, as above
+
+    records = [json.loads(p.read_text()) for p in sorted(policies.glob("*.json"))]
+    if not records:
+        return []
+    gains = {n: {r["index"]: r["gain"][n] for r in records} for n in tetris_directions.COMPARED}
+    rows = compare(
+        "Tetris, fixed policies (tetris_directions)",
+        gains,
+        "median paired difference of held-out gain log((1 + L*) / (1 + L0))",
+        True,
+        "tetris_directions.png",
+        pairs=[(AN, other) for other in ("steepest", "natural", DIAG)],
+    )
+    angles = [r["agreement"]["angle/natural-approximate_newton"] for r in records]
+    residuals = [r["agreement"]["h2_fisher_residual"] for r in records]
+    rows.append(
+        Row(
+            "(finding) approximate Newton and natural gradient nearly coincide on Tetris",
+            "Tetris, fixed policies (tetris_directions)",
+            "median angle between the two directions on the same games; ||(-H2)/c - G|| / ||G||",
+            f"{np.median(angles):.2g} degrees",
+            f"residual {min(residuals):.2g} .. {max(residuals):.2g}",
+            str(len(records)),
+            "reported",
+            "tetris_directions.png",
+        )
+    )
+    return rows
 
 
 def nonlinear_rows(sweep: Path) -> list[Row]:
@@ -440,8 +502,17 @@ def table(rows: list[Row]) -> str:
     return head + body
 
 
-def report(sweeps: Path, out: Path) -> str:
-    """claims.md from the sweeps under `sweeps` (make reproduce's layout) and the exact checks."""
+# the Tetris studies that `make reproduce` does not run (their own commands), read where they
+# write by default when they have been run
+STUDIES = {
+    "tetris_claim": (Path("runs/tetris_claim/sweep"), tetris_claim_rows),
+    "tetris_directions": (Path("runs/tetris_directions/policies"), tetris_direction_rows),
+}
+
+
+def report(sweeps: Path, out: Path, studies: dict | None = None) -> str:
+    """claims.md from the sweeps under `sweeps` (make reproduce's layout), the studies' outputs
+    (STUDIES: {name: (directory, rows)}) where they exist, and the exact checks."""
     rows = []
     for name, build in (
         ("tabular", tabular_rows),
@@ -451,6 +522,9 @@ def report(sweeps: Path, out: Path) -> str:
     ):
         if (sweeps / name).exists():
             rows += build(sweeps / name)
+    for directory, build in (STUDIES if studies is None else studies).values():
+        if directory.exists():
+            rows += build(directory)
     checks = h2_semidefinite() + affine_invariance() + em_equals_newton_step() + natural_step()
     checks += decomposition()
     counts = defaultdict(int)
