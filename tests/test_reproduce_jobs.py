@@ -20,3 +20,14 @@ def test_queued_jobs_land_in_the_multirun_directories(tmp_path, monkeypatch):
     )
     assert made(tmp_path / "multirun") == made(tmp_path / "queued")
     assert len(made(tmp_path / "queued")) == 4 and len(sweep_jobs(multirun)) == 4
+
+
+def test_the_paper_scale_sweeps_three_tabular_sizes_into_their_own_directories(tmp_path):
+    from pgn.experiments.reproduce import SCALES, tabular_sweeps
+
+    paper = tabular_sweeps(SCALES["paper"], tmp_path)
+    directories = sorted({o for job in paper for o in job if o.startswith("hydra.sweep.dir=")})
+    assert directories == [f"hydra.sweep.dir={tmp_path / f'tabular_S{n}'}" for n in (10, 200, 50)]
+    assert len(paper) == 12 and all("seeds.n_experiments=32" in job for job in paper)
+    small = tabular_sweeps(SCALES["small"], tmp_path)
+    assert len(small) == 4 and not any(o.startswith("env.n_states") for j in small for o in j)

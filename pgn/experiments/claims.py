@@ -133,7 +133,9 @@ def _final_by(runs, key, value, where=lambda r: True):
 
 
 def tabular_rows(sweep: Path) -> list[Row]:
+    """sweep: make reproduce's tabular sweep (12 states), or one per size, tabular_S<S>."""
     runs = load_runs(sweep)
+    size = f" S={sweep.name.split('_S')[1]}" if "_S" in sweep.name else ""
     rows = []
     for estimator in ("exact", "forward"):
         values = _final_by(
@@ -143,7 +145,7 @@ def tabular_rows(sweep: Path) -> list[Row]:
             lambda r, e=estimator: r["estimator"] == e,
         )
         rows += compare(
-            f"tabular, {estimator} statistics",
+            f"tabular{size}, {estimator} statistics",
             values,
             "median log(U_A / U_B), final exact U",
             True,
@@ -514,14 +516,15 @@ def report(sweeps: Path, out: Path, studies: dict | None = None) -> str:
     """claims.md from the sweeps under `sweeps` (make reproduce's layout), the studies' outputs
     (STUDIES: {name: (directory, rows)}) where they exist, and the exact checks."""
     rows = []
-    for name, build in (
-        ("tabular", tabular_rows),
-        ("tetris", tetris_rows),
-        ("arm", arm_rows),
-        ("nonlinear", nonlinear_rows),
+    sized = sorted(sweeps.glob("tabular_S*"), key=lambda p: int(p.name.split("_S")[1]))
+    for path, build in (
+        *((p, tabular_rows) for p in [sweeps / "tabular", *sized]),
+        (sweeps / "tetris", tetris_rows),
+        (sweeps / "arm", arm_rows),
+        (sweeps / "nonlinear", nonlinear_rows),
     ):
-        if (sweeps / name).exists():
-            rows += build(sweeps / name)
+        if path.exists():
+            rows += build(path)
     for directory, build in (STUDIES if studies is None else studies).values():
         if directory.exists():
             rows += build(directory)

@@ -31,31 +31,44 @@ from pgn.tasks.arm import NOISE_PROTOCOLS
 ALL_BUT_EM = (
     "steepest,natural,approximate_newton,diagonal_newton,newton,gauss_newton,diagonal_gauss_newton"
 )
+# tabular sizes: None keeps tabular_compare's 12 states in one sweep (sweeps/tabular); at the
+# paper's scale one sweep per size S (sweeps/tabular_S<S>), issue 9's S in {10, 50, 200}
 SCALES = {
-    "small": {"repetitions": 8, "iterations": 25, "preset": "small"},
-    "paper": {"repetitions": 32, "iterations": 60, "preset": "paper"},
+    "small": {"repetitions": 8, "iterations": 25, "preset": "small", "sizes": None},
+    "paper": {"repetitions": 32, "iterations": 60, "preset": "paper", "sizes": (10, 50, 200)},
 }
 TETRIS_OPTIMISERS = (
     "steepest,natural,diagonal_newton,approximate_newton,gauss_newton,diagonal_gauss_newton"
 )
 
 
+def tabular_parts(scale: dict) -> list[tuple[str, list[str]]]:
+    """(sweep directory name, the overrides that choose its MDP size) per tabular size."""
+    if scale["sizes"] is None:
+        return [("tabular", [])]
+    return [(f"tabular_S{n}", [f"env.n_states={n}"]) for n in scale["sizes"]]
+
+
 def tabular_sweeps(scale: dict, sweeps: Path) -> list[list[str]]:
-    common = [
-        "experiment=tabular_compare",
-        f"seeds.n_experiments={scale['repetitions']}",
-        f"iterations={scale['iterations']}",
-        "resume=true",
-        "hydra/launcher=joblib",
-        "hydra.launcher.n_jobs=2",
-        f"hydra.sweep.dir={sweeps / 'tabular'}",
-    ]
-    return [
-        [*common, "env.estimator=exact", "step=line_search", f"optimiser={ALL_BUT_EM}"],
-        [*common, "env.estimator=exact", "step=fixed", "optimiser=em"],
-        [*common, "env.estimator=forward", "step=step_set", f"optimiser={ALL_BUT_EM}"],
-        [*common, "env.estimator=forward", "step=fixed", "optimiser=em"],
-    ]
+    jobs = []
+    for name, size in tabular_parts(scale):
+        common = [
+            "experiment=tabular_compare",
+            *size,
+            f"seeds.n_experiments={scale['repetitions']}",
+            f"iterations={scale['iterations']}",
+            "resume=true",
+            "hydra/launcher=joblib",
+            "hydra.launcher.n_jobs=2",
+            f"hydra.sweep.dir={sweeps / name}",
+        ]
+        jobs += [
+            [*common, "env.estimator=exact", "step=line_search", f"optimiser={ALL_BUT_EM}"],
+            [*common, "env.estimator=exact", "step=fixed", "optimiser=em"],
+            [*common, "env.estimator=forward", "step=step_set", f"optimiser={ALL_BUT_EM}"],
+            [*common, "env.estimator=forward", "step=fixed", "optimiser=em"],
+        ]
+    return jobs
 
 
 def _sweep(experiment: str, directory: Path, *overrides: str) -> list[str]:
@@ -182,10 +195,13 @@ def nonlinear_sweeps(scale: dict, sweeps: Path, best: dict[str, float]) -> list[
 def reproduce_tabular(scale: dict, sweeps: Path, out: Path) -> None:
     for overrides in tabular_sweeps(scale, sweeps):
         run_sweep(overrides)
-    title = (
-        f"Random tabular MDPs ({scale['repetitions']} instances, {scale['iterations']} iterations)"
-    )
-    print(report(sweeps / "tabular", out / "tabular", title))
+    for name, size in tabular_parts(scale):
+        states = f"{size[0].split('=')[1]} states, " if size else ""
+        title = (
+            f"Random tabular MDPs ({states}{scale['repetitions']} instances, "
+            f"{scale['iterations']} iterations)"
+        )
+        print(report(sweeps / name, out / name, title))
 
 
 def reproduce_tetris(scale: dict, sweeps: Path, out: Path) -> None:
