@@ -132,6 +132,11 @@ def make_step(step, iterations: int):
     }[step.name]()
 
 
+def _reads(rule) -> frozenset:
+    """The Statistics fields a step rule reads (its `needs`; none if it declares none)."""
+    return getattr(rule, "needs", frozenset())
+
+
 def _identity(cfg: DictConfig) -> str:
     plain = OmegaConf.to_container(cfg, resolve=True)
     for key in _RUN_ONLY_KEYS:
@@ -376,7 +381,7 @@ def _bind(lanes: list[tuple[DictConfig, Path]], env) -> tuple[list[_Run], Batch]
     cfg = lanes[0][0]
     plan = SeedPlan(cfg.seeds.master, cfg.seeds.n_experiments, cfg.iterations)
     # what the direction reads, and what the step rule reads (kl_radius: the Fisher)
-    needs = getattr(directions, cfg.optimiser.name).needs | make_step(cfg.step, 1).needs
+    needs = getattr(directions, cfg.optimiser.name).needs | _reads(make_step(cfg.step, 1))
     direction_seeds, step_seeds = plan.matrix("direction"), plan.matrix("step_search")
     problem_seeds, init_seeds = plan.per_experiment("problem"), plan.per_experiment("init")
     evaluation_seeds = plan.per_experiment("evaluation")
@@ -500,7 +505,7 @@ def _steps(runs, batch, lanes, params, all_stats, chosen, states, k):
         for j, direction, _, _ in chosen:
             begun = time.perf_counter()
             metric = {}
-            if rule.needs:  # kl_radius: the Fisher of this lane's estimate
+            if _reads(rule):  # kl_radius: the Fisher of this lane's estimate
                 metric["metric"] = all_stats[j].operator("fisher", "step=kl_radius")
             steps.append(
                 rule(

@@ -5,7 +5,7 @@ A step rule picks alpha for the update w + alpha p. It is called as
 with k = 1, 2, ..., `evaluate(params, seed) -> Evaluation` the objective and the samples it drew,
 s the iteration's step-search seed (common random numbers; a deterministic objective ignores it)
 and U the objective at params where the caller knows it exactly (else None; a line search then
-evaluates it). A rule's `needs` names the Statistics fields it reads besides the direction
+evaluates it). A rule may declare `needs`, the Statistics fields it reads besides the direction
 (pgn.statistics.needs); the trainer then passes them too (kl_radius: metric=v -> G v, the Fisher
 of the iteration's estimate). Rules hold no state;
 whatever carries over between iterations (`previous`) lives in the trainer's checkpoint.

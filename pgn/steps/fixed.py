@@ -8,7 +8,6 @@ from pgn.steps.base import Step
 @dataclass(frozen=True)
 class Fixed:
     alpha: float = 1.0
-    needs = frozenset()  # Statistics fields the rule reads (kl_radius: the Fisher)
 
     def __post_init__(self):
         if not self.alpha > 0:

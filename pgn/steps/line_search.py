@@ -75,7 +75,6 @@ class LineSearch:
     first_trial_max: float | None = 1.0
     max_step: float | None = None
     max_evaluations: int = 60
-    needs = frozenset()  # Statistics fields the rule reads (kl_radius: the Fisher)
 
     def __post_init__(self):
         if self.method not in METHODS:

@@ -13,7 +13,6 @@ from pgn.steps.base import Step
 @dataclass(frozen=True)
 class InverseSqrt:
     alpha: float
-    needs = frozenset()  # Statistics fields the rule reads (kl_radius: the Fisher)
 
     def __post_init__(self):
         if not self.alpha > 0:
@@ -29,7 +28,6 @@ class InverseSqrt:
 class LinearAnneal:
     alpha: float
     iterations: int
-    needs = frozenset()  # Statistics fields the rule reads (kl_radius: the Fisher)
 
     def __post_init__(self):
         if not self.alpha > 0:

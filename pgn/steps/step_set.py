@@ -15,7 +15,6 @@ from pgn.steps.base import Step
 @dataclass(frozen=True)
 class StepSet:
     candidates: tuple[float, ...]
-    needs = frozenset()  # Statistics fields the rule reads (kl_radius: the Fisher)
 
     def __post_init__(self):
         if not self.candidates or any(not a > 0 for a in self.candidates):
