@@ -53,3 +53,11 @@ def test_a_tetris_run_on_ray_is_bitwise_the_local_run_and_resumes_locally(local_
     train(config(*TINY, "iterations=5", "resume=true"), tmp_path / "ray")
     train(config(*TINY, "iterations=5"), tmp_path / "local5")
     assert history(tmp_path / "ray") == history(tmp_path / "local5")
+
+
+def test_a_local_rays_workers_run_at_normal_priority(local_ray):
+    """Ray's default worker niceness is 15; the local Ray pgn starts keeps its workers at 0."""
+    import os
+
+    niceness = ray.remote(lambda: os.nice(0))
+    assert ray.get([niceness.remote() for _ in range(2)]) == [0, 0]

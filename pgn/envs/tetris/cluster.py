@@ -13,6 +13,7 @@ needs pgn installed, as `pip install pgn` or the same editable checkout).
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 from functools import cache
 
@@ -32,6 +33,9 @@ def connect(address: str | None, cpus: int) -> None:
     if ray.is_initialized():
         return
     if address is None:
+        # Ray starts its workers at niceness 15 (RayConfig worker_niceness); a local Ray's
+        # workers are the run's compute, not a background job, so they start at 0 here
+        os.environ.setdefault("RAY_worker_niceness", "0")
         ray.init(num_cpus=cpus, include_dashboard=False, log_to_driver=False)
     else:
         ray.init(address=address, log_to_driver=False)
