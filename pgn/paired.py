@@ -146,7 +146,10 @@ def sample_size(sd: float, delta: float, alpha: float = 0.05, power: float = 0.8
     for n in range(2, 100_000):
         critical = stats.t.ppf(1 - alpha / 2, n - 1)
         shift = effect * n**0.5
-        achieved = stats.nct.sf(critical, n - 1, shift) + stats.nct.cdf(-critical, n - 1, shift)
+        # the lower tail is at most alpha / 2 and negligible at large shifts, where scipy's
+        # noncentral t returns NaN for it: counted as 0 there (power is then understated)
+        lower = stats.nct.cdf(-critical, n - 1, shift)
+        achieved = stats.nct.sf(critical, n - 1, shift) + (0.0 if np.isnan(lower) else lower)
         if achieved >= power:
             return n
     raise ValueError(f"sample_size: more than 100,000 pairs for effect {effect:.3g}")

@@ -78,3 +78,11 @@ def test_sample_size_matches_the_tabulated_paired_t_power(effect, pairs):
     assert sample_size(1.0, effect, power=0.8) > sample_size(1.0, effect, power=0.5)
     with pytest.raises(ValueError, match="sd=0"):
         sample_size(0.0, 1.0)
+
+
+def test_sample_size_falls_as_the_effect_grows_even_where_scipys_tail_is_nan():
+    """At alpha 0.05 / 3 a log-2 difference with sd 0.124 (effect 5.6) needs 4 pairs; scipy's
+    noncentral t gives NaN for the negligible lower tail there, which once made it 9."""
+    sizes = [sample_size(1.0, effect, alpha=0.05 / 3) for effect in np.linspace(0.3, 8, 40)]
+    assert all(a >= b for a, b in zip(sizes, sizes[1:], strict=False))
+    assert sample_size(0.124, math.log(2), alpha=0.05 / 3) == 4
