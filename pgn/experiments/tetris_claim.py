@@ -20,9 +20,11 @@ because log scores of repetitions are near normal and, unlike times to a target,
 Power: from the measured standard deviation sd of each pair's differences, the repetitions a
 paired t test at alpha = 0.05 / 3 (Holm's first, strictest step) needs to detect, with power
 0.8, a 2x difference (log 2) and a 25% one (log 1.25) in 1 + L (pgn.paired.sample_size). The
-repetitions were sized in two stages: a pilot of 4 repetitions measured sd, and the count was
-raised to what the 2x row asks for at both marks (a re-estimate of the sample size from the
-variance, not from the observed difference; README, "Tetris: the claim").
+repetitions were sized in two stages, the second from the variance alone, not from the observed
+differences: a pilot of 4 measured sd (its 2x rows asked for at most 6 repetitions, its 25% rows
+up to 27), and the count was raised to 12, as many as one session of this machine could run;
+the 12 measured larger sds than the pilot, and their own power rows are in the report (README,
+"Tetris: the claim, `tetris_claim`").
 """
 
 from __future__ import annotations
