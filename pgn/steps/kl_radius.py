@@ -1,7 +1,8 @@
 """A step to a fixed radius of the policy's KL divergence: alpha = sqrt(2 delta / p^T G p).
 
-Near w, KL(pi_w || pi_{w + alpha p}) averaged over the sampled states is (alpha^2 / 2) p^T G p
-to second order, G the Fisher (eq. 8's metric, the same estimator natural gradient uses), so
+Near w, KL(pi_w || pi_{w + alpha p}) weighted over the states as the estimator's Fisher G weights
+them (eq. 8's metric, the same estimate natural gradient uses; for episodes, the discounted sum
+over an episode's states, averaged over episodes) is (alpha^2 / 2) p^T G p to second order, so
 this alpha moves the policy by about delta whatever the direction's length. It is TRPO's step
 (Schulman et al. 2015, appendix C: beta = sqrt(2 delta / s^T A s)) without its backtracking on a
 surrogate, and it lets two directions be compared at one policy change: approximate Newton's
