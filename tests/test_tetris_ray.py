@@ -61,3 +61,11 @@ def test_a_local_rays_workers_run_at_normal_priority(local_ray):
 
     niceness = ray.remote(lambda: os.nice(0))
     assert ray.get([niceness.remote() for _ in range(2)]) == [0, 0]
+
+
+def test_a_ray_address_nobody_answers_is_named(tmp_path):
+    """Port 1 on this host refuses at once; Ray itself would retry for minutes."""
+    from pgn.config import ConfigError
+
+    with pytest.raises(ConfigError, match="env.ray_address='127.0.0.1:1': no Ray head answers"):
+        train(config(*TINY, "env.backend=ray", "env.ray_address='127.0.0.1:1'"), tmp_path)

@@ -108,7 +108,12 @@ def task(env: TetrisEnvConfig, context: TaskContext) -> Task:
         "max_placements": env.max_placements,
     }
     if env.backend == "ray":
-        connect(env.ray_address, env.ray_cpus)
+        try:
+            connect(env.ray_address, env.ray_cpus)
+        except ValueError as error:
+            from pgn.config import ConfigError
+
+            raise ConfigError(f"config: {error}") from None
 
     def player(mode: str, threads: int):
         """(weights, seeds) -> Games: the estimator's traced games, or the kernel's."""

@@ -14,6 +14,7 @@ needs pgn installed, as `pip install pgn` or the same editable checkout).
 from __future__ import annotations
 
 import os
+import socket
 from collections.abc import Callable
 from functools import cache
 
@@ -30,6 +31,8 @@ def connect(address: str | None, cpus: int) -> None:
         raise ImportError(
             "tetris: env.backend=ray needs ray (`pip install ray`, a pgn dependency)"
         ) from None
+    if address is not None:
+        _reachable(address)
     if ray.is_initialized():
         return
     if address is None:
@@ -39,6 +42,21 @@ def connect(address: str | None, cpus: int) -> None:
         ray.init(num_cpus=cpus, include_dashboard=False, log_to_driver=False)
     else:
         ray.init(address=address, log_to_driver=False)
+
+
+def _reachable(address: str) -> None:
+    """A host:port address must answer before Ray is asked to join it: Ray itself retries a
+    wrong address for minutes. Other forms ("auto", "ray://...") are left to Ray."""
+    host, _, port = address.rpartition(":")
+    if not host or "/" in address or not port.isdigit():
+        return
+    try:
+        socket.create_connection((host, int(port)), timeout=5).close()
+    except OSError as error:
+        raise ValueError(
+            f"tetris: env.ray_address={address!r}: no Ray head answers there ({error}); "
+            "start one with `ray start --head` or use env.ray_address=null for a local Ray"
+        ) from None
 
 
 @cache
