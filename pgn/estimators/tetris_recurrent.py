@@ -1,6 +1,6 @@
-"""Algorithm 1 on Tetris (supplement 6.5-6.6): the kernel plays N complete games, each a cycle from
-s* = the empty board, streaming the traces (memory O(d^2) per game, whatever its length); this
-turns the per-game accumulators into Statistics.
+"""Algorithm 1 on Tetris (supplement 6.5-6.6): pgn.estimators.tetris_traces plays N complete games,
+each a cycle from s* = the empty board, streaming the traces (memory O(d^2) per game, whatever its
+length); this turns the per-game accumulators into Statistics.
 
 Per game: Delta1 = sum_t R_t Phi1_t, Delta2 = sum_t R_t Phi2_t, its H1' analogue sum_t R_t Psi_t
 (Psi the trace of score outer products), and Kakade's Fisher sum_t Cov_pi(phi | s_t). Their means
