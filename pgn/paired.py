@@ -5,6 +5,8 @@ same random numbers): the tests the reports use to say whether one beat the othe
                       (an instance that never reached the target), ties dropped
     wilcoxon(a, b)    Wilcoxon signed-rank test on the pairs where both are finite
     holm(p)           Holm's step-down adjustment of a family of p-values
+    family(pairs)     a family of paired comparisons at once: each pair's median difference
+                      and interval, sign test and Wilcoxon, Holm across the family, the verdict
     paired_t(d)       mean of paired differences, its t interval and two-sided p (for log scores,
                       whose differences are near normal)
     sample_size(...)  the paired repetitions a t test needs to detect a difference (power)
@@ -153,3 +155,32 @@ def sample_size(sd: float, delta: float, alpha: float = 0.05, power: float = 0.8
         if achieved >= power:
             return n
     raise ValueError(f"sample_size: more than 100,000 pairs for effect {effect:.3g}")
+
+
+@dataclass(frozen=True)
+class Comparison:
+    name: str  # what a was compared with
+    differences: np.ndarray  # a - b (n,), a tie (0) where both are inf
+    interval: MedianInterval  # of the differences
+    sign: SignTest  # wins: pairs where a is better
+    wilcoxon_n: int  # the pairs Wilcoxon used (both finite, not tied)
+    wilcoxon_p: float
+    holm_p: float  # the sign test's p, Holm-adjusted across the family
+    verdict: str  # on "a is better" (`verdict`)
+
+
+def family(pairs, higher: bool = True) -> list[Comparison]:
+    """Paired comparisons [(name, a (n,), b (n,))], a the reference's values and b the other's on
+    the same instances; higher (or, higher=False, lower) values are better; values may be inf."""
+    found = []
+    for name, a, b in pairs:
+        a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+        cost_a, cost_b = (-a, -b) if higher else (a, b)  # the tests count "smaller is better"
+        with np.errstate(invalid="ignore"):
+            differences = np.where(np.isnan(a - b), 0.0, a - b)
+        found.append((name, differences, sign_test(cost_a, cost_b), wilcoxon(cost_a, cost_b)))
+    adjusted = holm([f[2].p for f in found]) if found else []
+    return [
+        Comparison(name, d, median_interval(d), sign, *w, float(p), verdict(sign, p))
+        for (name, d, sign, w), p in zip(found, adjusted, strict=True)
+    ]

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from pgn.paired import holm, paired_t, sample_size, sign_test, verdict, wilcoxon
+from pgn.paired import family, holm, paired_t, sample_size, sign_test, verdict, wilcoxon
 
 
 def test_sign_test_counts_censored_pairs_and_matches_the_binomial():
@@ -86,3 +86,19 @@ def test_sample_size_falls_as_the_effect_grows_even_where_scipys_tail_is_nan():
     sizes = [sample_size(1.0, effect, alpha=0.05 / 3) for effect in np.linspace(0.3, 8, 40)]
     assert all(a >= b for a, b in zip(sizes, sizes[1:], strict=False))
     assert sample_size(0.124, math.log(2), alpha=0.05 / 3) == 4
+
+
+def test_a_family_pairs_each_comparison_and_adjusts_across_them():
+    """Two comparisons of 8 pairs, lower is better: a beats b on the 7 finite pairs (sign p
+    2/128) and ties the inf one, whose difference counts as 0; a beats c on 4 and loses 3; Holm
+    doubles the smaller p."""
+    a = np.array([1.0, 2, 3, 4, 5, 6, 7, np.inf])
+    b = a + 1
+    b[-1] = np.inf
+    b[:7] += np.arange(7)  # a better on the 7 finite pairs; the inf pair ties
+    c = a + np.array([1, -1, 1, -1, 1, -1, 1, 0])
+    first, second = family([("b", a, b), ("c", a, c)], higher=False)
+    assert (first.sign.wins, first.sign.losses, first.sign.ties) == (7, 0, 1)
+    assert first.differences[-1] == 0 and first.holm_p == pytest.approx(2 * 2 / 128)
+    assert first.verdict == "supported" and second.verdict == "inconclusive"
+    assert second.holm_p == 1.0 and first.wilcoxon_n == 7

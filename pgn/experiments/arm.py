@@ -31,7 +31,7 @@ import numpy as np
 
 from pgn.config import OPTIMISERS
 from pgn.experiments.runs import load_runs, publish, save
-from pgn.paired import holm, sign_test, verdict, wilcoxon
+from pgn.paired import family
 from pgn.tasks.arm import NOISE_PROTOCOLS
 
 TARGET = 0.99
@@ -168,22 +168,21 @@ def comparisons(runs: list[dict]) -> tuple[str, list[dict]]:
     grouped = _by(runs, "noise", "optimiser")
     for noise in NOISE_PROTOCOLS:
         ours = {r["repetition"]: r for r in grouped.get((noise, "approximate_newton"), [])}
-        family = []
+        pairs = []
         for other in COMPARED:
             theirs = {r["repetition"]: r for r in grouped.get((noise, other), [])}
             shared = sorted(set(ours) & set(theirs))
             if other == "approximate_newton" or not shared:
                 continue
             a = [ours[i]["reach_seconds"] for i in shared]
-            b = [theirs[i]["reach_seconds"] for i in shared]
-            family.append((other, len(shared), sign_test(a, b), wilcoxon(a, b)))
-        adjusted = holm([f[2].p for f in family]) if family else []
-        for (other, n, test, (pairs, p_w)), p_holm in zip(family, adjusted, strict=True):
-            outcome = verdict(test, p_holm)
-            results.append({"noise": noise, "other": other, "n": n, "verdict": outcome})
+            pairs.append((other, a, [theirs[i]["reach_seconds"] for i in shared]))
+        for c in family(pairs, higher=False):
+            test, n = c.sign, len(c.differences)
+            results.append({"noise": noise, "other": c.name, "n": n, "verdict": c.verdict})
             lines.append(
-                f"| {noise} | {other} | {n} | {test.wins} / {test.losses} / {test.ties} "
-                f"| {test.p:.3g} ({p_holm:.3g}) | {p_w:.3g}, {pairs} | {outcome} |"
+                f"| {noise} | {c.name} | {n} | {test.wins} / {test.losses} / {test.ties} "
+                f"| {test.p:.3g} ({c.holm_p:.3g}) | {c.wilcoxon_p:.3g}, {c.wilcoxon_n} "
+                f"| {c.verdict} |"
             )
     return "\n".join(lines) + "\n", results
 

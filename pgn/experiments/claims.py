@@ -42,7 +42,7 @@ from pgn.estimators.exact_tabular import cross_terms, solve_chain
 from pgn.experiments import nonlinear as report_nonlinear
 from pgn.experiments.arm import arm_runs
 from pgn.experiments.runs import load_runs
-from pgn.paired import holm, median_interval, sign_test, verdict
+from pgn.paired import family, median_interval
 from pgn.policies import GibbsPolicy
 from pgn.seeds import generator
 from pgn.tasks.arm import ArmEnvConfig, initial_policy, random_problem
@@ -88,21 +88,16 @@ def _fmt(x: float) -> str:
 
 def compare(experiment: str, values: dict, statistic: str, higher: bool, figure: str, pairs=FAMILY):
     """Rows for one experiment's family. values: {optimiser: {instance: metric}}."""
-    family = []
+    found = []
     for a, b in pairs:
         shared = sorted(set(values.get(a, {})) & set(values.get(b, {})))
-        if not shared:
-            continue
-        va = np.array([values[a][i] for i in shared], dtype=float)
-        vb = np.array([values[b][i] for i in shared], dtype=float)
-        cost_a, cost_b = (-va, -vb) if higher else (va, vb)  # sign_test: smaller wins
-        with np.errstate(invalid="ignore"):
-            diff = va - vb
-        diff = np.where(np.isnan(diff), 0.0, diff)  # inf - inf: both never reached, a tie
-        family.append((a, b, len(shared), sign_test(cost_a, cost_b), median_interval(diff)))
-    adjusted = holm([f[3].p for f in family]) if family else []
+        if shared:
+            va = np.array([values[a][i] for i in shared], dtype=float)
+            vb = np.array([values[b][i] for i in shared], dtype=float)
+            found.append(((a, b), va, vb))
     rows = []
-    for (a, b, n, test, interval), p in zip(family, adjusted, strict=True):
+    for c in family(found, higher):
+        (a, b), interval, test = c.name, c.interval, c.sign
         ci = (
             "n < 6"
             if math.isnan(interval.coverage)
@@ -113,11 +108,11 @@ def compare(experiment: str, values: dict, statistic: str, higher: bool, figure:
                 f"{NAMES.get(a, a)} beats {NAMES.get(b, b)}",
                 experiment,
                 f"{statistic}; sign test {test.wins}/{test.losses}/{test.ties} (won/lost/tied), "
-                f"p {test.p:.3g}, Holm {p:.3g}",
+                f"p {test.p:.3g}, Holm {c.holm_p:.3g}",
                 _fmt(interval.median),
                 ci,
-                str(n),
-                verdict(test, p),
+                str(len(c.differences)),
+                c.verdict,
                 figure,
             )
         )

@@ -52,7 +52,7 @@ import torch
 
 from pgn.envs.gymnasium_env import GymnasiumVector
 from pgn.experiments.runs import copy_out
-from pgn.paired import holm, median_interval, paired_t, sign_test, verdict, wilcoxon
+from pgn.paired import family, paired_t
 from pgn.seeds import SeedPlan, generator
 
 ENVS = ("CartPole-v1", "Acrobot-v1", "Pendulum-v1")
@@ -284,29 +284,23 @@ def report(results: list[dict], budget: int) -> str:
                 f"| {env_id} | {method} | {len(values)} | {mean:.1f} ± {spread:.1f} "
                 f"| {min(values):.1f} .. {max(values):.1f} | {steps:,.0f} | {rate:,.0f} |"
             )
-        tests = []
+        pairs = []
         for method in methods:
             if method == REFERENCE or REFERENCE not in by:
                 continue
             shared = sorted(set(by[REFERENCE]) & set(by[method]))
-            if not shared:
-                continue
-            ours = np.array([by[REFERENCE][s]["return"] for s in shared])
-            theirs = np.array([by[method][s]["return"] for s in shared])
-            # pgn.paired's tests count "smaller is better": returns are compared negated
-            tests.append(
-                (method, ours - theirs, sign_test(-ours, -theirs), wilcoxon(-ours, -theirs))
-            )
-        adjusted = holm([t[2].p for t in tests]) if tests else []
-        for (method, differences, sign, (_, wilcoxon_p)), p in zip(tests, adjusted, strict=True):
-            interval = median_interval(differences)
-            t = paired_t(differences) if len(differences) > 1 else None
+            if shared:
+                ours = np.array([by[REFERENCE][s]["return"] for s in shared])
+                pairs.append((method, ours, np.array([by[method][s]["return"] for s in shared])))
+        for c in family(pairs):
+            d, interval = c.differences, c.interval
+            t = paired_t(d) if len(d) > 1 else None
             mean = f"{t.mean:+.1f} [{t.low:+.1f}, {t.high:+.1f}] | {t.p:.3g}" if t else "- | -"
             comparisons.append(
-                f"| {env_id} | {REFERENCE} - {method} | {len(differences)} "
+                f"| {env_id} | {REFERENCE} - {c.name} | {len(d)} "
                 f"| {interval.median:+.1f} [{interval.low:+.1f}, {interval.high:+.1f}] "
-                f"| {mean} | {sign.wins}-{sign.losses} | {sign.p:.3g} | {wilcoxon_p:.3g} "
-                f"| {p:.3g} | {verdict(sign, p)} |"
+                f"| {mean} | {c.sign.wins}-{c.sign.losses} | {c.sign.p:.3g} | {c.wilcoxon_p:.3g} "
+                f"| {c.holm_p:.3g} | {c.verdict} |"
             )
     if comparisons:
         lines += [

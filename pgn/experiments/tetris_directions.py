@@ -46,7 +46,7 @@ from pgn.estimators.tetris_recurrent import games_statistics
 from pgn.estimators.tetris_traces import play_traced
 from pgn.experiments.reproduce import SCALES, run_sweep, tetris_sweeps
 from pgn.experiments.runs import copy_out, load_runs, save
-from pgn.paired import holm, median_interval, sign_test, verdict, wilcoxon
+from pgn.paired import family, median_interval
 
 MASTER = 20121203  # the study's seed: every game below comes from it
 STEPS = (0.5, 2.0, 8.0, 32.0, 128.0)  # unit steps scored (issue 8's shorter set)
@@ -131,22 +131,16 @@ def measure(policy: dict, index: int, direction_games: int, scoring_games: int, 
 
 def comparisons(records: list[dict]) -> list[str]:
     """Markdown rows: approximate Newton's held-out gain against each other direction's."""
-    names = [n for n in COMPARED if n != REFERENCE]
     ours = np.array([r["gain"][REFERENCE] for r in records])
-    tests = []
-    for name in names:
-        theirs = np.array([r["gain"][name] for r in records])
-        tests.append((name, ours - theirs, sign_test(-ours, -theirs), wilcoxon(-ours, -theirs)))
-    adjusted = holm([t[2].p for t in tests])
-    rows = []
-    for (name, diff, sign, (_, wilcoxon_p)), p in zip(tests, adjusted, strict=True):
-        interval = median_interval(diff)
-        rows.append(
-            f"| {REFERENCE} - {name} | {len(diff)} | {interval.median:+.3f} "
-            f"[{interval.low:+.3f}, {interval.high:+.3f}] | {sign.wins}-{sign.losses} "
-            f"| {sign.p:.3g} | {wilcoxon_p:.3g} | {p:.3g} | {verdict(sign, p)} |"
-        )
-    return rows
+    pairs = [
+        (n, ours, np.array([r["gain"][n] for r in records])) for n in COMPARED if n != REFERENCE
+    ]
+    return [
+        f"| {REFERENCE} - {c.name} | {len(c.differences)} | {c.interval.median:+.3f} "
+        f"[{c.interval.low:+.3f}, {c.interval.high:+.3f}] | {c.sign.wins}-{c.sign.losses} "
+        f"| {c.sign.p:.3g} | {c.wilcoxon_p:.3g} | {c.holm_p:.3g} | {c.verdict} |"
+        for c in family(pairs)
+    ]
 
 
 def report(records: list[dict], settings: str) -> str:
