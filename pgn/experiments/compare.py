@@ -51,7 +51,7 @@ import numpy as np
 import torch
 
 from pgn.envs.gymnasium_env import GymnasiumVector
-from pgn.experiments.runs import copy_out
+from pgn.experiments.runs import copy_out, mean_and_stderr
 from pgn.paired import family, paired_t
 from pgn.seeds import SeedPlan, generator
 
@@ -251,12 +251,6 @@ def run(envs, seeds: int, budget: int, methods, episodes: int, out: Path, jobs: 
     return [done[key] for key in sorted(done)]
 
 
-def _mean_and_stderr(values) -> tuple[float, float]:
-    values = np.asarray(values, dtype=float)
-    spread = values.std(ddof=1) / len(values) ** 0.5 if len(values) > 1 else float("nan")
-    return float(values.mean()), float(spread)
-
-
 def report(results: list[dict], budget: int) -> str:
     """Per environment: each method's final return (mean ± s.e. over seeds, its range), steps
     and seconds per 100k steps; and approximate Newton (CG) against each other method, paired on
@@ -277,7 +271,7 @@ def report(results: list[dict], budget: int) -> str:
         by = {m: {r["seed"]: r for r in rows if r["method"] == m} for m in methods}
         for method in methods:
             values = [r["return"] for r in by[method].values()]
-            mean, spread = _mean_and_stderr(values)
+            mean, spread = mean_and_stderr(values)
             steps = np.mean([r["steps"] for r in by[method].values()])
             rate = np.mean([1e5 * r["seconds"] / r["steps"] for r in by[method].values()])
             lines.append(

@@ -18,7 +18,7 @@ import torch
 from omegaconf import OmegaConf
 
 from pgn.config import OPTIMISERS
-from pgn.experiments.runs import load_runs, publish, save
+from pgn.experiments.runs import load_runs, mean_and_stderr, publish, save
 from pgn.tasks.nonlinear import NonlinearEnvConfig
 from pgn.tasks.nonlinear import task as nonlinear_task
 from pgn.tasks.task import TaskContext
@@ -66,8 +66,8 @@ def best_scales(runs) -> dict[str, float]:
 
 
 def _mean_se(final) -> str:
-    se = final.std(ddof=1) / len(final) ** 0.5 if len(final) > 1 else float("nan")
-    return f"{final.mean():.2f} ± {se:.2f}"
+    mean, se = mean_and_stderr(final)
+    return f"{mean:.2f} ± {se:.2f}"
 
 
 def table(runs) -> str:

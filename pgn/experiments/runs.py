@@ -60,6 +60,13 @@ def publish(prefix: Path, title: str, draw, text: str) -> str:
     return text
 
 
+def mean_and_stderr(values) -> tuple[float, float]:
+    """The mean of values (n,) and its standard error (ddof 1; NaN for a single value)."""
+    values = np.asarray(values, dtype=float)
+    spread = values.std(ddof=1) / len(values) ** 0.5 if len(values) > 1 else float("nan")
+    return float(values.mean()), float(spread)
+
+
 def copy_out(paths: list[Path], destination: Path | None) -> None:
     """Copy a report's files (its Markdown, its figure) into `destination` (an experiment's
     --publish, e.g. docs/results), if one is given."""

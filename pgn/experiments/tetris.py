@@ -18,7 +18,7 @@ import numpy as np
 from omegaconf import OmegaConf
 
 from pgn.config import OPTIMISERS
-from pgn.experiments.runs import command_line, publish, save
+from pgn.experiments.runs import command_line, mean_and_stderr, publish, save
 
 PUBLISHED = (
     ("lambda-policy iteration (Scherrer 2013, Bertsekas-Ioffe protocol)", "about 4,000"),
@@ -45,12 +45,6 @@ def load(sweep: Path) -> dict[str, list[dict]]:
     return dict(sorted(runs.items(), key=lambda kv: order.get(kv[0], 99)))
 
 
-def _mean_se(values) -> tuple[float, float]:
-    values = np.asarray(values, dtype=float)
-    se = values.std(ddof=1) / len(values) ** 0.5 if len(values) > 1 else float("nan")
-    return float(values.mean()), float(se)
-
-
 def table(runs: dict[str, list[dict]]) -> str:
     lines = [
         "| optimiser | repetitions | final Gibbs lines/game (fresh games) "
@@ -59,9 +53,11 @@ def table(runs: dict[str, list[dict]]) -> str:
         "|---|---|---|---|---|---|---|",
     ]
     for name, group in runs.items():
-        gibbs = _mean_se([g["summary"]["evaluation"]["gibbs_lines_per_game"] for g in group])
-        greedy = _mean_se([g["summary"]["evaluation"]["greedy_lines_per_game"] for g in group])
-        best = _mean_se([g["curve"].max() for g in group])
+        gibbs = mean_and_stderr([g["summary"]["evaluation"]["gibbs_lines_per_game"] for g in group])
+        greedy = mean_and_stderr(
+            [g["summary"]["evaluation"]["greedy_lines_per_game"] for g in group]
+        )
+        best = mean_and_stderr([g["curve"].max() for g in group])
         seconds = np.mean([g["seconds"].mean() for g in group])
         placements = np.mean([np.diff(g["placements"], prepend=0).mean() for g in group])
         lines.append(
