@@ -11,12 +11,10 @@ its seeds and the weights only: not on the batch, the game's position or the thr
 
 from __future__ import annotations
 
-import numba
 import numpy as np
-import torch
 from numba import njit, prange
 
-from pgn.envs.tetris.games import Games, checked_rules
+from pgn.envs.tetris.games import Games, checked_rules, numba_threads
 from pgn.envs.tetris.kernel import TRACES, choose, new_game, next_piece, place
 
 
@@ -250,10 +248,10 @@ def play_traced(
     """One Gibbs game with Algorithm 1's traces per row of `seeds` (pgn.envs.tetris.game_seeds),
     checked as pgn.envs.tetris.play checks its arguments: Games with grad, h2, fisher, h1."""
     weights, seeds, feature_code, table = checked_rules(weights, seeds, feature_set, width, height)
-    torch_threads = torch.get_num_threads()  # numba's OpenMP layer shares it: restored below
-    numba.set_num_threads(threads)
-    result = play_traced_games(seeds, weights, height, width, feature_code, table, max_placements)
-    torch.set_num_threads(torch_threads)
+    with numba_threads(threads):
+        result = play_traced_games(
+            seeds, weights, height, width, feature_code, table, max_placements
+        )
     lines, placements, evaluated, capped, grad, h2, fisher, h1 = result
     slots = np.full((len(lines), 0), -1, np.int64)
     return Games(lines, placements, evaluated, capped, grad, h2, fisher, h1, slots)

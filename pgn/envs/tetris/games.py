@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from contextlib import contextmanager
 from dataclasses import dataclass, fields
 from functools import lru_cache
 
@@ -55,6 +56,18 @@ class Games:
     def joined(parts: list[Games]) -> Games:
         """The batches `parts` (of consecutive games) as one, in order."""
         return Games(*(np.concatenate([getattr(p, f.name) for p in parts]) for f in fields(Games)))
+
+
+@contextmanager
+def numba_threads(threads: int):
+    """Run the kernel on `threads` threads; numba's OpenMP layer shares its thread count with
+    torch's, so torch's is restored afterwards."""
+    torch_threads = torch.get_num_threads()
+    numba.set_num_threads(threads)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(torch_threads)
 
 
 def checked_rules(weights, seeds, feature_set: str, width: int, height: int):
@@ -114,23 +127,20 @@ def play(
             f"overflow rating (got reward_weight={reward_weight}, overflow={overflow!r})"
         )
     weights, seeds, feature_code, table = checked_rules(weights, seeds, feature_set, width, height)
-    # numba's OpenMP layer shares the thread count with torch's: restore torch's afterwards
-    torch_threads = torch.get_num_threads()
-    numba.set_num_threads(threads)
-    lines, placements, evaluated, capped, slots = kernel.play_games(
-        seeds,
-        weights,
-        height,
-        width,
-        feature_code,
-        table,
-        MODES[mode],
-        max_placements,
-        float(reward_weight),
-        OVERFLOW[overflow],
-        int(record),
-    )
-    torch.set_num_threads(torch_threads)
+    with numba_threads(threads):
+        lines, placements, evaluated, capped, slots = kernel.play_games(
+            seeds,
+            weights,
+            height,
+            width,
+            feature_code,
+            table,
+            MODES[mode],
+            max_placements,
+            float(reward_weight),
+            OVERFLOW[overflow],
+            int(record),
+        )
     d = weights.shape[0]
     empty = np.zeros((0, d)), np.zeros((0, d, d))
     return Games(lines, placements, evaluated, capped, empty[0], *[empty[1]] * 3, slots)
