@@ -40,3 +40,23 @@ def test_no_difference_is_inconclusive_and_the_report_says_so():
     assert all(e["verdict"] == "inconclusive" for e in found)
     text = claim.report(data, "settings")
     assert text.count("| inconclusive |") >= 2 and "| approximate_newton | 8 |" in text
+
+
+def test_a_trailing_reference_is_not_supported():
+    found = claim.pairs(values(0.5, 0.1), 30)
+    assert {e["verdict"] for e in found} == {"not supported"}
+
+
+def test_scores_read_the_policy_of_each_iteration_and_the_final_games(tmp_path):
+    """History row k + 1's estimate was played at w_k; the summary's objective is the final
+    policy's on fresh games: log(1 + L_k) for k = 0..iterations, L_0 from row 1."""
+    import json
+
+    run = tmp_path / "optimiser=natural" / "seeds.repetition=3"
+    run.mkdir(parents=True)
+    (run / "config.yaml").write_text("optimiser:\n  name: natural\nseeds:\n  repetition: 3\n")
+    rows = [{"iteration": 0}] + [{"iteration": k, "objective/estimate": 10.0 * k} for k in (1, 2)]
+    (run / "history.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    (run / "summary.json").write_text(json.dumps({"objective": 99.0}))
+    curve = claim.scores(tmp_path)["natural"][3]
+    np.testing.assert_allclose(curve, np.log1p([10.0, 20.0, 99.0]), rtol=1e-15)
