@@ -37,7 +37,7 @@ GROUPS = {
         )
     ],
     "tetris": [
-        ("Tetris simulator (numba kernel; median of 5 interleaved runs of 400 games)", tetris.run)
+        ("Tetris simulator (numba kernel; rates: median of 9 interleaved runs)", tetris.run)
     ],
 }
 

@@ -23,7 +23,10 @@ LEARNED = np.array(
 MDPTETRIS = 174_000  # placements/s of the C reference, measured on this machine kind
 
 
-def _rates(weights, games: int, threads: int, repeats: int = 5) -> dict[str, tuple]:
+def _rates(
+    weights, games: int, threads: int, repeats: int = 9, modes=("gibbs", "traces", "greedy")
+) -> dict[str, tuple]:
+    """(placements/s, afterstates/s, lines/game) per mode, the modes interleaved."""
     seeds = game_seeds(1, games)
     results = {}
 
@@ -36,7 +39,7 @@ def _rates(weights, games: int, threads: int, repeats: int = 5) -> dict[str, tup
 
         return run
 
-    seconds = interleaved({m: case(m) for m in ("gibbs", "traces", "greedy")}, repeats)
+    seconds = interleaved({m: case(m) for m in modes}, repeats)
     return {
         m: (
             results[m].placements.sum() / s,
@@ -119,6 +122,18 @@ def run() -> list[str]:
         rows.append(
             f"| {mode} | {lines:.1f} | {p1:,.0f} | {e1:,.0f} | {p1 / MDPTETRIS:.2f} | {p2:,.0f} "
             f"| {p2 / p1:.2f} |"
+        )
+    learned = _rates(LEARNED, 40, threads=1, modes=("gibbs", "traces"))
+    rows += [
+        "",
+        "| traces against plain Gibbs play (issue 8: at least 0.70), 1 thread, side by side "
+        "| lines/game | Gibbs placements/s | traces placements/s | traces / Gibbs |",
+        "|---|---|---|---|---|",
+    ]
+    for name, rates in (("mediocre weights", one), ("learned weights", learned)):
+        rows.append(
+            f"| {name} | {rates['gibbs'][2]:,.0f} | {rates['gibbs'][0]:,.0f} "
+            f"| {rates['traces'][0]:,.0f} | {rates['traces'][0] / rates['gibbs'][0]:.2f} |"
         )
     rows += [
         "",

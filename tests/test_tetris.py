@@ -18,10 +18,12 @@ from pgn.envs.tetris import (
 )
 from pgn.estimators.tetris_traces import play_traced
 from pgn.policies import GibbsPolicy
-from tests.tetris_reference import play_reference
+from tests.tetris_reference import play_reference, sum_in_order
 
 WEAK = np.zeros(21)
 WEAK[19], WEAK[20] = -1.0, -1.0  # max height and holes: games of a few dozen placements
+MEDIOCRE = np.array([0.0] * 10 + [-1.0] * 9 + [-1.0, -4.0])  # ~300 placements per game
+NARROW = np.array([0.0] * 4 + [-1.0] * 3 + [-1.0, -4.0])  # the same on a 4-wide board
 PIECE_I, PIECE_O = 0, 1
 
 
@@ -175,6 +177,57 @@ def test_traces_equal_algorithm_1_with_torch_func_derivatives():
         torch.testing.assert_close(torch.tensor(kernel.h2[g]), delta2, rtol=1e-9, atol=1e-8)
         torch.testing.assert_close(torch.tensor(kernel.fisher[g]), fisher, rtol=1e-9, atol=1e-8)
         torch.testing.assert_close(torch.tensor(kernel.h1[g]), h1, rtol=1e-9, atol=1e-8)
+
+
+def _algorithm_1_closed_form(record, weights):
+    """Algorithm 1 on a recorded game with the Gibbs policy's closed forms (score phi_chosen -
+    E_pi phi, Hessian -Cov_pi phi; the torch.func test above checks these forms): grad, h2,
+    fisher, h1 (d,), (d, d) x 3."""
+    d = len(weights)
+    phi1, phi2, psi = np.zeros(d), np.zeros((d, d)), np.zeros((d, d))
+    grad, h2, fisher, h1 = np.zeros(d), np.zeros((d, d)), np.zeros((d, d)), np.zeros((d, d))
+    for phi, legal, chosen, reward, empty in record:
+        scores = np.array([sum_in_order(weights, row) for row in phi])
+        best = scores[legal].max()
+        probs = np.where(legal & (scores - best > -40), np.exp(scores - best), 0.0)
+        probs /= probs.sum()
+        mean = probs @ phi
+        score = phi[chosen] - mean
+        cov = (phi - mean).T @ (probs[:, None] * (phi - mean))
+        phi1 = np.zeros(d) if empty else phi1 + score
+        phi2 = np.zeros((d, d)) if empty else phi2 - cov
+        psi = np.zeros((d, d)) if empty else psi + np.outer(score, score)
+        grad += reward * phi1
+        h2 += reward * phi2
+        h1 += reward * psi
+        fisher += cov
+    return grad, h2, fisher, h1
+
+
+@pytest.mark.parametrize(
+    "width, weights, seed, games",
+    [
+        (10, MEDIOCRE, 3, 2),  # 497 and 334 placements: every buffer fills and flushes
+        (4, NARROW, 5, 12),  # a 4-wide board empties again: the traces reset mid-game
+    ],
+)
+def test_long_games_and_resets_equal_algorithm_1(width, weights, seed, games):
+    """The deferred traces on games that overflow both Gram buffers (more than 250 columns
+    between rewards, more than 250 steps in a segment) and that revisit s* mid-game, against
+    Algorithm 1 written out step by step on the reference simulator's recorded games."""
+    seeds = game_seeds(seed, games)
+    kernel = play_traced(weights, seeds, width=width)
+    resets = 0
+    for g in range(games):
+        record = []
+        play_reference(weights, [int(s) for s in seeds[g]], "gibbs", width=width, record=record)
+        resets += sum(step[4] for step in record) - 1
+        assert len(record) == kernel.placements[g]
+        expected = _algorithm_1_closed_form(record, weights)
+        for name, value in zip(("grad", "h2", "fisher", "h1"), expected, strict=True):
+            scale = max(np.abs(value).max(), 1.0)
+            assert np.abs(getattr(kernel, name)[g] - value).max() <= 1e-10 * scale, name
+    assert resets > 0 if width == 4 else kernel.placements.max() > 250
 
 
 def test_estimates_are_definite():

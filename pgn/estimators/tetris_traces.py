@@ -1,8 +1,9 @@
 """Algorithm 1's traces on Tetris (supplement 6.5-6.6), streamed inside a compiled game loop:
 the estimator's half of the Tetris kernel. The simulator (pgn.envs.tetris.kernel) gives the
 game's primitives (new_game, next_piece, choose, place); the loop here plays Gibbs games with them
-from s* = the empty board and, at every step, accumulates the score traces, H2's and Kakade's
-Fisher's deferred Gram matrices and H1', memory O(d^2) per game whatever its length.
+from s* = the empty board and, at every step, accumulates Algorithm 1's traces for the gradient,
+H2, H1' and Kakade's Fisher, the covariances deferred into Gram matrices (_play_traced): memory
+O(d^2) per game whatever its length.
 pgn.estimators.tetris_recurrent turns the per-game accumulators into Statistics.
 
 Each game is seeded on its own (pgn.envs.tetris.game_seeds), so the outcome of game g depends on
@@ -45,169 +46,180 @@ def gibbs_covariance(phi, probs, n, mean, cov):
                     cov[i, j] += pi * (phi[k, j] - mean[j])
 
 
-BUFFER = 256  # columns of the deferred Gram buffer: (d, 256) float64 stays in L1/L2
+BUFFER = 250  # columns of a deferred Gram buffer: (d, 250) float64 stays in L1/L2, and rows
+# 2,000 bytes apart do not share the L1's cache sets as rows 2,048 bytes apart do
+TILE = 3  # the Gram matrices are built on TILE x TILE blocks (rows padded to a multiple)
 
 
 @njit(cache=True, fastmath=True)
-def _flush(buffer, weights, fill, plain, weighted):
-    """plain += X X^T and weighted += X diag(c) X^T over the buffer's first `fill` columns, on
-    the upper triangle (entries below it get partial sums that _mirror overwrites). Four rows of
-    X share each load of a fifth, so the contiguous dot products are compute-bound."""
-    d = buffer.shape[0]
-    for i0 in range(0, d, 4):
-        i1, i2, i3 = min(i0 + 1, d - 1), min(i0 + 2, d - 1), min(i0 + 3, d - 1)
-        for j in range(i0, d):
-            a0 = a1 = a2 = a3 = 0.0
-            b0 = b1 = b2 = b3 = 0.0
+def _gram(left, right, fill, out):
+    """out += X Y^T for the first `fill` columns X, Y (rows, fill) of two buffers, on the
+    TILE x TILE blocks that meet the upper triangle (blocks below it are left alone). Each
+    block's 9 dot products share 6 contiguous loads, so the loop is compute-bound."""
+    rows = left.shape[0]
+    for i in range(0, rows, TILE):
+        for j in range(i, rows, TILE):
+            a00 = a01 = a02 = a10 = a11 = a12 = a20 = a21 = a22 = 0.0
             for r in range(fill):
-                x = buffer[j, r]
-                y = weights[r] * x
-                a0 += buffer[i0, r] * x
-                a1 += buffer[i1, r] * x
-                a2 += buffer[i2, r] * x
-                a3 += buffer[i3, r] * x
-                b0 += buffer[i0, r] * y
-                b1 += buffer[i1, r] * y
-                b2 += buffer[i2, r] * y
-                b3 += buffer[i3, r] * y
-            plain[i0, j] += a0
-            weighted[i0, j] += b0
-            if i0 + 1 < d:
-                plain[i1, j] += a1
-                weighted[i1, j] += b1
-            if i0 + 2 < d:
-                plain[i2, j] += a2
-                weighted[i2, j] += b2
-            if i0 + 3 < d:
-                plain[i3, j] += a3
-                weighted[i3, j] += b3
+                x0, x1, x2 = left[i, r], left[i + 1, r], left[i + 2, r]
+                y0, y1, y2 = right[j, r], right[j + 1, r], right[j + 2, r]
+                a00 += x0 * y0
+                a01 += x0 * y1
+                a02 += x0 * y2
+                a10 += x1 * y0
+                a11 += x1 * y1
+                a12 += x1 * y2
+                a20 += x2 * y0
+                a21 += x2 * y1
+                a22 += x2 * y2
+            out[i, j] += a00
+            out[i, j + 1] += a01
+            out[i, j + 2] += a02
+            out[i + 1, j] += a10
+            out[i + 1, j + 1] += a11
+            out[i + 1, j + 2] += a12
+            out[i + 2, j] += a20
+            out[i + 2, j + 1] += a21
+            out[i + 2, j + 2] += a22
+
+
+@njit(cache=True, fastmath=True)
+def _push_columns(phi, probs, n, mean, buffer, fill):
+    """Appends the columns sqrt(p_k) (phi_k - mean) of the placements with p_k > 0 (Cov_pi[phi]
+    = their Gram matrix) to the buffer from column `fill`, which has room for n; returns the
+    new fill."""
+    d = mean.shape[0]
+    for k in range(n):
+        if probs[k] > 0.0:
+            root = np.sqrt(probs[k])
+            for i in range(d):
+                buffer[i, fill] = root * (phi[k, i] - mean[i])
+            fill += 1
+    return fill
+
+
+@njit(cache=True, fastmath=True)
+def _add(target, scale, source):
+    """target += scale * source, (rows, rows) both."""
+    rows = target.shape[0]
+    for i in range(rows):
+        for j in range(rows):
+            target[i, j] += scale * source[i, j]
 
 
 @njit(cache=True)
-def _close_segment(buffer, weights, fill, seg_a, seg_b, total, h2, fisher):
-    """End of a trace segment (the next visit to s*, or game over). With A = sum_tau Cov_tau and
-    B = sum_tau C_tau Cov_tau over its steps (C_tau: reward before tau in the segment, L: the
-    segment's reward), Algorithm 1's Delta2 = sum_t R_t Phi2_t gains -(L A - B), because
-    sum_{t >= tau} R_t = L - C_tau; the Fisher gains A."""
-    _flush(buffer, weights, fill, seg_a, seg_b)
-    d = seg_a.shape[0]
+def _symmetric(out, upper):
+    """out (d, d) = the symmetric matrix whose upper triangle is upper's (upper (rows, rows))."""
+    d = out.shape[0]
     for i in range(d):
         for j in range(i, d):
-            h2[i, j] -= total * seg_a[i, j] - seg_b[i, j]
-            fisher[i, j] += seg_a[i, j]
-    seg_a[:, :] = 0.0
-    seg_b[:, :] = 0.0
+            out[i, j] = out[j, i] = upper[i, j]
 
 
 @njit(cache=True)
-def _close_scores(buffer, weights, fill, seg_a, seg_b, total, h1):
-    """The same for H1' = sum_tau s_tau s_tau^T sum_{t >= tau} R_t (paper-notes 3.3), s_tau the
-    chosen placement's score: with A' = sum_tau s s^T and B' = sum_tau C_tau s s^T it gains
-    L A' - B'."""
-    _flush(buffer, weights, fill, seg_a, seg_b)
-    d = seg_a.shape[0]
-    for i in range(d):
-        for j in range(i, d):
-            h1[i, j] += total * seg_a[i, j] - seg_b[i, j]
-    seg_a[:, :] = 0.0
-    seg_b[:, :] = 0.0
-
-
-@njit(cache=True)
-def _end_traces(grams, scores, fill, score_fill, total, h2, fisher, h1):
-    """Game over or capped: close the last segment and fill in the lower triangles."""
-    _close_segment(grams[0], grams[1], fill, grams[2], grams[3], total, h2, fisher)
-    _close_scores(scores[0], scores[1], score_fill, scores[2], scores[3], total, h1)
-    _mirror(h2)
-    _mirror(fisher)
-    _mirror(h1)
-
-
-@njit(cache=True)
-def _mirror(matrix):
-    for i in range(matrix.shape[0]):
-        for j in range(i):
-            matrix[i, j] = matrix[j, i]
+def _close_scores(scores, weighted, fill, outer, weighted_outer, total, sum_h1):
+    """End of a trace segment (the next visit to s*, or the game's end) for H1' = sum_tau
+    s_tau s_tau^T sum_{t >= tau} R_t: with A' = sum_tau s s^T and B' = sum_tau C_tau s s^T over
+    its steps (C_tau the segment's reward before tau, L all of it), H1' gains L A' - B', since
+    sum_{t >= tau} R_t = L - C_tau."""
+    _gram(scores, scores, fill, outer)
+    _gram(scores, weighted, fill, weighted_outer)
+    _add(sum_h1, total, outer)
+    _add(sum_h1, -1.0, weighted_outer)
+    outer[:, :] = 0.0
+    weighted_outer[:, :] = 0.0
 
 
 @njit(cache=True)
 def _play_traced(seeds, weights, table, rules, grad, h2, fisher, h1):
     """One Gibbs game from the empty board with its traces (rules as the kernel's _play_one;
     mode TRACES); grad (d,), h2, fisher, h1 (d, d) receive the game's accumulators. Returns
-    (lines, placements, afterstates evaluated, capped)."""
+    (lines, placements, afterstates evaluated, capped).
+
+    Algorithm 1 with s* = the empty board: phi1 = sum_tau s_tau and Phi2 = -sum_tau Cov_tau over
+    the steps since the last visit to s* (s_tau the chosen placement's score, Cov_tau = Cov_pi[phi]
+    = -grad grad^T log pi at tau); each reward R_t adds R_t phi1 to Delta1 = grad and R_t Phi2 to
+    Delta2 = h2, and H1' = sum_tau s_tau s_tau^T (reward from tau on) (paper-notes 3.3).
+    Cov_tau waits as the columns sqrt(p_k)(phi_k - mean) in a buffer until a reward needs the
+    trace (or the buffer is full), then joins -Phi2 as one Gram matrix: a Tetris game's reward
+    falls every few placements, so each Gram spans dozens of columns and a reward costs one
+    (rows, rows) addition. The chosen scores, one column per step, wait until their buffer is
+    full or the segment ends (_close_scores). Kakade's Fisher = sum over every visited state of
+    Cov_t."""
     height, width, _, mode, max_placements, _, _ = rules
     d = weights.shape[0]
+    rows = -(-d // TILE) * TILE
     game = new_game(seeds, height, width, table, d)
     phi, probs = game.phi, game.probs
     mean = np.zeros(d)
     score = np.zeros(d)
     phi1 = np.zeros(d)
-    # Cov_t = sum_k p_k (phi_k - mean)(phi_k - mean)^T is deferred: columns sqrt(p_k)(phi_k -
-    # mean) wait in a buffer, weighted by C_t, and become the Gram matrices A and B in batches.
-    buffer = np.zeros((d, BUFFER))
-    buffer_weights = np.zeros(BUFFER)
+    buffer = np.zeros((rows, BUFFER))  # rows d.. stay zero
     fill = 0
-    seg_a = np.zeros((d, d))
-    seg_b = np.zeros((d, d))
-    # H1' defers the chosen score's outer product the same way, one column per step
-    score_buffer = np.zeros((d, BUFFER))
-    score_weights = np.zeros(BUFFER)
+    phi2 = np.zeros((rows, rows))  # -Phi2 = sum_tau Cov_tau, upper blocks
+    scores = np.zeros((rows, BUFFER))
+    weighted = np.zeros((rows, BUFFER))  # C_tau s_tau
     score_fill = 0
-    score_a = np.zeros((d, d))
-    score_b = np.zeros((d, d))
-    grams = (buffer, buffer_weights, seg_a, seg_b)
-    score_grams = (score_buffer, score_weights, score_a, score_b)
-    seg_total = 0.0  # L: reward of the current segment
-    seg_before = 0.0  # C: reward of the segment before this step
+    outer = np.zeros((rows, rows))
+    weighted_outer = np.zeros((rows, rows))
+    sum_h2 = np.zeros((rows, rows))
+    sum_fisher = np.zeros((rows, rows))
+    sum_h1 = np.zeros((rows, rows))
+    seg_total = 0.0  # L: the reward of the current segment so far
     cells = total_lines = placements = evaluated = 0
+    capped = False
     while True:
         if max_placements > 0 and placements >= max_placements:
-            _end_traces(grams, score_grams, fill, score_fill, seg_total, h2, fisher, h1)
-            return total_lines, placements, evaluated, True
+            capped = True
+            break
         piece, n = next_piece(game, cells, weights, table, rules)
         evaluated += n
         chosen = choose(game, n, mode)
         if chosen < 0 or game.over[chosen]:  # no legal placement, or an overflowing one chosen
-            _end_traces(grams, score_grams, fill, score_fill, seg_total, h2, fisher, h1)
-            return total_lines, placements, evaluated, False
+            break
         reward = game.lines[chosen]
         gibbs_score(phi, probs, n, chosen, mean, score)
-        if cells == 0:  # s*, the empty board: a new segment, the traces reset
-            _close_segment(buffer, buffer_weights, fill, seg_a, seg_b, seg_total, h2, fisher)
-            _close_scores(score_buffer, score_weights, score_fill, score_a, score_b, seg_total, h1)
-            fill = 0
-            score_fill = 0
+        if cells == 0:  # s*, the empty board: the traces reset
+            _gram(buffer, buffer, fill, phi2)
+            _add(sum_fisher, 1.0, phi2)
+            phi2[:, :] = 0.0
+            _close_scores(scores, weighted, score_fill, outer, weighted_outer, seg_total, sum_h1)
+            fill = score_fill = 0
             seg_total = 0.0
-            seg_before = 0.0
             phi1[:] = 0.0
-            gibbs_covariance(phi, probs, n, mean, fisher)  # Kakade: every visited state
+            gibbs_covariance(phi, probs, n, mean, sum_fisher)  # Kakade: every visited state
         else:
             phi1 += score
             if score_fill == BUFFER:
-                _flush(score_buffer, score_weights, score_fill, score_a, score_b)
+                _gram(scores, scores, score_fill, outer)
+                _gram(scores, weighted, score_fill, weighted_outer)
                 score_fill = 0
-            score_buffer[:, score_fill] = score
-            score_weights[score_fill] = seg_before
+            for i in range(d):
+                scores[i, score_fill] = score[i]
+                weighted[i, score_fill] = seg_total * score[i]
             score_fill += 1
-            for k in range(n):
-                if probs[k] > 0.0:
-                    if fill == BUFFER:
-                        _flush(buffer, buffer_weights, fill, seg_a, seg_b)
-                        fill = 0
-                    root = np.sqrt(probs[k])
-                    for i in range(d):
-                        buffer[i, fill] = root * (phi[k, i] - mean[i])
-                    buffer_weights[fill] = seg_before
-                    fill += 1
+            if fill + n > BUFFER:
+                _gram(buffer, buffer, fill, phi2)
+                fill = 0
+            fill = _push_columns(phi, probs, n, mean, buffer, fill)
         if reward > 0:
             for i in range(d):
                 grad[i] += reward * phi1[i]
+            _gram(buffer, buffer, fill, phi2)
+            fill = 0
+            _add(sum_h2, -reward, phi2)
         seg_total += reward
-        seg_before += reward
         place(game, table, piece, chosen, width)
         cells += 4 - width * reward
         total_lines += reward
         placements += 1
+    _gram(buffer, buffer, fill, phi2)  # the last segment's Fisher and H1'
+    _add(sum_fisher, 1.0, phi2)
+    _close_scores(scores, weighted, score_fill, outer, weighted_outer, seg_total, sum_h1)
+    _symmetric(h2, sum_h2)
+    _symmetric(fisher, sum_fisher)
+    _symmetric(h1, sum_h1)
+    return total_lines, placements, evaluated, capped
 
 
 @njit(cache=True, parallel=True)
