@@ -20,17 +20,14 @@ from pgn.envs.tetris.kernel import TRACES, choose, new_game, next_piece, place
 
 
 @njit(cache=True)
-def gibbs_score(phi, probs, n, chosen, mean, score):
-    """Closed form of the Gibbs score at one state: mean = E_pi[phi] (d,), and
-    score = phi_chosen - mean = grad_w log pi(chosen) (d,)."""
+def gibbs_mean(phi, probs, n, mean):
+    """mean (d,) = E_pi[phi] over the first n placements."""
     d = mean.shape[0]
     mean[:] = 0.0
     for k in range(n):
         if probs[k] > 0.0:
             for i in range(d):
                 mean[i] += probs[k] * phi[k, i]
-    for i in range(d):
-        score[i] = phi[chosen, i] - mean[i]
 
 
 @njit(cache=True, fastmath=True)
@@ -84,16 +81,20 @@ def _gram(left, right, fill, out):
 
 
 @njit(cache=True, fastmath=True)
-def _push_columns(phi, probs, n, mean, buffer, fill):
-    """Appends the columns sqrt(p_k) (phi_k - mean) of the placements with p_k > 0 (Cov_pi[phi]
-    = their Gram matrix) to the buffer from column `fill`, which has room for n; returns the
-    new fill."""
-    d = mean.shape[0]
+def _push_columns(phi, probs, n, chosen, buffer, fill, score):
+    """Appends the columns sqrt(p_k) (phi_k - phi_chosen) of the other placements with p_k > 0
+    to the buffer from column `fill` (room for n), and sets score = phi_chosen - E_pi phi =
+    -sum_k p_k (phi_k - phi_chosen); returns the new fill."""
+    d = score.shape[0]
+    score[:] = 0.0
     for k in range(n):
-        if probs[k] > 0.0:
-            root = np.sqrt(probs[k])
+        p = probs[k]
+        if p > 0.0 and k != chosen:
+            root = np.sqrt(p)
             for i in range(d):
-                buffer[i, fill] = root * (phi[k, i] - mean[i])
+                v = phi[k, i] - phi[chosen, i]
+                buffer[i, fill] = root * v
+                score[i] -= p * v
             fill += 1
     return fill
 
@@ -117,15 +118,16 @@ def _symmetric(out, upper):
 
 
 @njit(cache=True)
-def _close_scores(scores, weighted, fill, outer, weighted_outer, total, sum_h1):
-    """End of a trace segment (the next visit to s*, or the game's end) for H1' = sum_tau
-    s_tau s_tau^T sum_{t >= tau} R_t: with A' = sum_tau s s^T and B' = sum_tau C_tau s s^T over
-    its steps (C_tau the segment's reward before tau, L all of it), H1' gains L A' - B', since
-    sum_{t >= tau} R_t = L - C_tau."""
+def _close_scores(scores, weighted, fill, outer, weighted_outer, total, sum_h1, sum_fisher):
+    """End of a trace segment (the next visit to s*, or the game's end) for the chosen scores'
+    terms: with A' = sum_tau s s^T and B' = sum_tau C_tau s s^T over its steps (C_tau the
+    segment's reward before tau, L = total all of it), H1' = sum_tau s s^T sum_{t >= tau} R_t
+    gains L A' - B', since sum_{t >= tau} R_t = L - C_tau; the Fisher loses A' (_play_traced)."""
     _gram(scores, scores, fill, outer)
     _gram(scores, weighted, fill, weighted_outer)
     _add(sum_h1, total, outer)
     _add(sum_h1, -1.0, weighted_outer)
+    _add(sum_fisher, -1.0, outer)
     outer[:, :] = 0.0
     weighted_outer[:, :] = 0.0
 
@@ -139,24 +141,29 @@ def _play_traced(seeds, weights, table, rules, grad, h2, fisher, h1):
     Algorithm 1 with s* = the empty board: phi1 = sum_tau s_tau and Phi2 = -sum_tau Cov_tau over
     the steps since the last visit to s* (s_tau the chosen placement's score, Cov_tau = Cov_pi[phi]
     = -grad grad^T log pi at tau); each reward R_t adds R_t phi1 to Delta1 = grad and R_t Phi2 to
-    Delta2 = h2, and H1' = sum_tau s_tau s_tau^T (reward from tau on) (paper-notes 3.3).
-    Cov_tau waits as the columns sqrt(p_k)(phi_k - mean) in a buffer until a reward needs the
-    trace (or the buffer is full), then joins -Phi2 as one Gram matrix: a Tetris game's reward
-    falls every few placements, so each Gram spans dozens of columns and a reward costs one
-    (rows, rows) addition. The chosen scores, one column per step, wait until their buffer is
-    full or the segment ends (_close_scores). Kakade's Fisher = sum over every visited state of
-    Cov_t."""
+    Delta2 = h2; H1' = sum_tau s_tau s_tau^T (reward from tau on) (paper-notes 3.3); Kakade's
+    Fisher = sum of Cov_t over every visited state.
+
+    The covariance is shift-invariant, so with x_k = phi_k - phi_chosen, Cov_tau = G_tau -
+    s_tau s_tau^T, where G_tau = sum_k p_k x_k x_k^T and s_tau = -sum_k p_k x_k: one pass over
+    the placements gives the score and G's columns sqrt(p_k) x_k (the chosen one's is zero), and
+    the s s^T terms are H1''s. G waits in a buffer until a reward needs the trace (or the buffer
+    is full), then joins sum_tau G_tau as one Gram matrix: a Tetris game's reward falls every few
+    placements, so each Gram spans dozens of columns and a reward costs one (rows, rows)
+    addition. Delta2 = H1' - sum_t R_t sum_tau G_tau, the Fisher sum_tau G_tau - sum_tau s s^T.
+    The chosen scores, one column per step, wait until their buffer is full or the segment ends
+    (_close_scores)."""
     height, width, _, mode, max_placements, _, _ = rules
     d = weights.shape[0]
     rows = -(-d // TILE) * TILE
     game = new_game(seeds, height, width, table, d)
     phi, probs = game.phi, game.probs
     mean = np.zeros(d)
-    score = np.zeros(d)
+    score = np.zeros(d)  # s_tau
     phi1 = np.zeros(d)
     buffer = np.zeros((rows, BUFFER))  # rows d.. stay zero
     fill = 0
-    phi2 = np.zeros((rows, rows))  # -Phi2 = sum_tau Cov_tau, upper blocks
+    gram = np.zeros((rows, rows))  # sum_tau G_tau in the segment, upper blocks
     scores = np.zeros((rows, BUFFER))
     weighted = np.zeros((rows, BUFFER))  # C_tau s_tau
     score_fill = 0
@@ -178,17 +185,23 @@ def _play_traced(seeds, weights, table, rules, grad, h2, fisher, h1):
         if chosen < 0 or game.over[chosen]:  # no legal placement, or an overflowing one chosen
             break
         reward = game.lines[chosen]
-        gibbs_score(phi, probs, n, chosen, mean, score)
         if cells == 0:  # s*, the empty board: the traces reset
-            _gram(buffer, buffer, fill, phi2)
-            _add(sum_fisher, 1.0, phi2)
-            phi2[:, :] = 0.0
-            _close_scores(scores, weighted, score_fill, outer, weighted_outer, seg_total, sum_h1)
+            gibbs_mean(phi, probs, n, mean)
+            _gram(buffer, buffer, fill, gram)
+            _add(sum_fisher, 1.0, gram)
+            gram[:, :] = 0.0
+            _close_scores(
+                scores, weighted, score_fill, outer, weighted_outer, seg_total, sum_h1, sum_fisher
+            )
             fill = score_fill = 0
             seg_total = 0.0
             phi1[:] = 0.0
             gibbs_covariance(phi, probs, n, mean, sum_fisher)  # Kakade: every visited state
         else:
+            if fill + n > BUFFER:
+                _gram(buffer, buffer, fill, gram)
+                fill = 0
+            fill = _push_columns(phi, probs, n, chosen, buffer, fill, score)
             phi1 += score
             if score_fill == BUFFER:
                 _gram(scores, scores, score_fill, outer)
@@ -198,24 +211,23 @@ def _play_traced(seeds, weights, table, rules, grad, h2, fisher, h1):
                 scores[i, score_fill] = score[i]
                 weighted[i, score_fill] = seg_total * score[i]
             score_fill += 1
-            if fill + n > BUFFER:
-                _gram(buffer, buffer, fill, phi2)
-                fill = 0
-            fill = _push_columns(phi, probs, n, mean, buffer, fill)
         if reward > 0:
             for i in range(d):
                 grad[i] += reward * phi1[i]
-            _gram(buffer, buffer, fill, phi2)
+            _gram(buffer, buffer, fill, gram)
             fill = 0
-            _add(sum_h2, -reward, phi2)
+            _add(sum_h2, -reward, gram)
         seg_total += reward
         place(game, table, piece, chosen, width)
         cells += 4 - width * reward
         total_lines += reward
         placements += 1
-    _gram(buffer, buffer, fill, phi2)  # the last segment's Fisher and H1'
-    _add(sum_fisher, 1.0, phi2)
-    _close_scores(scores, weighted, score_fill, outer, weighted_outer, seg_total, sum_h1)
+    _gram(buffer, buffer, fill, gram)  # the last segment's Fisher and H1'
+    _add(sum_fisher, 1.0, gram)
+    _close_scores(
+        scores, weighted, score_fill, outer, weighted_outer, seg_total, sum_h1, sum_fisher
+    )
+    _add(sum_h2, 1.0, sum_h1)
     _symmetric(h2, sum_h2)
     _symmetric(fisher, sum_fisher)
     _symmetric(h1, sum_h1)
