@@ -144,7 +144,7 @@ def tabular_rows(sweep: Path) -> list[Row]:
             values,
             "median log(U_A / U_B), final exact U",
             True,
-            "tabular.png",
+            f"{sweep.name}.png",  # the figure reproduce writes beside this sweep's report
         )
     return rows
 
