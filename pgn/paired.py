@@ -3,13 +3,17 @@ same random numbers): the tests the reports use to say whether one beat the othe
 
     sign_test(a, b)   exact two-sided binomial test on the signs of a - b; values may be inf
                       (an instance that never reached the target), ties dropped
-    wilcoxon(a, b)    Wilcoxon signed-rank test on the pairs where both are finite
+    wilcoxon(a, b)    Wilcoxon signed-rank test on the pairs where both are finite and not tied
     holm(p)           Holm's step-down adjustment of a family of p-values
     family(pairs)     a family of paired comparisons at once: each pair's median difference
                       and interval, sign test and Wilcoxon, Holm across the family, the verdict
     paired_t(d)       mean of paired differences, its t interval and two-sided p (for log scores,
                       whose differences are near normal)
     sample_size(...)  the paired repetitions a t test needs to detect a difference (power)
+
+Ties: a pair is tied when |a - b| <= resolution (0 unless the caller says otherwise; both inf
+tie). A deterministic outcome that two methods reach alike, e.g. the same optimum of an exact
+objective, differs between them by rounding only (1e-15 in log U), and rounding is not a win.
 
 Verdict rule (`verdict`), for "a is smaller (faster) than b" at level 0.05 after Holm within the
 family: `supported` if the adjusted sign-test p < 0.05 and a wins more pairs than it loses; `not
@@ -30,27 +34,32 @@ from scipy import stats
 class SignTest:
     wins: int  # pairs where a < b
     losses: int  # pairs where a > b
-    ties: int  # pairs where a == b (both inf included)
+    ties: int  # pairs where |a - b| <= resolution (both inf included)
     p: float  # two-sided exact binomial p-value on wins vs losses (1.0 with no untied pair)
 
 
-def sign_test(a, b) -> SignTest:
-    """Paired sign test of a against b (n,), smaller is better; inf allowed, NaN is not."""
+def sign_test(a, b, resolution: float = 0.0) -> SignTest:
+    """Paired sign test of a against b (n,), smaller is better, pairs within `resolution` tied;
+    inf allowed, NaN is not."""
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     if a.shape != b.shape or a.ndim != 1:
         raise ValueError(f"sign_test: need two vectors of one length, got {a.shape}, {b.shape}")
     if np.isnan(a).any() or np.isnan(b).any():
         raise ValueError("sign_test: NaN in the paired values (use inf for never)")
-    wins, losses = int((a < b).sum()), int((a > b).sum())
+    if not resolution >= 0:
+        raise ValueError(f"sign_test: resolution must be >= 0, got {resolution}")
+    wins, losses = int((a < b - resolution).sum()), int((a > b + resolution).sum())
     ties = len(a) - wins - losses
     p = stats.binomtest(wins, wins + losses, 0.5).pvalue if wins + losses else 1.0
     return SignTest(wins, losses, ties, float(p))
 
 
-def wilcoxon(a, b) -> tuple[int, float]:
-    """(n, two-sided p) of the signed-rank test on the pairs where both are finite and differ."""
+def wilcoxon(a, b, resolution: float = 0.0) -> tuple[int, float]:
+    """(n, two-sided p) of the signed-rank test on the pairs where both are finite and differ by
+    more than `resolution`."""
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    keep = np.isfinite(a) & np.isfinite(b) & (a != b)
+    with np.errstate(invalid="ignore"):
+        keep = np.isfinite(a) & np.isfinite(b) & (np.abs(a - b) > resolution)
     if keep.sum() < 1:
         return 0, 1.0
     return int(keep.sum()), float(stats.wilcoxon(a[keep], b[keep]).pvalue)
@@ -169,16 +178,18 @@ class Comparison:
     verdict: str  # on "a is better" (`verdict`)
 
 
-def family(pairs, higher: bool = True) -> list[Comparison]:
+def family(pairs, higher: bool = True, resolution: float = 0.0) -> list[Comparison]:
     """Paired comparisons [(name, a (n,), b (n,))], a the reference's values and b the other's on
-    the same instances; higher (or, higher=False, lower) values are better; values may be inf."""
+    the same instances; higher (or, higher=False, lower) values are better; values may be inf;
+    pairs within `resolution` are ties."""
     found = []
     for name, a, b in pairs:
         a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
         cost_a, cost_b = (-a, -b) if higher else (a, b)  # the tests count "smaller is better"
         with np.errstate(invalid="ignore"):
             differences = np.where(np.isnan(a - b), 0.0, a - b)
-        found.append((name, differences, sign_test(cost_a, cost_b), wilcoxon(cost_a, cost_b)))
+        sign = sign_test(cost_a, cost_b, resolution)
+        found.append((name, differences, sign, wilcoxon(cost_a, cost_b, resolution)))
     adjusted = holm([f[2].p for f in found]) if found else []
     return [
         Comparison(name, d, median_interval(d), sign, *w, float(p), verdict(sign, p))

@@ -29,6 +29,23 @@ def test_wilcoxon_uses_the_finite_untied_pairs():
     assert wilcoxon([math.inf], [1.0]) == (0, 1.0)
 
 
+def test_pairs_within_the_resolution_tie_in_both_tests_and_in_a_family():
+    """Two methods that reach one optimum differ by rounding: with a resolution those pairs tie
+    (and leave Wilcoxon), without one they count as wins and losses."""
+    optimum = np.log(np.linspace(2.0, 3.0, 8))
+    a = np.concatenate([optimum + 1e-15 * (-1) ** np.arange(8), [1.0, 2.0]])
+    b = np.concatenate([optimum, [0.5, 2.5]])
+    assert (sign_test(-a, -b).wins, sign_test(-a, -b).losses) == (5, 5)
+    tied = sign_test(-a, -b, resolution=1e-9)
+    assert (tied.wins, tied.losses, tied.ties) == (1, 1, 8)
+    assert wilcoxon(a, b, resolution=1e-9)[0] == 2 and wilcoxon(a, b)[0] == 10
+    (c,) = family([("b", a, b)], higher=True, resolution=1e-9)
+    assert (c.sign.wins, c.sign.losses, c.sign.ties, c.wilcoxon_n) == (1, 1, 8, 2)
+    assert sign_test([1.0, math.inf], [1.0 + 1e-12, math.inf], resolution=1e-9).ties == 2
+    with pytest.raises(ValueError, match="resolution must be >= 0, got -1"):
+        sign_test([1.0], [2.0], resolution=-1)
+
+
 def test_holm_adjusts_step_down_in_input_order():
     np.testing.assert_allclose(holm([0.01, 0.04, 0.03]), [0.03, 0.06, 0.06])
     np.testing.assert_allclose(holm([0.5, 0.001]), [0.5, 0.002])

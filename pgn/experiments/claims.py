@@ -7,7 +7,7 @@ Two kinds of row.
 
 Comparisons ("A beats B") read the sweeps of `make reproduce`. Optimisers are paired on what they
 share: the instance, its start and every random number. Per experiment the statistic is
-    tabular   log(U_A / U_B) of the final exact U                  (higher is better)
+    tabular   log(U_A / U_B) of the final exact U, tied within 1e-9  (higher is better)
     tetris    log(L_A / L_B) of the final Gibbs lines per game on fresh games
     nonlinear U_A - U_B of the final U on fresh trajectories, each at its tuned step scale
     arm       seconds (or iterations) to 99% of the instance's best U, never = inf (lower)
@@ -86,8 +86,17 @@ def _fmt(x: float) -> str:
     return f"{x:.3g}"
 
 
-def compare(experiment: str, values: dict, statistic: str, higher: bool, figure: str, pairs=FAMILY):
-    """Rows for one experiment's family. values: {optimiser: {instance: metric}}."""
+def compare(
+    experiment: str,
+    values: dict,
+    statistic: str,
+    higher: bool,
+    figure: str,
+    pairs=FAMILY,
+    resolution: float = 0.0,
+):
+    """Rows for one experiment's family. values: {optimiser: {instance: metric}}; pairs within
+    `resolution` tie (pgn.paired)."""
     found = []
     for a, b in pairs:
         shared = sorted(set(values.get(a, {})) & set(values.get(b, {})))
@@ -96,7 +105,7 @@ def compare(experiment: str, values: dict, statistic: str, higher: bool, figure:
             vb = np.array([values[b][i] for i in shared], dtype=float)
             found.append(((a, b), va, vb))
     rows = []
-    for c in family(found, higher):
+    for c in family(found, higher, resolution):
         (a, b), interval, test = c.name, c.interval, c.sign
         ci = (
             "n < 6"
@@ -127,6 +136,11 @@ def _final_by(runs, key, value, where=lambda r: True):
     return out
 
 
+# final log U of two runs that reached the same optimum of the exact objective differ by rounding
+# (1e-15 to 1e-13 measured); any difference that is an outcome is far above this
+LOG_U_TIE = 1e-9
+
+
 def tabular_rows(sweep: Path) -> list[Row]:
     """sweep: make reproduce's tabular sweep (12 states), or one per size, tabular_S<S>."""
     runs = load_runs(sweep)
@@ -142,9 +156,10 @@ def tabular_rows(sweep: Path) -> list[Row]:
         rows += compare(
             f"tabular{size}, {estimator} statistics",
             values,
-            "median log(U_A / U_B), final exact U",
+            f"median log(U_A / U_B), final exact U (within {LOG_U_TIE:g}: tied)",
             True,
             f"{sweep.name}.png",  # the figure reproduce writes beside this sweep's report
+            resolution=LOG_U_TIE,
         )
     return rows
 
