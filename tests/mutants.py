@@ -32,6 +32,9 @@ class Mutant:
     tests: tuple[str, ...]
 
 
+# Algorithm 1 written out against the kernel's traces, on games that fill every buffer
+TRACES_TEST = "tests/test_tetris.py::test_long_games_and_resets_equal_algorithm_1"
+
 MUTANTS = (
     Mutant("natural gradient preconditioned by -H2, not the Fisher", "pgn/directions/natural.py",
            "safeguarded_solve(stats.fisher, stats.gradient, floor)",
@@ -131,6 +134,18 @@ MUTANTS = (
            "int((a < b - resolution).sum()), int((a > b + resolution).sum())",
            "int((a < b).sum()), int((a > b).sum())",
            ("tests/test_paired.py",)),
+    Mutant("Tetris traces: Delta2 without the s s^T terms of H1' (Cov taken as G, not G - s s^T)",
+           "pgn/estimators/tetris_traces.py",
+           "    _add(sum_h2, 1.0, sum_h1)\n", "",
+           (TRACES_TEST,)),
+    Mutant("Tetris traces: H1' weighted by the segment's total reward, not the reward to go",
+           "pgn/estimators/tetris_traces.py",
+           "    _add(sum_h1, -1.0, weighted_outer)\n", "",
+           (TRACES_TEST,)),
+    Mutant("Tetris traces: the Fisher and H2 swapped", "pgn/estimators/tetris_traces.py",
+           "_symmetric(h2, sum_h2)\n    _symmetric(fisher, sum_fisher)",
+           "_symmetric(h2, sum_fisher)\n    _symmetric(fisher, sum_h2)",
+           (TRACES_TEST,)),
     Mutant("every iteration reuses the first iteration's seed", "pgn/train.py",
            "seeds = [int(run.direction_seeds[k - 1]) for run in runs]",
            "seeds = [int(run.direction_seeds[0]) for run in runs]",
