@@ -97,6 +97,10 @@ def test_the_tetris_claim_rows_carry_the_paired_t_verdicts(monkeypatch):
     assert len(rows) == 6 and {r.verdict for r in rows} == {"supported"}
     assert rows[0].claim == "approximate Newton beats steepest ascent"
     assert rows[0].experiment == "Tetris (tetris_claim), iteration 12" and rows[0].estimate == "2"
+    monkeypatch.setattr(tetris_claim, "scores", lambda sweep: values(2.0, 0.1, repetitions=16))
+    rows = claims.tetris_claim_rows(None)
+    assert len(rows) == 12 and [r.n for r in rows] == ["16"] * 6 + ["4"] * 6
+    assert rows[6].experiment == "Tetris (tetris_claim, repetitions 12 on alone), iteration 12"
 
 
 def test_the_tetris_direction_rows_pair_gains_on_policies(tmp_path):

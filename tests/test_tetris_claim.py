@@ -60,3 +60,21 @@ def test_scores_read_the_policy_of_each_iteration_and_the_final_games(tmp_path):
     (run / "summary.json").write_text(json.dumps({"objective": 99.0}))
     curve = claim.scores(tmp_path)["natural"][3]
     np.testing.assert_allclose(curve, np.log1p([10.0, 20.0, 99.0]), rtol=1e-15)
+
+
+def test_the_repetitions_added_later_are_also_reported_alone():
+    """16 repetitions: the pooled table pairs all 16, the replication's the 4 from REPLICATION
+    on (their own mean difference, not the pooled one); 12 repetitions: no replication table."""
+    data = values(2.0, 0.1, repetitions=16)
+    for name in claim.OPTIMISERS:  # the replication's lead is 4x, the first 12's 2x
+        if name == claim.REFERENCE:
+            for r in range(claim.REPLICATION, 16):
+                data[name][r] = data[name][r] + math.log(2.0)
+    pooled = claim.pairs(data, 30)
+    alone = claim.pairs(data, 30, since=claim.REPLICATION)
+    assert {e["n"] for e in pooled} == {16} and {e["n"] for e in alone} == {4}
+    assert all(math.exp(e["t"].mean) == pytest.approx(4.0, rel=1e-12) for e in alone)
+    text = claim.report(data, "settings")
+    assert text.count("| 30 | approximate_newton vs steepest | 16 |") == 1
+    assert text.count("| 30 | approximate_newton vs steepest | 4 | 4.000") == 1
+    assert "Replication" not in claim.report(values(2.0, 0.1, repetitions=12), "settings")

@@ -178,18 +178,22 @@ def tetris_rows(sweep: Path) -> list[Row]:
 
 def tetris_claim_rows(sweep: Path) -> list[Row]:
     """tetris_claim (pgn.experiments.tetris_claim): approximate Newton against each optimiser at
-    iterations 12 and 30, on the paired t of log(1 + lines per game), Holm within a mark."""
+    iterations 12 and 30, on the paired t of log(1 + lines per game), Holm within a mark; on all
+    repetitions, then on the replication's alone (when it has two or more)."""
     from pgn.experiments import tetris_claim  # here: it imports reproduce, which imports claims
 
     values = tetris_claim.scores(sweep)
+    since = tetris_claim.REPLICATION
     rows = []
-    for mark in tetris_claim.MARKS:
-        for e in tetris_claim.pairs(values, mark):
+    for mark, first, label in [(k, 0, "") for k in tetris_claim.MARKS] + [
+        (k, since, f", repetitions {since} on alone") for k in tetris_claim.MARKS
+    ]:
+        for e in tetris_claim.pairs(values, mark, first):
             t = e["t"]
             rows.append(
                 Row(
                     f"{NAMES[AN]} beats {NAMES.get(e['other'], e['other'])}",
-                    f"Tetris (tetris_claim), iteration {mark}",
+                    f"Tetris (tetris_claim{label}), iteration {mark}",
                     f"ratio of 1 + lines per game, exp(mean paired log difference); paired t p "
                     f"{t.p:.3g}, Holm {e['holm']:.3g}; sign test {e['sign'].wins}/"
                     f"{e['sign'].losses}",

@@ -24,7 +24,9 @@ repetitions were sized in two stages, the second from the variance alone, not fr
 differences: a pilot of 4 measured sd (its 2x rows asked for at most 6 repetitions, its 25% rows
 up to 27), and the count was raised to 12, as many as one session of this machine could run;
 the 12 measured larger sds than the pilot, and their own power rows are in the report (README,
-"Tetris: the claim, `tetris_claim`").
+"Tetris: the claim, `tetris_claim`"). Repetitions from REPLICATION = 12 on were added after the
+first 12's results had been seen; choosing to add them may bias the pooled test, so the report
+also gives those repetitions alone: a replication, whose test that choice cannot affect.
 """
 
 from __future__ import annotations
@@ -45,6 +47,7 @@ from pgn.paired import holm, paired_t, sample_size, sign_test, verdict_mean
 OPTIMISERS = ("steepest", "natural", "diagonal_newton", "approximate_newton")
 REFERENCE = "approximate_newton"
 MARKS = (12, 30)
+REPLICATION = 12  # repetitions from this one on form the replication (module docstring)
 ALPHA, POWER = 0.05 / 3, 0.8
 EFFECTS = {"2x": math.log(2.0), "25%": math.log(1.25)}
 
@@ -80,13 +83,14 @@ def scores(directory: Path) -> dict[str, dict[int, np.ndarray]]:
     return out
 
 
-def pairs(values: dict[str, dict[int, np.ndarray]], mark: int) -> list[dict]:
-    """The three pairs' statistics at one mark (module docstring), Holm within the mark."""
+def pairs(values: dict[str, dict[int, np.ndarray]], mark: int, since: int = 0) -> list[dict]:
+    """The three pairs' statistics at one mark (module docstring) on the repetitions numbered
+    `since` and above, Holm within the mark."""
     found = []
     for other in OPTIMISERS:
         if other == REFERENCE or other not in values or REFERENCE not in values:
             continue
-        shared = sorted(set(values[REFERENCE]) & set(values[other]))
+        shared = sorted(r for r in set(values[REFERENCE]) & set(values[other]) if r >= since)
         if len(shared) < 2:
             continue
         ours = np.array([values[REFERENCE][r][mark] for r in shared])
@@ -126,12 +130,29 @@ def report(values: dict[str, dict[int, np.ndarray]], settings: str) -> str:
         "scores higher' (pgn.paired.verdict_mean). Power: repetitions a paired t test at alpha "
         f"{ALPHA:.4f} needs for power {POWER} at the measured sd of d.",
         "",
+    ]
+    lines += _pairs_table(values, 0)
+    replication = _pairs_table(values, REPLICATION)
+    if len(replication) > 2:
+        lines += [
+            "",
+            f"Replication: the repetitions from {REPLICATION} on alone (added after the first "
+            f"{REPLICATION} had been seen; this test does not depend on that choice).",
+            "",
+            *replication,
+        ]
+    return "\n".join(lines) + "\n"
+
+
+def _pairs_table(values: dict[str, dict[int, np.ndarray]], since: int) -> list[str]:
+    """The markdown table of pairs(values, mark, since) at every mark."""
+    lines = [
         "| iteration | pair | n | ratio [95% interval] | sd of d | t p | Holm p | sign test "
         "(won-lost) | verdict | n for 2x | n for 25% |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for mark in MARKS:
-        for e in pairs(values, mark):
+        for e in pairs(values, mark, since):
             t = e["t"]
             lines.append(
                 f"| {mark} | {REFERENCE} vs {e['other']} | {e['n']} | {math.exp(t.mean):.3f} "
@@ -139,7 +160,7 @@ def report(values: dict[str, dict[int, np.ndarray]], settings: str) -> str:
                 f"| {e['holm']:.3g} | {e['sign'].wins}-{e['sign'].losses} (p {e['sign'].p:.3g}) "
                 f"| {e['verdict']} | {e['needed']['2x']} | {e['needed']['25%']} |"
             )
-    return "\n".join(lines) + "\n"
+    return lines
 
 
 def figure(values: dict[str, dict[int, np.ndarray]], path: Path) -> None:
