@@ -40,6 +40,8 @@ def test_no_difference_is_inconclusive_and_the_report_says_so():
     assert all(e["verdict"] == "inconclusive" for e in found)
     text = claim.report(data, "settings")
     assert text.count("| inconclusive |") >= 2 and "| approximate_newton | 8 |" in text
+    lowest = min(range(8), key=lambda r: data["steepest"][r][12])
+    assert f"{math.exp(data['steepest'][lowest][12]):,.1f} ({lowest}) |" in text
 
 
 def test_a_trailing_reference_is_not_supported():

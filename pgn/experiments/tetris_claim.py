@@ -114,15 +114,21 @@ def report(values: dict[str, dict[int, np.ndarray]], settings: str) -> str:
         settings,
         "",
         "| optimiser | repetitions | " + " | ".join(
-            f"1 + lines/game at {k} (geometric mean)" for k in MARKS) + " |",
-        "|---|---|" + "---|" * len(MARKS),
+            f"1 + lines/game at {k} (geometric mean) | lowest at {k} (repetition)"
+            for k in MARKS) + " |",
+        "|---|---|" + "---|---|" * len(MARKS),
     ]  # fmt: skip
     for name in OPTIMISERS:
         if name not in values:
             continue
-        curves = np.array(list(values[name].values()))
-        means = " | ".join(f"{math.exp(curves[:, k].mean()):,.1f}" for k in MARKS)
-        lines.append(f"| {name} | {len(curves)} | {means} |")
+        runs = sorted(values[name])
+        curves = np.array([values[name][r] for r in runs])
+        cells = []
+        for k in MARKS:
+            low = int(np.argmin(curves[:, k]))
+            cells.append(f"{math.exp(curves[:, k].mean()):,.1f} | "
+                         f"{math.exp(curves[low, k]):,.1f} ({runs[low]})")  # fmt: skip
+        lines.append(f"| {name} | {len(curves)} | {' | '.join(cells)} |")
     lines += [
         "",
         "Paired on repetitions: d = log(1 + L_AN) - log(1 + L_B); ratio = exp(mean d) with its "
