@@ -185,25 +185,24 @@ def tetris_claim_rows(sweep: Path) -> list[Row]:
     values = tetris_claim.scores(sweep)
     since = tetris_claim.REPLICATION
     rows = []
-    for mark, first, label in [(k, 0, "") for k in tetris_claim.MARKS] + [
-        (k, since, f", repetitions {since} on alone") for k in tetris_claim.MARKS
-    ]:
-        for e in tetris_claim.pairs(values, mark, first):
-            t = e["t"]
-            rows.append(
-                Row(
-                    f"{NAMES[AN]} beats {NAMES.get(e['other'], e['other'])}",
-                    f"Tetris (tetris_claim{label}), iteration {mark}",
-                    f"ratio of 1 + lines per game, exp(mean paired log difference); paired t p "
-                    f"{t.p:.3g}, Holm {e['holm']:.3g}; sign test {e['sign'].wins}/"
-                    f"{e['sign'].losses}",
-                    f"{math.exp(t.mean):.3g}",
-                    f"[{math.exp(t.low):.3g}, {math.exp(t.high):.3g}]",
-                    str(e["n"]),
-                    e["verdict"],
-                    "tetris_claim.png",
+    for first, label in ((0, ""), (since, f", repetitions {since} on alone")):
+        for mark in tetris_claim.MARKS:
+            for e in tetris_claim.pairs(values, mark, first):
+                t = e["t"]
+                rows.append(
+                    Row(
+                        f"{NAMES[AN]} beats {NAMES.get(e['other'], e['other'])}",
+                        f"Tetris (tetris_claim{label}), iteration {mark}",
+                        f"ratio of 1 + lines per game, exp(mean paired log difference); paired t p "
+                        f"{t.p:.3g}, Holm {e['holm']:.3g}; sign test {e['sign'].wins}/"
+                        f"{e['sign'].losses}",
+                        f"{math.exp(t.mean):.3g}",
+                        f"[{math.exp(t.low):.3g}, {math.exp(t.high):.3g}]",
+                        str(e["n"]),
+                        e["verdict"],
+                        "tetris_claim.png",
+                    )
                 )
-            )
     return rows
 
 

@@ -136,27 +136,32 @@ def report(values: dict[str, dict[int, np.ndarray]], settings: str) -> str:
         "scores higher' (pgn.paired.verdict_mean). Power: repetitions a paired t test at alpha "
         f"{ALPHA:.4f} needs for power {POWER} at the measured sd of d.",
         "",
+        *PAIRS_HEADER,
+        *_pair_rows(values, 0),
     ]
-    lines += _pairs_table(values, 0)
-    replication = _pairs_table(values, REPLICATION)
-    if len(replication) > 2:
+    replication = _pair_rows(values, REPLICATION)
+    if replication:
         lines += [
             "",
             f"Replication: the repetitions from {REPLICATION} on alone (added after the first "
             f"{REPLICATION} had been seen; this test does not depend on that choice).",
             "",
+            *PAIRS_HEADER,
             *replication,
         ]
     return "\n".join(lines) + "\n"
 
 
-def _pairs_table(values: dict[str, dict[int, np.ndarray]], since: int) -> list[str]:
-    """The markdown table of pairs(values, mark, since) at every mark."""
-    lines = [
-        "| iteration | pair | n | ratio [95% interval] | sd of d | t p | Holm p | sign test "
-        "(won-lost) | verdict | n for 2x | n for 25% |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
-    ]
+PAIRS_HEADER = (
+    "| iteration | pair | n | ratio [95% interval] | sd of d | t p | Holm p | sign test "
+    "(won-lost) | verdict | n for 2x | n for 25% |",
+    "|---|---|---|---|---|---|---|---|---|---|---|",
+)
+
+
+def _pair_rows(values: dict[str, dict[int, np.ndarray]], since: int) -> list[str]:
+    """The markdown rows of pairs(values, mark, since) at every mark (none: no pair has 2)."""
+    lines = []
     for mark in MARKS:
         for e in pairs(values, mark, since):
             t = e["t"]
