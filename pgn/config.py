@@ -49,6 +49,7 @@ class StepConfig:
     name: str = "line_search"  # one of STEPS
     alpha: float = 1.0  # fixed / inverse_sqrt / linear_anneal
     candidates: list[float] = field(default_factory=lambda: [0.1, 0.5, 1.0, 2.0, 4.0])  # step_set
+    tolerance: float = 0.0  # step_set: smallest candidate within this many s.e. of the best
     method: str = "halving"  # line_search: halving | interpolation | cubic | bisection | wolfe
     initialisation: str = "double"  # line_search: first trial = double | quadratic
     initial: float = 1.0  # line_search: first trial step of the first iteration
@@ -193,6 +194,7 @@ def validate(cfg: DictConfig):
     _check(cfg, "step.candidates", len(cfg.step.candidates) > 0, "must be non-empty")
     if any(not c > 0 for c in cfg.step.candidates):
         _fail("step.candidates", list(cfg.step.candidates), "every candidate must be > 0")
+    _check(cfg, "step.tolerance", 0 <= cfg.step.tolerance < math.inf, "must be finite and >= 0")
     _check(cfg, "step.initial", cfg.step.initial > 0, "must be > 0")
     _check(cfg, "step.method", cfg.step.method in METHODS, f"one of {METHODS}")
     _check(

@@ -28,7 +28,8 @@ from pgn.tasks.registry import environment
 
 # the config keys that tell runs apart in a table (where the run's config has them)
 IDENTITY = ("env.name", "env.estimator", "env.noise", "optimiser.name", "step.name", "step.method",
-            "step.initialisation", "step.alpha", "seeds.master", "seeds.repetition")  # fmt: skip
+            "step.initialisation", "step.alpha", "step.tolerance", "seeds.master",
+            "seeds.repetition")  # fmt: skip
 
 
 def saved_config(run_dir: Path):

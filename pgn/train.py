@@ -63,7 +63,7 @@ _HARMLESS = ("tensorboard", "threads", "env.threads", "checkpoint_every", "histo
 # group, like policy, stands for all its keys)
 _ADDED_KEYS = ("seeds.lanes", "optimiser.cg_tolerance", "optimiser.cg_iterations", "patience",
                "patience_tolerance", "samples_budget", "policy", "optimiser.cg_damping",
-               "step.max_kl")  # fmt: skip
+               "step.max_kl", "step.tolerance")  # fmt: skip
 _ADDED = {
     key: value
     for key, value in flat_keys(
@@ -117,7 +117,7 @@ def make_step(step, iterations: int):
         "fixed": lambda: Fixed(step.alpha),
         "inverse_sqrt": lambda: InverseSqrt(step.alpha),
         "linear_anneal": lambda: LinearAnneal(step.alpha, iterations),
-        "step_set": lambda: StepSet(tuple(step.candidates)),
+        "step_set": lambda: StepSet(tuple(step.candidates), step.tolerance),
         "kl_radius": lambda: KLRadius(step.max_kl),
         "line_search": lambda: LineSearch(
             step.method,

@@ -154,6 +154,12 @@ MUTANTS = (
            "seeds = [int(run.direction_seeds[k - 1]) for run in runs]",
            "seeds = [int(run.direction_seeds[0]) for run in runs]",
            ("tests/test_train.py",)),
+    Mutant("the step tolerance measured in standard deviations, not standard errors",
+           "pgn/steps/base.py", "x.std(ddof=1) / math.sqrt(x.size)", "x.std(ddof=1)",
+           ("tests/test_steps.py",)),
+    Mutant("the step tolerance takes the best score's step, not the smallest near it",
+           "pgn/steps/step_set.py", "chosen = min(near, key=lambda i: self.candidates[i])",
+           "chosen = max(near, key=lambda i: results[i].score)", ("tests/test_steps.py",)),
 )  # fmt: skip
 
 

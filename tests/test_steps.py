@@ -2,11 +2,13 @@
 
 import math
 
+import numpy as np
 import pytest
 import torch
 
 from pgn.statistics import Direction
 from pgn.steps import Evaluation, Fixed, InverseSqrt, LinearAnneal, LineSearch, StepSet
+from pgn.steps.base import sampled
 
 f64 = torch.float64
 
@@ -51,6 +53,43 @@ def test_step_set_uses_one_seed_and_a_unit_direction():
     assert short.info["unit_step"] == 1.0 and short.info["at_edge"] == 1.0
     with pytest.raises(ValueError, match="line-search seed"):
         rule(torch.zeros(2, dtype=f64), d, evaluate, iteration=1, seed=None)
+
+
+def test_a_tolerance_takes_the_smallest_step_within_its_standard_errors_of_the_best():
+    """Scores 10, 14, 15, 16 (s.e. 1.5 each): the best is alpha = 4; within 1 s.e. (>= 14.5)
+    the smallest is 2, within 2 s.e. (>= 13) it is 1, and without a tolerance the best stands.
+    An evaluation with no standard error is refused by name."""
+    table = {0.5: 10.0, 1.0: 14.0, 2.0: 15.0, 4.0: 16.0}
+
+    def evaluate(params, seed):
+        return Evaluation(table[round(params[1].item(), 6)], 5, stderr=1.5)
+
+    d, start = direction([0.0, 10.0], [0.0, 1.0]), torch.zeros(2, dtype=f64)
+    chosen = {
+        z: StepSet(tuple(table), z)(start, d, evaluate, iteration=1, seed=3).info
+        for z in (0.0, 1.0, 2.0)
+    }
+    assert [chosen[z]["unit_step"] for z in (0.0, 1.0, 2.0)] == [4.0, 2.0, 1.0]
+    assert chosen[1.0]["argmax_step"] == 4.0 and chosen[1.0]["stderr"] == 1.5
+    assert "argmax_step" not in chosen[0.0]  # the paper's rule, its diagnostics unchanged
+    assert chosen[2.0]["at_edge"] == 0.0
+    step = StepSet(tuple(table), 1.0)(start, d, evaluate, iteration=1, seed=3)
+    assert step.objective == 15.0 and step.size == pytest.approx(0.2)
+    bare = lambda params, seed: Evaluation(1.0, 5)  # noqa: E731
+    with pytest.raises(ValueError, match=r"tolerance=1.0 needs the score's standard error.*None"):
+        StepSet(tuple(table), 1.0)(start, d, bare, iteration=1, seed=3)
+    with pytest.raises(ValueError, match="tolerance must be finite and >= 0, got -1"):
+        StepSet((1.0,), -1.0)
+
+
+@pytest.mark.parametrize("kind", ["numpy", "torch"])
+def test_a_sampled_score_is_the_mean_with_its_standard_error(kind):
+    values = [3.0, 7.0, 1.0, 9.0, 5.0]  # mean 5, sd sqrt(10)
+    array = np.array(values) if kind == "numpy" else torch.tensor(values, dtype=f64)
+    evaluation = sampled(array, 40)
+    assert evaluation.score == 5.0 and evaluation.samples == 40
+    assert evaluation.stderr == pytest.approx(math.sqrt(10.0 / 5.0), rel=1e-14)
+    assert math.isnan(sampled(array[:1], 8).stderr)
 
 
 def known(params, seed=None):

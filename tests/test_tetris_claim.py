@@ -80,3 +80,25 @@ def test_the_repetitions_added_later_are_also_reported_alone():
     assert text.count("| 30 | approximate_newton vs steepest | 16 |") == 1
     assert text.count("| 30 | approximate_newton vs steepest | 4 | 4.000") == 1
     assert "Replication" not in claim.report(values(2.0, 0.1, repetitions=12), "settings")
+
+
+def test_the_tolerance_variant_runs_on_its_own_seeds_and_is_reported_under_its_own_name(
+    tmp_path, monkeypatch
+):
+    """--tolerance 1 --master 1 adds exactly step.tolerance=1 and seeds.master=1 to the sweep and
+    names its report after OUT; the protocol itself adds neither; bad values are named."""
+    jobs = []
+    monkeypatch.setattr(claim, "run_jobs", lambda given: jobs.extend(given))
+    monkeypatch.setattr(claim, "figure", lambda values, path: path.write_bytes(b""))  # no runs
+    out = tmp_path / "tetris_claim_cautious"
+    claim.main(["--repetitions", "2", "--tolerance", "1", "--master", "1", "--out", str(out)])
+    assert [a for a in jobs[0] if a.startswith(("step.", "seeds."))] == [
+        "seeds.n_experiments=2", "step.tolerance=1", "seeds.master=1"]  # fmt: skip
+    text = (out / "tetris_claim_cautious.md").read_text()
+    assert "--tolerance 1 --master 1" in text and "within 1 standard errors" in text
+    jobs.clear()
+    claim.main(["--repetitions", "2", "--out", str(tmp_path / "tetris_claim")])
+    assert [a for a in jobs[0] if a.startswith(("step.", "seeds."))] == ["seeds.n_experiments=2"]
+    assert "standard errors" not in (tmp_path / "tetris_claim" / "tetris_claim.md").read_text()
+    with pytest.raises(SystemExit, match="--tolerance must be finite and >= 0.*got -1.0"):
+        claim.main(["--tolerance", "-1", "--out", str(out)])

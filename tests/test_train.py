@@ -97,6 +97,24 @@ def test_a_samples_budget_ends_a_run_at_the_first_iteration_that_spends_it(tmp_p
     assert [untimed(r) for r in budget] == [untimed(r) for r in free[: expected + 1]]
 
 
+def test_a_step_tolerance_backs_off_to_the_smallest_step_within_it_in_a_sampled_run(tmp_path):
+    """The nonlinear system's step-set scores average 200 trajectories: with step.tolerance=1
+    every iteration takes the smallest candidate scoring within one standard error (logged) of
+    the best one, and at least one iteration differs from the best-score rule."""
+    candidates = (0.9, 1.0, 1.1, 1.2)  # near steps: scores within a standard error
+    listed = ",".join(map(str, candidates))
+    train(config("env=nonlinear", "step=step_set", f"step.candidates=[{listed}]",
+                 "step.tolerance=1", "iterations=6", "optimiser=steepest", "tensorboard=false"),
+          tmp_path)  # fmt: skip
+    rows = history(tmp_path)[1:]
+    for row in rows:
+        scores = {a: row[f"step/score/{a:g}"] for a in candidates}
+        assert row["step/argmax_step"] == max(candidates, key=scores.get)
+        near = [a for a in candidates if scores[a] >= max(scores.values()) - row["step/stderr"]]
+        assert row["step/unit_step"] == min(near) and row["step/stderr"] > 0
+    assert any(row["step/unit_step"] != row["step/argmax_step"] for row in rows)
+
+
 def test_a_run_directory_held_by_a_live_run_is_refused(tmp_path):
     import fcntl
 
@@ -225,6 +243,7 @@ def test_each_iteration_estimates_with_its_own_seed_of_the_matrix(tmp_path):
             r"seeds.repetition=9 is invalid: must lie in \[0, seeds.n_experiments=8\)",
         ),
         ("optimiser=em", "EM takes its M-step whole"),
+        ("step.tolerance=-0.5", r"step.tolerance=-0.5 is invalid: must be finite and >= 0"),
         ("patience=0", "patience=0 is invalid: must be null or >= 1"),
         ("samples_budget=0", "samples_budget=0 is invalid: must be null or >= 1"),
         ("patience_tolerance=-1", r"patience_tolerance=-1.0 is invalid: must lie in \[0, 1\)"),

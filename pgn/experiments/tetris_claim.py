@@ -2,7 +2,7 @@
 (issue 8, item 3: `experiment=tetris_claim`, conf/experiment/tetris_claim.yaml)
 
     python -m pgn.experiments.tetris_claim [--repetitions N] [--out runs/tetris_claim]
-        [--publish DIR]
+        [--publish DIR] [--tolerance Z --master M]
 
 Runs (or resumes) `pgn -m experiment=tetris_claim optimiser=OPTIMISERS seeds.n_experiments=N`,
 every job one core, then reports. Repetition r of every optimiser shares its start, its seed
@@ -27,6 +27,11 @@ the 12 measured larger sds than the pilot, and their own power rows are in the r
 "Tetris: the claim, `tetris_claim`"). Repetitions from REPLICATION = 12 on were added after the
 first 12's results had been seen; choosing to add them may bias the pooled test, so the report
 also gives those repetitions alone: a replication, whose test that choice cannot affect.
+
+A variant, chosen after those results (so run on a fresh master seed, M = 1, and reported apart,
+in OUT's name): `--tolerance Z` sets step.tolerance, the step set's one-standard-error rule (the
+smallest step whose 200-game score is within Z standard errors of the best; pgn.steps.step_set),
+the change meant to stop a 5% score difference from multiplying |w| by 15 in one step.
 """
 
 from __future__ import annotations
@@ -52,7 +57,8 @@ ALPHA, POWER = 0.05 / 3, 0.8
 EFFECTS = {"2x": math.log(2.0), "25%": math.log(1.25)}
 
 
-def sweep(out: Path, repetitions: int) -> Path:
+def sweep(out: Path, repetitions: int, variant: list[str]) -> Path:
+    """Run (or resume) the sweep into OUT/sweep; `variant`: the extra overrides (main)."""
     directory = out / "sweep"
     run_jobs(
         [
@@ -60,6 +66,7 @@ def sweep(out: Path, repetitions: int) -> Path:
                 "experiment=tetris_claim",
                 f"optimiser={','.join(OPTIMISERS)}",
                 f"seeds.n_experiments={repetitions}",
+                *variant,
                 "env.threads=1",
                 "resume=true",
                 "tensorboard=false",
@@ -204,21 +211,42 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--out", type=Path, default=Path("runs/tetris_claim"))
     parser.add_argument("--publish", type=Path, help="also copy the report and figure here")
     parser.add_argument("--report-only", action="store_true", help="report the runs found")
+    parser.add_argument(
+        "--tolerance",
+        type=float,
+        default=0.0,
+        help="step.tolerance (the variant in the docstring; 0: the protocol)",
+    )
+    parser.add_argument("--master", type=int, default=0, help="seeds.master")  # fmt: skip
     args = parser.parse_args(argv)
     if args.repetitions < 2:
         raise SystemExit(f"tetris_claim: --repetitions must be >= 2, got {args.repetitions}")
-    directory = args.out / "sweep" if args.report_only else sweep(args.out, args.repetitions)
+    if not (0 <= args.tolerance < math.inf) or args.master < 0:
+        raise SystemExit(f"tetris_claim: --tolerance must be finite and >= 0 and --master >= 0, "
+                         f"got {args.tolerance} and {args.master}")  # fmt: skip
+    variant = [f"step.tolerance={args.tolerance:g}", f"seeds.master={args.master}"]
+    variant = variant if (args.tolerance, args.master) != (0.0, 0) else []
+    directory = (
+        args.out / "sweep" if args.report_only else sweep(args.out, args.repetitions, variant)
+    )
     values = scores(directory)
+    command = " ".join(
+        ["`python -m pgn.experiments.tetris_claim", f"--repetitions {args.repetitions}"]
+        + ([f"--tolerance {args.tolerance:g} --master {args.master}"] if variant else [])
+    )
+    rule = (f", the smallest step within {args.tolerance:g} standard errors of the best score"
+            if args.tolerance else "")  # fmt: skip
     settings = (
-        f"`python -m pgn.experiments.tetris_claim --repetitions {args.repetitions}` "
-        "(conf/experiment/tetris_claim.yaml: 30 iterations, 1,000 games a direction, step set "
-        "{0.5, 2, 8, 32, 128} on 200 games, games capped at 2,000 placements)."
+        f"{command}` (conf/experiment/tetris_claim.yaml: 30 iterations, 1,000 games a direction, "
+        f"step set {{0.5, 2, 8, 32, 128}} on 200 games{rule}, games capped at 2,000 placements; "
+        f"seeds.master {args.master})."
     )
     text = report(values, settings)
     args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "tetris_claim.md").write_text(text)
-    figure(values, args.out / "tetris_claim.png")
-    copy_out([args.out / "tetris_claim.md", args.out / "tetris_claim.png"], args.publish)
+    written = [args.out / f"{args.out.name}.md", args.out / f"{args.out.name}.png"]
+    written[0].write_text(text)
+    figure(values, written[1])
+    copy_out(written, args.publish)
     print(text)
 
 

@@ -13,20 +13,32 @@ whatever carries over between iterations (`previous`) lives in the trainer's che
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
+import numpy as np
 import torch
 
 
 class Evaluation(NamedTuple):
-    """An objective value, the state-action samples drawn to get it (0 when exact), and its
-    gradient (d,) where the task can give it (deterministic tasks; strong Wolfe needs it)."""
+    """An objective value, the state-action samples drawn to get it (0 when exact), its
+    gradient (d,) where the task can give it (deterministic tasks; strong Wolfe needs it), and
+    the standard error of the score (0 when exact; sampled; None when the task gives none)."""
 
     score: float
     samples: int = 0
     gradient: torch.Tensor | None = None
+    stderr: float | None = None
+
+
+def sampled(values, samples: int) -> Evaluation:
+    """The Evaluation of a score that averages the (n,) per-episode values (numpy or torch): their
+    mean, the samples drawn, and the mean's standard error sd (ddof 1) / sqrt(n) (nan if n < 2)."""
+    x = np.asarray(values, dtype=np.float64).reshape(-1)
+    stderr = float(x.std(ddof=1) / math.sqrt(x.size)) if x.size > 1 else math.nan
+    return Evaluation(float(values.mean()), samples, stderr=stderr)
 
 
 Evaluate = Callable[[torch.Tensor, "int | None"], Evaluation]

@@ -135,7 +135,7 @@ def _evaluations(
     value is returned, for the step rule to reject."""
     parts = compiled(problem, points, with_gradient=with_gradient, check=False)
     gradients = parts["gradient"] if with_gradient else [None] * len(points)
-    return [Evaluation(u.item(), 0, g) for u, g in zip(parts["U"], gradients, strict=True)]
+    return [Evaluation(u.item(), 0, g, 0.0) for u, g in zip(parts["U"], gradients, strict=True)]
 
 
 def batch(tasks: list[Task], needs: frozenset, needs_slope: bool) -> Batch:

@@ -13,7 +13,7 @@ from pgn.envs.gymnasium_env import GymnasiumVector
 from pgn.estimators.episodes import EpisodeSampling
 from pgn.policies.torch_policy import TorchPolicy
 from pgn.seeds import generator
-from pgn.steps.base import Evaluation
+from pgn.steps.base import sampled
 from pgn.tasks.task import Task, TaskContext
 
 
@@ -118,7 +118,7 @@ def task(env: GymnasiumEnvConfig, context: TaskContext) -> Task:
 
     def evaluate(params, seed):
         values, samples = returns(params, seed, env.evaluation_episodes)
-        return Evaluation(values.mean().item(), samples)
+        return sampled(values, samples)
 
     def final(params, seed):
         values, _ = returns(params, seed, env.final_episodes)

@@ -11,7 +11,7 @@ from pgn.envs.nonlinear import NonlinearSystem
 from pgn.estimators.forward import ForwardSampling
 from pgn.policies.perturbation import PerturbationPolicy
 from pgn.seeds import generator
-from pgn.steps.base import Evaluation
+from pgn.steps.base import sampled
 from pgn.tasks.task import Task, TaskContext
 
 
@@ -71,7 +71,7 @@ def task(env: NonlinearEnvConfig, context: TaskContext) -> Task:
     )
 
     def evaluate(params, seed):
-        return Evaluation(scorer.returns(params, generator(seed)).mean().item(), scorer.samples)
+        return sampled(scorer.returns(params, generator(seed)), scorer.samples)
 
     def evaluate_final(params, seed):
         returns = final.returns(params, generator(seed))

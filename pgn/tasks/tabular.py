@@ -12,7 +12,7 @@ from pgn.estimators.exact_tabular import solve_chain, tabular
 from pgn.estimators.forward import ForwardSampling
 from pgn.policies.gibbs import GibbsPolicy
 from pgn.seeds import generator
-from pgn.steps.base import Evaluation
+from pgn.steps.base import Evaluation, sampled
 from pgn.tasks.task import Task, TaskContext
 
 
@@ -90,7 +90,7 @@ def task(env: TabularEnvConfig, context: TaskContext) -> Task:
 
     def evaluate_exact(params, seed):
         gradient, value = grad_and_value(objective)(params)
-        return Evaluation(value.item(), 0, gradient)
+        return Evaluation(value.item(), 0, gradient, 0.0)
 
     if env.estimator == "exact":
         return Task(
@@ -106,8 +106,8 @@ def task(env: TabularEnvConfig, context: TaskContext) -> Task:
     return Task(
         initial=initial,
         estimate=lambda params, seed: sampler(params, generator=generator(seed)),
-        evaluate=lambda params, seed: Evaluation(
-            scorer.returns(params, generator(seed)).mean().item(), scorer.samples
+        evaluate=lambda params, seed: sampled(
+            scorer.returns(params, generator(seed)), scorer.samples
         ),
         exact=exact,
     )

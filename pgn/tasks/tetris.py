@@ -16,7 +16,7 @@ from pgn.envs.tetris.cluster import connect, play_on_ray
 from pgn.envs.tetris.games import Games, game_seeds, n_features, play
 from pgn.estimators.tetris_recurrent import games_statistics
 from pgn.estimators.tetris_traces import play_traced
-from pgn.steps.base import Evaluation
+from pgn.steps.base import sampled
 from pgn.tasks.task import Task, TaskContext
 
 
@@ -144,7 +144,7 @@ def task(env: TetrisEnvConfig, context: TaskContext) -> Task:
 
     def evaluate(params, seed):
         played = games(params, seed, env.evaluation_games, "gibbs")
-        return Evaluation(float(played.lines.mean()), int(played.placements.sum()))
+        return sampled(played.lines, int(played.placements.sum()))
 
     def final(params, seed):
         out = {}
