@@ -101,6 +101,9 @@ def test_the_tetris_claim_rows_carry_the_paired_t_verdicts(monkeypatch):
     rows = claims.tetris_claim_rows(None)
     assert len(rows) == 12 and [r.n for r in rows] == ["16"] * 6 + ["4"] * 6
     assert rows[6].experiment == "Tetris (tetris_claim, repetitions 12 on alone), iteration 12"
+    variant = claims.STUDIES["tetris_claim_cautious"][1](None)  # named, figure and all
+    assert variant[0].experiment == "Tetris (tetris_claim_cautious), iteration 12"
+    assert variant[0].figure == "tetris_claim_cautious.png" and rows[0].figure == "tetris_claim.png"
 
 
 def test_the_tetris_direction_rows_pair_gains_on_policies(tmp_path):

@@ -28,6 +28,7 @@ import json
 import math
 from collections import defaultdict
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -176,10 +177,11 @@ def tetris_rows(sweep: Path) -> list[Row]:
     )
 
 
-def tetris_claim_rows(sweep: Path) -> list[Row]:
-    """tetris_claim (pgn.experiments.tetris_claim): approximate Newton against each optimiser at
-    iterations 12 and 30, on the paired t of log(1 + lines per game), Holm within a mark; on all
-    repetitions, then on the replication's alone (when it has two or more)."""
+def tetris_claim_rows(sweep: Path, name: str = "tetris_claim") -> list[Row]:
+    """tetris_claim (pgn.experiments.tetris_claim) or its variant `name` (its --out's name):
+    approximate Newton against each optimiser at iterations 12 and 30, on the paired t of
+    log(1 + lines per game), Holm within a mark; on all repetitions, then on the replication's
+    alone (when it has two or more)."""
     from pgn.experiments import tetris_claim  # here: it imports reproduce, which imports claims
 
     values = tetris_claim.scores(sweep)
@@ -192,7 +194,7 @@ def tetris_claim_rows(sweep: Path) -> list[Row]:
                 rows.append(
                     Row(
                         f"{NAMES[AN]} beats {NAMES.get(e['other'], e['other'])}",
-                        f"Tetris (tetris_claim{label}), iteration {mark}",
+                        f"Tetris ({name}{label}), iteration {mark}",
                         f"ratio of 1 + lines per game, exp(mean paired log difference); paired t p "
                         f"{t.p:.3g}, Holm {e['holm']:.3g}; sign test {e['sign'].wins}/"
                         f"{e['sign'].losses}",
@@ -200,7 +202,7 @@ def tetris_claim_rows(sweep: Path) -> list[Row]:
                         f"[{math.exp(t.low):.3g}, {math.exp(t.high):.3g}]",
                         str(e["n"]),
                         e["verdict"],
-                        "tetris_claim.png",
+                        f"{name}.png",
                     )
                 )
     return rows
@@ -521,6 +523,11 @@ def table(rows: list[Row]) -> str:
 # write by default when they have been run
 STUDIES = {
     "tetris_claim": (Path("runs/tetris_claim/sweep"), tetris_claim_rows),
+    # the variant with the step set's one-standard-error rule, on fresh seeds (tetris_claim's doc)
+    "tetris_claim_cautious": (
+        Path("runs/tetris_claim_cautious/sweep"),
+        partial(tetris_claim_rows, name="tetris_claim_cautious"),
+    ),
     "tetris_directions": (Path("runs/tetris_directions/policies"), tetris_direction_rows),
 }
 
