@@ -7,7 +7,8 @@ smaller step when the candidates are sorted).
 
 With tolerance z > 0 (not in the paper; issue 8's step rule for noisy scores) the rule takes the
 smallest candidate whose score is within z standard errors of the best one's, the
-one-standard-error rule of model selection (Breiman et al. 1984, CART, section 3.4.3) at z = 1:
+one-standard-error rule of model selection (Breiman et al. 1984, Classification and Regression
+Trees) at z = 1:
 a longer step must win by more than the noise of 'evaluation_games' games. It needs the
 evaluation's standard error (Evaluation.stderr).
 
