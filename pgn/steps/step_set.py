@@ -6,10 +6,9 @@ optimiser at that iteration), and the best score wins (the first of equals, so t
 smaller step when the candidates are sorted).
 
 With tolerance z > 0 (not in the paper; issue 8's step rule for noisy scores) the rule takes the
-smallest candidate whose score is within z standard errors of the best one's, the
+smallest candidate whose score is within z standard errors of the best one's, at z = 1 the
 one-standard-error rule of model selection (Breiman et al. 1984, Classification and Regression
-Trees) at z = 1:
-a longer step must win by more than the noise of 'evaluation_games' games. It needs the
+Trees): a longer step must win by more than the noise of the evaluation's episodes. It needs the
 evaluation's standard error (Evaluation.stderr).
 
 Its diagnostics hold every candidate's score (`score/<alpha>`) and whether the chosen one is the
