@@ -5,6 +5,8 @@ import math
 import numpy as np
 import pytest
 import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from pgn.statistics import Direction
 from pgn.steps import Evaluation, Fixed, InverseSqrt, LinearAnneal, LineSearch, StepSet
@@ -80,6 +82,30 @@ def test_a_tolerance_takes_the_smallest_step_within_its_standard_errors_of_the_b
         StepSet(tuple(table), 1.0)(start, d, bare, iteration=1, seed=3)
     with pytest.raises(ValueError, match="tolerance must be finite and >= 0, got -1"):
         StepSet((1.0,), -1.0)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.lists(st.floats(-100, 100), min_size=1, max_size=6),
+    st.floats(0.01, 10),
+    st.floats(0, 3),
+    st.floats(0, 3),
+)
+def test_a_larger_tolerance_never_takes_a_longer_step(scores, stderr, z1, z2):
+    """On any scores of sorted candidates: z = 0 is the best score's step, and the step taken
+    shrinks (weakly) as the tolerance grows, never below the smallest candidate."""
+    candidates = tuple(2.0**i for i in range(len(scores)))
+    table = dict(zip(candidates, scores, strict=True))
+
+    def evaluate(params, seed):
+        return Evaluation(table[min(candidates, key=lambda a: abs(a - params[1].item()))], 1,
+                          stderr=stderr)  # fmt: skip
+
+    d, start = direction([0.0, 1.0], [0.0, 1.0]), torch.zeros(2, dtype=f64)
+    taken = {z: StepSet(candidates, z)(start, d, evaluate, iteration=1, seed=0).info["unit_step"]
+             for z in (0.0, min(z1, z2), max(z1, z2))}  # fmt: skip
+    assert taken[0.0] == candidates[scores.index(max(scores))]
+    assert candidates[0] <= taken[max(z1, z2)] <= taken[min(z1, z2)] <= taken[0.0]
 
 
 @pytest.mark.parametrize("kind", ["numpy", "torch"])
