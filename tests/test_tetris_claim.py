@@ -64,6 +64,34 @@ def test_scores_read_the_policy_of_each_iteration_and_the_final_games(tmp_path):
     np.testing.assert_allclose(curve, np.log1p([10.0, 20.0, 99.0]), rtol=1e-15)
 
 
+def test_steps_count_the_top_of_the_set_the_back_offs_and_the_largest_weights(tmp_path):
+    """Two runs: one took 128 (the set's top) in 1 of 2 iterations and reached |w| = 5; the other
+    backed off below its best score's step once (a tolerance's run) and stayed at |w| = 2."""
+    import json
+
+    for repetition, taken, best, params in (
+        (0, (128.0, 8.0), (128.0, 8.0), ([1.0, 0.0], [3.0, 4.0], [0.0, 1.0])),
+        (1, (2.0, 8.0), (32.0, 8.0), ([0.0, 1.0], [0.0, 2.0], [1.0, 1.0])),
+    ):
+        run = tmp_path / f"seeds.repetition={repetition}"
+        run.mkdir()
+        (run / "config.yaml").write_text(
+            "optimiser:\n  name: natural\nseeds:\n  repetition: 0\nstep:\n"
+            "  candidates: [0.5, 2.0, 8.0, 32.0, 128.0]\n"
+        )
+        rows = [{"iteration": 0, "params": params[0]}] + [
+            {"iteration": k, "params": params[k], "step/unit_step": taken[k - 1],
+             "step/argmax_step": best[k - 1]} for k in (1, 2)]  # fmt: skip
+        (run / "history.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+        (run / "summary.json").write_text("{}")
+    found = claim.steps(tmp_path)["natural"]
+    np.testing.assert_array_equal(found["top"], [0.5, 0.0])
+    np.testing.assert_array_equal(found["backed_off"], [0.0, 0.5])
+    np.testing.assert_array_equal(found["largest_norm"], [5.0, 2.0])
+    text = claim.report(values(2.0, 0.1), "settings", {"natural": found})
+    assert "| natural | 2 | 25.0% | 25.0% | 4 | 5 |" in text
+
+
 def test_the_repetitions_added_later_are_also_reported_alone():
     """16 repetitions: the pooled table pairs all 16, the replication's the 4 from REPLICATION
     on (their own mean difference, not the pooled one); 12 repetitions: no replication table."""

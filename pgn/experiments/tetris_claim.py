@@ -77,17 +77,36 @@ def sweep(out: Path, repetitions: int, variant: list[str]) -> Path:
     return directory
 
 
-def scores(directory: Path) -> dict[str, dict[int, np.ndarray]]:
-    """{optimiser: {repetition: log(1 + L_k) for k = 0..iterations}} of the finished runs."""
-    out = defaultdict(dict)
+def _finished(directory: Path):
+    """(config, history rows, summary) of every finished run under directory, in path order."""
     for path in sorted(directory.rglob("summary.json")):
         config = OmegaConf.load(path.parent / "config.yaml")
         rows = [json.loads(x) for x in (path.parent / "history.jsonl").read_text().splitlines()]
-        lines = [r["objective/estimate"] for r in rows[1:]] + [
-            json.loads(path.read_text())["objective"]
-        ]
+        yield config, rows, json.loads(path.read_text())
+
+
+def scores(directory: Path) -> dict[str, dict[int, np.ndarray]]:
+    """{optimiser: {repetition: log(1 + L_k) for k = 0..iterations}} of the finished runs."""
+    out = defaultdict(dict)
+    for config, rows, summary in _finished(directory):
+        lines = [r["objective/estimate"] for r in rows[1:]] + [summary["objective"]]
         out[config.optimiser.name][int(config.seeds.repetition)] = np.log1p(np.array(lines))
     return out
+
+
+def steps(directory: Path) -> dict[str, dict[str, np.ndarray]]:
+    """{optimiser: {"top": share of a run's iterations whose unit step is the step set's largest,
+    "backed_off": share the tolerance took below the best score's step (0 without one),
+    "largest_norm": the largest |w_k| of the run}}, one entry per finished run."""
+    out = defaultdict(lambda: defaultdict(list))
+    for config, rows, _ in _finished(directory):
+        top, taken = max(config.step.candidates), [r["step/unit_step"] for r in rows[1:]]
+        best = [r.get("step/argmax_step", r["step/unit_step"]) for r in rows[1:]]
+        entry = out[config.optimiser.name]
+        entry["top"].append(np.mean([a == top for a in taken]))
+        entry["backed_off"].append(np.mean([a < b for a, b in zip(taken, best, strict=True)]))
+        entry["largest_norm"].append(max(float(np.linalg.norm(r["params"])) for r in rows))
+    return {name: {k: np.array(v) for k, v in entry.items()} for name, entry in out.items()}
 
 
 def pairs(values: dict[str, dict[int, np.ndarray]], mark: int, since: int = 0) -> list[dict]:
@@ -114,7 +133,11 @@ def pairs(values: dict[str, dict[int, np.ndarray]], mark: int, since: int = 0) -
     return found
 
 
-def report(values: dict[str, dict[int, np.ndarray]], settings: str) -> str:
+def report(
+    values: dict[str, dict[int, np.ndarray]], settings: str, taken: dict | None = None
+) -> str:
+    """The markdown report: scores at the marks, the pairs (and the replication's), and with
+    `taken` (steps()) how far each optimiser's steps went."""
     lines = [
         "# Tetris: does approximate Newton beat the others? (tetris_claim)",
         "",
@@ -146,6 +169,22 @@ def report(values: dict[str, dict[int, np.ndarray]], settings: str) -> str:
         *PAIRS_HEADER,
         *_pair_rows(values, 0),
     ]
+    if taken:
+        lines += [
+            "",
+            "Steps: the share of iterations that took the step set's largest step, and that a "
+            "tolerance took below the best score's step (mean over runs); the largest |w| of a "
+            "run (median and maximum over runs).",
+            "",
+            "| optimiser | runs | at the set's top | backed off | largest abs(w): median | max |",
+            "|---|---|---|---|---|---|",
+        ]
+        for name in (n for n in OPTIMISERS if n in taken):
+            t = taken[name]
+            lines.append(
+                f"| {name} | {len(t['top'])} | {t['top'].mean():.1%} | {t['backed_off'].mean():.1%}"
+                f" | {np.median(t['largest_norm']):,.0f} | {t['largest_norm'].max():,.0f} |"
+            )
     replication = _pair_rows(values, REPLICATION)
     if replication:
         lines += [
@@ -201,7 +240,8 @@ def figure(values: dict[str, dict[int, np.ndarray]], path: Path) -> None:
         ax.axvline(mark, color="k", lw=0.5, ls=":")
     ax.set(yscale="log", xlabel="iteration", ylabel="lines per game (geometric mean, ± s.e.)",
            title="tetris_claim")  # fmt: skip
-    ax.legend(fontsize=8)
+    if values:
+        ax.legend(fontsize=8)
     save(fig, path)
 
 
@@ -241,7 +281,7 @@ def main(argv: list[str] | None = None) -> None:
         f"step set {{0.5, 2, 8, 32, 128}} on 200 games{rule}, games capped at 2,000 placements; "
         f"seeds.master {args.master})."
     )
-    text = report(values, settings)
+    text = report(values, settings, steps(directory))
     args.out.mkdir(parents=True, exist_ok=True)
     written = [args.out / f"{args.out.name}.md", args.out / f"{args.out.name}.png"]
     written[0].write_text(text)
