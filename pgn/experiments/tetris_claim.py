@@ -31,7 +31,9 @@ also gives those repetitions alone: a replication, whose test that choice cannot
 A variant, chosen after those results (so run on a fresh master seed, M = 1, and reported apart,
 in OUT's name): `--tolerance Z` sets step.tolerance, the step set's one-standard-error rule (the
 smallest step whose 200-game score is within Z standard errors of the best; pgn.steps.step_set),
-the change meant to stop a 5% score difference from multiplying |w| by 15 in one step.
+the change meant to stop a 5% score difference from multiplying |w| by 15 in one step. Stated
+before it was run: Z = 1, 12 repetitions (the replication's power rows ask for 8-15 to detect 2x),
+and the protocol's test unchanged (the three pairs at both marks, Holm within a mark).
 """
 
 from __future__ import annotations
