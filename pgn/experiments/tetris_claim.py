@@ -267,6 +267,7 @@ def main(argv: list[str] | None = None) -> None:
         raise SystemExit(f"tetris_claim: --tolerance must be finite and >= 0 and --master >= 0, "
                          f"got {args.tolerance} and {args.master}")  # fmt: skip
     variant = [f"step.tolerance={args.tolerance:g}", f"seeds.master={args.master}"]
+    # the protocol passes neither: its run directories (named by the overrides) stay resumable
     variant = variant if (args.tolerance, args.master) != (0.0, 0) else []
     directory = (
         args.out / "sweep" if args.report_only else sweep(args.out, args.repetitions, variant)
