@@ -110,11 +110,11 @@ def test_a_larger_tolerance_never_takes_a_longer_step(scores, stderr, z1, z2):
 
 @pytest.mark.parametrize("kind", ["numpy", "torch"])
 def test_a_sampled_score_is_the_mean_with_its_standard_error(kind):
-    values = [3.0, 7.0, 1.0, 9.0, 5.0]  # mean 5, sd sqrt(10)
+    values = [3.0, 7.0, 1.0, 9.0, 10.0]  # mean 6 (median 7), sd sqrt(15)
     array = np.array(values) if kind == "numpy" else torch.tensor(values, dtype=f64)
     evaluation = sampled(array, 40)
-    assert evaluation.score == 5.0 and evaluation.samples == 40
-    assert evaluation.stderr == pytest.approx(math.sqrt(10.0 / 5.0), rel=1e-14)
+    assert evaluation.score == 6.0 and evaluation.samples == 40
+    assert evaluation.stderr == pytest.approx(math.sqrt(15.0 / 5.0), rel=1e-14)
     assert math.isnan(sampled(array[:1], 8).stderr)
 
 
