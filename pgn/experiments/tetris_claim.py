@@ -59,14 +59,21 @@ ALPHA, POWER = 0.05 / 3, 0.8
 EFFECTS = {"2x": math.log(2.0), "25%": math.log(1.25)}
 
 
-def sweep(out: Path, repetitions: int, variant: list[str]) -> Path:
-    """Run (or resume) the sweep into OUT/sweep; `variant`: the extra overrides (main)."""
+def sweep(
+    out: Path,
+    repetitions: int,
+    variant: list[str],
+    optimisers: tuple[str, ...] = OPTIMISERS,
+    workers: int = 2,
+) -> Path:
+    """Run (or resume) the sweep into OUT/sweep, `workers` runs at a time; `variant`: the extra
+    overrides (main)."""
     directory = out / "sweep"
     run_jobs(
         [
             [
                 "experiment=tetris_claim",
-                f"optimiser={','.join(OPTIMISERS)}",
+                f"optimiser={','.join(optimisers)}",
                 f"seeds.n_experiments={repetitions}",
                 *variant,
                 "env.threads=1",
@@ -74,7 +81,8 @@ def sweep(out: Path, repetitions: int, variant: list[str]) -> Path:
                 "tensorboard=false",
                 f"hydra.sweep.dir={directory}",
             ]
-        ]
+        ],
+        workers,
     )
     return directory
 
