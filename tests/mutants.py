@@ -36,6 +36,21 @@ class Mutant:
 TRACES_TEST = "tests/test_tetris.py::test_long_games_and_resets_equal_algorithm_1"
 
 MUTANTS = (
+    Mutant("Dellacherie's wells: each well cell counts 1, without the empty cells below it",
+           "pgn/envs/tetris/kernel.py",
+           "                wells += 1 + empty_below\n",
+           "                wells += 1 + min(empty_below, 0)\n",
+           ("tests/test_dellacherie.py",)),
+    Mutant("Dellacherie's column transitions without the empty space above the board",
+           "pgn/envs/tetris/board.py",
+           "after[:, c], [False]]",
+           "after[:, c]]",
+           ("tests/test_dellacherie.py",)),
+    Mutant("Dellacherie's eroded cells: lines x 4, not x the piece's cells cleared",
+           "pgn/envs/tetris/board.py",
+           "eroded = int(full.sum() * piece[full].sum())",
+           "eroded = int(full.sum() * 4)",
+           ("tests/test_dellacherie.py",)),
     Mutant("natural gradient preconditioned by -H2, not the Fisher", "pgn/directions/natural.py",
            "safeguarded_solve(stats.fisher, stats.gradient, floor)",
            "safeguarded_solve(-stats.h2, stats.gradient, floor)",

@@ -20,12 +20,16 @@ no constant (it cancels in a softmax and makes H2 and the Fisher singular).
 row at row y (0-based) with piece height h:
     landing height      y + (h + 1) / 2, the piece's mid-height in 1-based rows
     eroded piece cells  lines cleared x cells of the piece inside the cleared lines
-    row transitions     filled/empty changes along each of the H rows, walls counted filled
-    column transitions  filled/empty changes up each column from the floor (filled) to row H-1
+    row transitions     filled/empty changes along each of the H rows, the side walls counting
+                        as filled (an empty row counts 2)
+    column transitions  filled/empty changes up each column, the floor counting as filled and
+                        the space above the top row as empty (an empty column counts 1)
     holes               empty cells with a filled cell anywhere above in the column
-    cumulative wells    sum over wells of 1 + 2 + ... + depth, a well cell being an empty cell
-                        whose left and right neighbours (or walls) are filled, depth counted down
-                        from the top of each vertical run of well cells
+    cumulative wells    over every well cell (an empty cell whose left and right neighbours, or
+                        walls, are filled): 1 + the number of consecutive empty cells directly
+                        below it, well cells or not
+These are MDPTetris's definitions (its documentation); `kernel_features` gives the compiled
+kernel's values of every placement, which tests hold equal to `dellacherie_features`.
 """
 
 from pgn.envs.tetris.board import (
@@ -36,7 +40,7 @@ from pgn.envs.tetris.board import (
     replay,
     rows_to_grid,
 )
-from pgn.envs.tetris.games import Games, game_seeds, n_features, play
+from pgn.envs.tetris.games import Games, game_seeds, kernel_features, n_features, play
 from pgn.envs.tetris.pieces import NAMES, placement_table
 
 __all__ = [
@@ -47,6 +51,7 @@ __all__ = [
     "dellacherie_features",
     "game_seeds",
     "grid_to_rows",
+    "kernel_features",
     "n_features",
     "placement_table",
     "play",

@@ -57,26 +57,34 @@ def _transitions(line: np.ndarray) -> int:
     return int(np.count_nonzero(line[1:] != line[:-1]))
 
 
+def _wells(after: np.ndarray) -> int:
+    """Cumulative wells of one grid (H, W): each well cell (empty, its left and right neighbours
+    filled, walls counting as filled) adds 1 plus the number of consecutive empty cells directly
+    below it, well cells or not."""
+    H, W = after.shape
+    padded = np.pad(after, ((0, 0), (1, 1)), constant_values=True)
+    wells = 0
+    for c in range(W):
+        for r in range(H):
+            if not after[r, c] and padded[r, c] and padded[r, c + 2]:
+                below = after[:r, c][::-1]
+                wells += 1 + int(np.argmax(below)) if below.any() else 1 + r
+    return wells
+
+
 def _dellacherie(after: np.ndarray, landing: float, eroded: int) -> list[float]:
-    """Dellacherie's six features of one afterstate grid (H, W); see pgn.envs.tetris docs."""
+    """Dellacherie's six features of one afterstate grid (H, W), as MDPTetris defines them
+    (pgn.envs.tetris docstring)."""
     H, W = after.shape
     row_transitions = sum(
         _transitions(np.concatenate([[True], after[r], [True]])) for r in range(H)
     )
-    column_transitions = sum(_transitions(np.concatenate([[True], after[:, c]])) for c in range(W))
+    column_transitions = sum(
+        _transitions(np.concatenate([[True], after[:, c], [False]])) for c in range(W)
+    )
     covered = np.maximum.accumulate(after[::-1], axis=0)[::-1]
     holes = int((covered & ~after).sum())
-    padded = np.pad(after, ((0, 0), (1, 1)), constant_values=True)
-    wells = 0
-    for c in range(W):
-        run = 0
-        for r in range(H - 1, -1, -1):
-            if not after[r, c] and padded[r, c] and padded[r, c + 2]:
-                run += 1
-                wells += run
-            else:
-                run = 0
-    return [landing, eroded, row_transitions, column_transitions, holes, wells]
+    return [landing, eroded, row_transitions, column_transitions, holes, _wells(after)]
 
 
 def _place(grid: np.ndarray, table, slot: int):

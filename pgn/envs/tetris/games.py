@@ -19,7 +19,11 @@ OVERFLOW = {"illegal": kernel.ILLEGAL, "zero": kernel.ZERO, "rated": kernel.RATE
 
 
 def n_features(feature_set: str, width: int) -> int:
-    return {"bertsekas": 2 * width + 1, "dellacherie": 6, "all": 2 * width + 7}[feature_set]
+    """How many features `feature_set` has on a board `width` wide."""
+    counts = {"bertsekas": 2 * width + 1, "dellacherie": 6, "all": 2 * width + 7}
+    if feature_set not in counts:
+        raise ValueError(f"tetris: feature_set must be one of {sorted(counts)}, got {feature_set!r}")
+    return counts[feature_set]
 
 
 @lru_cache(maxsize=8)
@@ -144,3 +148,30 @@ def play(
     d = weights.shape[0]
     empty = np.zeros((0, d)), np.zeros((0, d, d))
     return Games(lines, placements, evaluated, capped, empty[0], *[empty[1]] * 3, slots)
+
+
+def kernel_features(grids, pieces, feature_set: str = "dellacherie") -> np.ndarray:
+    """The kernel's features of every placement of pieces (B,) on grids (B, H, W) bool (row 0 at
+    the bottom): (B, A, d) float64, zeros where a slot is illegal; what the compiled games score,
+    for comparing with the numpy definitions in pgn.envs.tetris.board."""
+    from pgn.envs.tetris.board import column_heights, grid_to_rows
+
+    grids, pieces = np.asarray(grids, bool), np.asarray(pieces, np.int64)
+    B, H, W = grids.shape
+    weights, _, code, table = checked_rules(
+        np.ones(n_features(feature_set, W)), np.zeros((0, 2)), feature_set, W, H
+    )
+    A, d = int(max(table[1])), weights.shape[0]
+    out = np.zeros((B, A, d))
+    for b in range(B):
+        rows = np.zeros(H + 4, np.int64)
+        rows[:H] = grid_to_rows(grids[b][None])[0]
+        phi, legal = np.zeros((A, d)), np.zeros(A, np.bool_)
+        scratch = [np.zeros(H + 4, np.int64), np.zeros(W, np.int64)]
+        per_slot = [np.zeros(A), legal, np.zeros(A, np.bool_), *[np.zeros(A, np.int64)] * 2]
+        heights = column_heights(grids[b]).astype(np.int64)
+        n = kernel.evaluate_afterstates(rows, heights, int(grids[b].sum()), int(pieces[b]), H, W,
+                                        code, table, weights, 0.0, kernel.ILLEGAL, *scratch, phi,
+                                        *per_slot)  # fmt: skip
+        out[b, :n] = np.where(legal[:n, None], phi[:n], 0.0)
+    return out

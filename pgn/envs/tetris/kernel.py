@@ -82,8 +82,20 @@ def _clear(rows, top, full):
 
 
 @njit(cache=True)
+def _popcount(x):
+    n = 0
+    while x:
+        x &= x - 1
+        n += 1
+    return n
+
+
+@njit(cache=True)
 def _dellacherie(rows, height, width, landing, eroded, out):
+    """Dellacherie's six features of the afterstate rows[:height] (pgn.envs.tetris docstring;
+    pgn.envs.tetris.board._dellacherie is the plain definition) into out (6,)."""
     full = (np.int64(1) << width) - 1
+    pairs = (np.int64(1) << (width + 1)) - 1  # the width + 1 neighbouring pairs of a walled row
     row_t = 0
     col_t = 0
     holes = 0
@@ -91,31 +103,24 @@ def _dellacherie(rows, height, width, landing, eroded, out):
     below = full  # the floor counts as filled
     for r in range(height):
         walled = (np.int64(1) << (width + 1)) | (rows[r] << 1) | 1
-        x = walled ^ (walled >> 1)
-        while x:
-            x &= x - 1
-            row_t += 1
-        x = rows[r] ^ below
-        while x:
-            x &= x - 1
-            col_t += 1
+        row_t += _popcount((walled ^ (walled >> 1)) & pairs)
+        col_t += _popcount(rows[r] ^ below)
         below = rows[r]
+    col_t += _popcount(below)  # the space above the board counts as empty
     for r in range(height - 1, -1, -1):
-        x = covered & ~rows[r]
-        while x:
-            x &= x - 1
-            holes += 1
+        holes += _popcount(covered & ~rows[r])
         covered |= rows[r]
     wells = 0
     for c in range(width):
-        run = 0
-        for r in range(height - 1, -1, -1):
+        empty_below = 0  # consecutive empty cells directly below row r in column c
+        for r in range(height):
+            if (rows[r] >> c) & 1:
+                empty_below = 0
+                continue
             walled = (np.int64(1) << (width + 1)) | (rows[r] << 1) | 1  # bit c + 1 = column c
-            if (walled >> (c + 1)) & 1 == 0 and (walled >> c) & 1 and (walled >> (c + 2)) & 1:
-                run += 1
-                wells += run
-            else:
-                run = 0
+            if (walled >> c) & 1 and (walled >> (c + 2)) & 1:
+                wells += 1 + empty_below
+            empty_below += 1
     out[0] = landing
     out[1] = eroded
     out[2] = row_t
