@@ -22,7 +22,9 @@ def n_features(feature_set: str, width: int) -> int:
     """How many features `feature_set` has on a board `width` wide."""
     counts = {"bertsekas": 2 * width + 1, "dellacherie": 6, "all": 2 * width + 7}
     if feature_set not in counts:
-        raise ValueError(f"tetris: feature_set must be one of {sorted(counts)}, got {feature_set!r}")
+        raise ValueError(
+            f"tetris: feature_set must be one of {sorted(counts)}, got {feature_set!r}"
+        )
     return counts[feature_set]
 
 
