@@ -8,6 +8,9 @@ defaults:
   - policy: mlp
   - _self_
   - experiment: null  # a preset of conf/experiment/, applied last
+  # a run's record is pgn's own (config.yaml, provenance.json): Hydra writes no .hydra/ or log
+  # file, so a second run refused by a live run's lock leaves that run's directory untouched
+  - override hydra/job_logging: none
 
 name: single
 iterations: 20
@@ -25,10 +28,11 @@ hydra:
   callbacks:
     sweep_progress:  # one bar for a whole multirun; its jobs draw none (pgn/sweep_progress.py)
       _target_: pgn.sweep_progress.SweepProgress
-  run:
-    dir: runs/${name}/${now:%Y-%m-%d_%H-%M-%S}
+  output_subdir: null
+  run:  # the process id (pgn.cli registers pgn.pid) tells runs started in one second apart
+    dir: runs/${name}/${now:%Y-%m-%d_%H-%M-%S}_${pgn.pid:}
   sweep:
-    dir: runs/${name}/${now:%Y-%m-%d_%H-%M-%S}
+    dir: runs/${name}/${now:%Y-%m-%d_%H-%M-%S}_${pgn.pid:}
     # one directory level per overridden key (swept or fixed), so that every job of a sweep has
     # its own directory whatever is swept; keys that may differ between a run and its resumption
     # are left out

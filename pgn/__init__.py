@@ -1,73 +1,44 @@
 """pgn: parametric policy search in MDPs (Furmston & Barber, NIPS 2012).
 
 Data path: simulator -> estimator -> direction -> step -> trainer. See README.md.
+
+The public names below are imported on first use (PEP 562), so `import pgn` and the command-line
+tools start without loading torch until they need it (and a Ctrl-C during start-up is theirs to
+report).
 """
 
-from importlib import metadata
+from importlib import import_module, metadata
 
-from pgn import exact
-from pgn.directions import (
-    approximate_newton,
-    approximate_newton_cg,
-    diagonal_newton,
-    em,
-    natural,
-    natural_cg,
-    newton,
-    steepest,
-)
-from pgn.envs import GymnasiumVector, TabularMDP, gibbs_observer, random_mdp
-from pgn.estimators import EpisodeSampling, ForwardSampling, RecurrentState, WeightedLikelihood
-from pgn.linalg import conjugate_gradient, safeguarded_divide, safeguarded_solve
-from pgn.policies import (
-    GibbsPolicy,
-    LinearGaussianPolicy,
-    PerturbationPolicy,
-    Policy,
-    TorchPolicy,
-)
-from pgn.seeds import SeedPlan, generator
-from pgn.statistics import Direction, Statistics
-from pgn.steps import Evaluation, Fixed, InverseSqrt, LinearAnneal, LineSearch, Step, StepSet
+_EXPORTS = {
+    "pgn.directions": ("approximate_newton", "approximate_newton_cg", "diagonal_gauss_newton",
+                       "diagonal_newton", "em", "gauss_newton", "natural", "natural_cg", "newton",
+                       "steepest"),
+    "pgn.envs": ("GymnasiumVector", "TabularMDP", "gibbs_observer", "random_mdp"),
+    "pgn.estimators": ("EpisodeSampling", "ForwardSampling", "RecurrentState",
+                       "WeightedLikelihood"),
+    "pgn.linalg": ("conjugate_gradient", "safeguarded_divide", "safeguarded_solve"),
+    "pgn.policies": ("GibbsPolicy", "LinearGaussianPolicy", "PerturbationPolicy", "Policy",
+                     "TorchPolicy"),
+    "pgn.seeds": ("SeedPlan", "generator"),
+    "pgn.statistics": ("Direction", "Statistics"),
+    "pgn.steps": ("Evaluation", "Fixed", "InverseSqrt", "KLRadius", "LinearAnneal", "LineSearch",
+                  "Step", "StepSet"),
+}  # fmt: skip
+_WHERE = {name: module for module, names in _EXPORTS.items() for name in names}
 
 __version__ = metadata.version("pgn")  # the one version string: pyproject.toml's
+__all__ = ["__version__", "exact", *sorted(_WHERE)]
 
-__all__ = [
-    "__version__",
-    "Direction",
-    "EpisodeSampling",
-    "Evaluation",
-    "Fixed",
-    "ForwardSampling",
-    "GibbsPolicy",
-    "GymnasiumVector",
-    "InverseSqrt",
-    "LinearAnneal",
-    "LineSearch",
-    "LinearGaussianPolicy",
-    "PerturbationPolicy",
-    "Policy",
-    "TorchPolicy",
-    "RecurrentState",
-    "SeedPlan",
-    "Statistics",
-    "Step",
-    "StepSet",
-    "TabularMDP",
-    "WeightedLikelihood",
-    "approximate_newton",
-    "approximate_newton_cg",
-    "conjugate_gradient",
-    "diagonal_newton",
-    "em",
-    "exact",
-    "generator",
-    "gibbs_observer",
-    "natural",
-    "natural_cg",
-    "newton",
-    "random_mdp",
-    "safeguarded_divide",
-    "safeguarded_solve",
-    "steepest",
-]
+
+def __getattr__(name: str):
+    if name == "exact":
+        return import_module("pgn.exact")
+    if name in _WHERE:
+        value = getattr(import_module(_WHERE[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'pgn' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(__all__)

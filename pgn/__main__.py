@@ -1,5 +1,5 @@
 """`python -m pgn` is the `pgn` command."""
 
-from pgn.cli import main
+from pgn.entry import pgn
 
-main()
+pgn()

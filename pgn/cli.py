@@ -7,10 +7,14 @@ pgn hydra.run.dir=runs/x resume=true         continue a killed run
 pgn resume runs/x [iterations=400]           the same, with the run's own saved config
 pgn evaluate runs/x [--episodes N]           the run's final policy on fresh seeds
 pgn export runs/sweep --csv out.csv          every history under a directory, one table
+pgn compare runs/a runs/b                    are two runs the same, timings aside?
+pgn --cfg job                                every config key with its value
 """
 
 from __future__ import annotations
 
+import os
+import signal
 import sys
 from importlib import metadata
 from pathlib import Path
@@ -20,13 +24,16 @@ from hydra.core.config_store import ConfigStore
 from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
 
 from pgn import runs
-from pgn.config import Config, RunError
+from pgn.config import Config, ConfigError, RunError, check_overrides
 from pgn.train import train
 
 CONFIG_DIR = str(Path(__file__).resolve().parent / "conf")  # conf/, linked or shipped beside
 ConfigStore.instance().store(name="base_config", node=Config)
+# default run directories end in the process id, so two runs started in one second differ
+OmegaConf.register_new_resolver("pgn.pid", os.getpid, use_cache=True, replace=True)
 
 
 _entered = []  # set once Hydra has composed a config and handed it over
@@ -35,6 +42,11 @@ _entered = []  # set once Hydra has composed a config and handed it over
 @hydra.main(version_base="1.3", config_path=CONFIG_DIR, config_name="config")
 def _app(cfg: DictConfig) -> float | None:
     _entered.append(True)
+    try:
+        check_overrides(cfg, list(HydraConfig.get().overrides.task))
+    except ConfigError as error:
+        print(f"pgn: {error}", file=sys.stderr)
+        raise SystemExit(2) from None
     multirun = HydraConfig.get().mode == RunMode.MULTIRUN
     sweep_bar = multirun and cfg.progress  # the sweep's one bar (pgn.sweep_progress) stands for
     cfg.progress = cfg.progress and not multirun  # its jobs' bars, which would interleave
@@ -54,9 +66,12 @@ def _run(cfg: DictConfig, run_dir: Path, sweep_bar: bool = False):
     except RunError as error:
         print(f"pgn: {error}", file=sys.stderr)
         return 2, None
-    except KeyboardInterrupt:
-        print(f"pgn: interrupted; continue with: pgn resume {run_dir}", file=sys.stderr)
-        return 130, None
+    except KeyboardInterrupt as stop:
+        if (run_dir / "checkpoint.pt").exists():
+            print(f"pgn: interrupted; continue with: pgn resume {run_dir}", file=sys.stderr)
+        else:
+            print("pgn: interrupted before the first iteration was saved", file=sys.stderr)
+        return 128 + getattr(stop, "signum", signal.SIGINT), None
     clear = "\r\x1b[K" if sweep_bar and sys.stdout.isatty() else ""
     if isinstance(summary, list):
         first = cfg.seeds.repetition
@@ -79,23 +94,49 @@ def closing_line(run_dir: Path, summary: dict) -> str:
     )
 
 
+RESUME_USAGE = "usage: pgn resume RUN_DIR [key=value ...]"
+RESUME_HELP = (
+    "Continue the run in RUN_DIR with the config it saved (config.yaml), changed by the\n"
+    "key=value pairs: keys that change no number (threads, tensorboard, checkpoint_every, ...)\n"
+    "or a larger iterations. Refused, with the keys named, if a change would alter its numbers."
+)
+
+
 def resume(args: list[str]) -> int:
-    """`pgn resume RUN_DIR [key=value ...]`: continue the run in RUN_DIR with the config it saved
-    (config.yaml), changed by the key=value pairs (those that change no number, or a larger
-    `iterations`). Returns the exit code."""
+    """`pgn resume RUN_DIR [key=value ...]` (RESUME_HELP); returns the exit code."""
+    if args[:1] in (["-h"], ["--help"]):
+        print(f"{RESUME_USAGE}\n\n{RESUME_HELP}")
+        return 0
     if not args or args[0].startswith("-"):
-        print("usage: pgn resume RUN_DIR [key=value ...]", file=sys.stderr)
+        print(RESUME_USAGE, file=sys.stderr)
         return 2
     run_dir = Path(args[0])
-    saved = run_dir / "config.yaml"
-    if not saved.exists():
-        print(
-            f"pgn: resume: {run_dir} holds no config.yaml: not a pgn run directory", file=sys.stderr
-        )
+    try:
+        saved = runs.saved_config(run_dir)
+        changes = _typed_changes(saved, args[1:])
+    except RunError as error:
+        print(f"pgn: resume: {error}", file=sys.stderr)
         return 2
-    cfg = OmegaConf.merge(OmegaConf.load(saved), OmegaConf.from_dotlist(args[1:]))
+    cfg = OmegaConf.merge(saved, changes)
     cfg.resume = True
     return _run(cfg, run_dir)[0]
+
+
+def _typed_changes(saved, pairs: list[str]):
+    """The key=value pairs as a config, each checked against Config's types on the saved run."""
+    bare = [p for p in pairs if "=" not in p]
+    if bare:
+        raise ConfigError(f"{bare[0]!r} is not key=value (e.g. iterations=400)")
+    changes = OmegaConf.from_dotlist(pairs)
+    try:
+        OmegaConf.merge(OmegaConf.structured(Config), saved, changes)
+    except OmegaConfBaseException as error:
+        value = OmegaConf.select(changes, error.full_key) if error.full_key else None
+        raise ConfigError(
+            f"config: {error.full_key}={value!r} is invalid: {error.msg.splitlines()[0]}"
+        ) from None
+    check_overrides(saved, pairs)
+    return changes
 
 
 def _writable_output(args: list[str]) -> str | None:
@@ -110,23 +151,63 @@ def _writable_output(args: list[str]) -> str | None:
     return None
 
 
-def main() -> None:
-    if sys.argv[1:2] == ["--version"]:  # pgn's, not Hydra's
+def _groups() -> dict[str, list[str]]:
+    """conf/'s config groups and their options."""
+    root = Path(CONFIG_DIR)
+    return {
+        group.name: sorted(p.stem for p in group.glob("*.yaml"))
+        for group in sorted(root.iterdir())
+        if group.is_dir()
+    }
+
+
+def _unknown_option(args: list[str]) -> str | None:
+    """The error for a config-group override naming no option of its group (optimiser=5)."""
+    groups = _groups()
+    for arg in args:
+        group, sep, value = arg.partition("=")
+        if not sep or group not in groups or "(" in value:
+            continue
+        for option in value.split(","):
+            if option not in groups[group] and option != "null":
+                return f"pgn: {group}={option}: no such option; {group} is one of {groups[group]}"
+    return None
+
+
+def _help() -> str:
+    listed = "\n".join(f"  {g}: {', '.join(o)}" for g, o in _groups().items())
+    return (
+        f"{__doc__.strip()}\n\nconfig groups (conf/):\n{listed}\n\n`pgn resume --help`, "
+        "`pgn evaluate --help`, `pgn export --help`, `pgn compare --help`; Hydra's own help: "
+        "pgn --hydra-help"
+    )
+
+
+def main(args: list[str] | None = None) -> int:
+    """The `pgn` command on `args` (sys.argv[1:] by default); returns the exit code."""
+    args = sys.argv[1:] if args is None else args
+    if args[:1] == ["--version"]:  # pgn's, not Hydra's
         print(f"pgn {metadata.version('pgn')}")
-        return
-    if sys.argv[1:2] in (["evaluate"], ["export"]):
-        raise SystemExit(runs.main(sys.argv[1], sys.argv[2:]))
-    if sys.argv[1:2] == ["resume"]:
-        raise SystemExit(resume(sys.argv[2:]))
-    if (problem := _writable_output(sys.argv[1:])) is not None:
+        return 0
+    if args[:1] in (["-h"], ["--help"]):
+        print(_help())
+        return 0
+    if args[:1] in (["evaluate"], ["export"], ["compare"]):
+        return runs.main(args[0], args[1:])
+    if args[:1] == ["resume"]:
+        return resume(args[1:])
+    if (problem := _writable_output(args) or _unknown_option(args)) is not None:
         print(problem, file=sys.stderr)
-        raise SystemExit(2)
-    multirun = any(a in ("-m", "--multirun") for a in sys.argv[1:])
+        return 2
+    multirun = any(a in ("-m", "--multirun") for a in args)
+    sys.argv = [sys.argv[0], *args]  # Hydra reads its overrides there
+    _entered.clear()
     try:
         _app()
     except SystemExit as done:
         # Hydra printed why it refused the config (type, unknown key, missing option; the full
         # key named) and exits 1: a config error exits 2, as pgn's own checks do
         if done.code == 1 and not _entered and not multirun:
-            raise SystemExit(2) from None
-        raise
+            return 2
+        return done.code if isinstance(done.code, int) else 1
+    return 0

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 from omegaconf import MISSING, DictConfig, OmegaConf
@@ -33,6 +33,10 @@ class RunError(ValueError):
 
 class ConfigError(RunError):
     """A configuration value is invalid; the message names the key and the value."""
+
+
+MEMORY_GIB = 8  # the most one array a config implies may take (the machine has 24 GiB)
+SEED_MATRICES_GIB = 1  # the direction and step seed matrices, n_experiments x iterations each
 
 
 @dataclass
@@ -161,6 +165,13 @@ class Checks:
     def fail(self, key: str, value, requirement: str) -> None:
         _fail(key, value, requirement)
 
+    def fits(self, key: str, gib: float, what: str) -> None:
+        """`what`, whose size `key` sets, needs `gib` GiB: at most MEMORY_GIB."""
+        ok = gib <= MEMORY_GIB
+        _check(
+            self.cfg, key, ok, f"{what} would need {gib:.3g} GiB (at most {MEMORY_GIB} GiB here)"
+        )
+
     def sampled(self, objective: str, remedy: str) -> None:
         """A sampled objective takes no line search (it needs a deterministic one)."""
         ok = self.cfg.step.name != "line_search"
@@ -179,8 +190,45 @@ def _finite(cfg: DictConfig, env) -> None:
                 _fail(f"{prefix}.{key}", value, "must be finite")
 
 
+def _known_keys(cfg: DictConfig) -> None:
+    """No top-level key outside Config (Hydra's `+key=value` adds one that nothing reads)."""
+    known = {f.name for f in fields(Config)}
+    for key in cfg:
+        if key not in known:
+            _fail(
+                str(key),
+                OmegaConf.select(cfg, str(key)),
+                f"no such key; the keys are {sorted(known)}",
+            )
+
+
+BOOLEAN_WORDS = ("true", "false")
+
+
+def check_overrides(cfg: DictConfig, overrides: list[str]) -> None:
+    """A boolean key set on the command line takes true or false, not a number that OmegaConf
+    would read as one (progress=2 is True)."""
+    for override in overrides:
+        key, sep, value = override.lstrip("+~").partition("=")
+        if sep and isinstance(OmegaConf.select(cfg, key), bool):
+            if value.strip().lower() not in BOOLEAN_WORDS:
+                _fail(key, value, "must be true or false")
+
+
+def _seed_matrices(cfg: DictConfig) -> None:
+    """The direction and step seed matrices (pgn.seeds.SeedPlan) must fit before they are drawn."""
+    n, k = cfg.seeds.n_experiments, cfg.iterations
+    gib = 2 * 16 * n * k / 2**30  # two int64 matrices, drawn as uint64 words
+    if gib > SEED_MATRICES_GIB:
+        key = "iterations" if k >= n else "seeds.n_experiments"
+        _fail(key, OmegaConf.select(cfg, key),
+              f"the seed matrices (seeds.n_experiments={n} x iterations={k}) would need "
+              f"{gib:.3g} GiB (at most {SEED_MATRICES_GIB} GiB)")  # fmt: skip
+
+
 def validate(cfg: DictConfig):
     """Check every value's range; returns the typed env config."""
+    _known_keys(cfg)
     env = typed_env(cfg)
     _finite(cfg, env)
     cores = os.cpu_count() or 1
@@ -241,6 +289,7 @@ def validate(cfg: DictConfig):
         f"must lie in [0, seeds.n_experiments={cfg.seeds.n_experiments})",
     )
     _check(cfg, "iterations", cfg.iterations >= 1, "must be >= 1")
+    _seed_matrices(cfg)
     _check(cfg, "threads", 1 <= cfg.threads <= cores, f"must lie in [1, {cores}] (the cores)")
     module = environment(env.name)
     module.check(env, cfg, Checks(cfg))

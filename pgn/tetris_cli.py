@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from pgn.arguments import at_least, non_negative, output_file, seed
 from pgn.config import RunError
 from pgn.envs.tetris import game_seeds, play, replay
 from pgn.envs.tetris.policy_file import PolicyFileError, read
@@ -83,14 +84,16 @@ def _check_board(width: int, height: int) -> None:
 
 
 def play_file(path: Path, games: int, width: int, height: int, seed: int, threads: int, bar: bool):
-    """Greedy play of a feature file: dict with games, mean_lines, stderr, placements_per_s, ..."""
+    """Greedy play of a feature file: dict with games, mean_lines, stderr, placements_per_s (of
+    the games alone, after one game that loads the compiled kernel), ..."""
     if games < 2:
         raise RunError(f"--games must be >= 2 (a standard error needs two games), got {games}")
     _check_board(width, height)
     policy = file_policy(path, width, height)
     seeds = game_seeds(seed, games)
     lines, placements = [], 0
-    start = time.perf_counter()
+    play(policy.weights, seeds[:1], mode="greedy", threads=threads, **policy.rules())  # compiled
+    start = time.perf_counter()  # placements_per_s times the games alone
     with tqdm(total=games, unit="game", disable=not bar, leave=False) as progress:
         for first in range(0, games, CHUNK):
             chunk = seeds[first : first + CHUNK]
@@ -198,25 +201,30 @@ def _parser() -> argparse.ArgumentParser:
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("--width", type=int, default=10)
     common.add_argument("--height", type=int, default=20)
-    common.add_argument("--seed", type=int, default=0)
+    common.add_argument("--seed", type=seed, default=0)
     p = commands.add_parser("play", parents=[common], help="mean lines of a feature file's policy")
     p.add_argument("file", type=Path)
-    p.add_argument("--games", type=int, default=1000)
+    p.add_argument("--games", type=at_least(2), default=1000)
     p.add_argument("--threads", type=int, default=os.cpu_count() or 1)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     w = commands.add_parser("watch", parents=[common], help="draw one game")
     w.add_argument("policy", help="a pgn Tetris run directory or an MDPTetris feature file")
     w.add_argument("--mode", choices=("greedy", "gibbs"), default="greedy")
-    w.add_argument("--placements", type=int, default=500, help="stop the game after this many")
-    w.add_argument("--delay", type=float, default=0.05, help="seconds per frame on a terminal")
-    w.add_argument("--png", type=Path, default=None, help="save a strip of --frames boards")
-    w.add_argument("--gif", type=Path, default=None, help="save the game as an animated GIF")
-    w.add_argument("--frames", type=int, default=8)
+    w.add_argument("--placements", type=at_least(1), default=500, help="stop after this many")
+    w.add_argument(
+        "--delay", type=non_negative, default=0.05, help="seconds per frame on a terminal"
+    )
+    w.add_argument("--png", type=output_file, help="save a strip of --frames boards")
+    w.add_argument("--gif", type=output_file, help="save the game as an animated GIF")
+    w.add_argument("--frames", type=at_least(1), default=8)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    options = _parser().parse_args(argv)
+    try:
+        options = _parser().parse_args(argv)
+    except SystemExit as done:  # argparse named the bad argument (exit 2), or printed --help
+        return int(done.code or 0)
     try:
         if options.command == "play":
             threads = options.threads

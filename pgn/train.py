@@ -173,22 +173,57 @@ def _is_finite(value) -> bool:
 
 
 def _history(path: Path) -> list[dict]:
-    """history.jsonl's rows, up to a line cut short by a kill (which can only be the last)."""
+    """history.jsonl's rows (a file _start has written or repaired)."""
+    return [json.loads(line) for line in path.read_text().splitlines()]
+
+
+def _checked_history(path: Path, iteration: int) -> list[dict]:
+    """The rows 0 .. iteration - 1 at least that a checkpoint at `iteration` resumes after, read
+    from history.jsonl; a last line cut short by a kill is dropped. Refuses, naming the file and
+    the rows, a history that is missing, has a damaged line before its last, or lacks rows
+    (they cannot be recomputed without running the whole run again)."""
+    way_out = (
+        "put back the file the run wrote, or start the run afresh in a new directory "
+        "(hydra.run.dir=...); nothing was changed"
+    )
+    if not path.exists():
+        raise RunError(
+            f"history: {path} is missing, so its rows 0-{iteration - 1} are lost; {way_out}"
+        )
+    lines = path.read_text().splitlines()
     rows = []
-    for line in path.read_text().splitlines() if path.exists() else []:
+    for number, line in enumerate(lines, 1):
         try:
-            rows.append(json.loads(line))
+            row = json.loads(line)
         except json.JSONDecodeError:
-            break
-    return rows
+            if number == len(lines):  # torn by a kill while it was appended
+                break
+            raise RunError(
+                f"history: line {number} of {path} is not JSON ({line[:40]!r}); {way_out}"
+            ) from None
+        if not isinstance(row, dict) or row.get("iteration") != len(rows):
+            raise RunError(
+                f"history: line {number} of {path} is not the row of iteration {len(rows)}; "
+                f"{way_out}"
+            )
+        rows.append(row)
+    if len(rows) < iteration:
+        lost = f"row {iteration - 1} is" if len(rows) == iteration - 1 else (
+            f"rows {len(rows)}-{iteration - 1} are")  # fmt: skip
+        raise RunError(
+            f"history: {path} ends at iteration {len(rows) - 1} but the checkpoint is at "
+            f"{iteration}: {lost} lost; {way_out}"
+        )
+    return rows[: iteration + 1]
 
 
 def _restore_history(path: Path, state: dict) -> None:
     """Cut history.jsonl back to the checkpoint's iteration (a killed run may have appended a
     line, or half a line, after its checkpoint), or complete it with the checkpoint's last row
-    (killed between the checkpoint and its line). Rewritten atomically."""
-    rows = [r for r in _history(path) if r["iteration"] <= state["iteration"]]
-    if not rows or rows[-1]["iteration"] < state["iteration"]:
+    (killed between the checkpoint and its line); refused as _checked_history says. Rewritten
+    atomically."""
+    rows = _checked_history(path, state["iteration"])
+    if len(rows) == state["iteration"]:
         rows.append(state["last_row"])
     temporary = path.with_name(path.name + ".tmp")
     temporary.write_text("".join(json.dumps(r) + "\n" for r in rows))
@@ -628,32 +663,46 @@ def _finish(run: _Run, state: dict) -> dict:
     return summary
 
 
+class Interrupted(KeyboardInterrupt):
+    """The run stopped on a signal after writing its last iteration; `signum` names it."""
+
+    def __init__(self, signum: int):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
 class _Interrupt:
-    """Ctrl-C, taken between iterations: the first SIGINT asks the run to stop once the current
-    iteration is written (checkpoint, history, TensorBoard), so nothing is left half-written and
-    no library is interrupted mid-call; a second one interrupts at once (the default handler)."""
+    """Ctrl-C (SIGINT) or a scheduler's SIGTERM, taken between iterations: the first asks the run
+    to stop once the current iteration is written (checkpoint, history, TensorBoard), so nothing
+    is left half-written and no library is interrupted mid-call; a second one stops at once (the
+    signal's default handler)."""
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
     def __init__(self):
-        self.asked = False
-        self._previous = None
+        self.asked = None  # the signal number, once one came
+        self._previous = {}
 
     def __enter__(self):
         if threading.current_thread() is threading.main_thread():
-            self._previous = signal.signal(signal.SIGINT, self._ask)
+            self._previous = {s: signal.signal(s, self._ask) for s in self.SIGNALS}
         return self
 
     def _ask(self, signum, frame):
-        self.asked = True
-        signal.signal(signal.SIGINT, signal.default_int_handler)
-        print("pgn: stopping after this iteration (Ctrl-C again to stop now)", file=sys.stderr)
+        self.asked = signum
+        signal.signal(
+            signum, signal.default_int_handler if signum == signal.SIGINT else signal.SIG_DFL
+        )
+        name = "Ctrl-C" if signum == signal.SIGINT else signal.Signals(signum).name
+        print(f"pgn: stopping after this iteration ({name} again to stop now)", file=sys.stderr)
 
     def check(self) -> None:
-        if self.asked:
-            raise KeyboardInterrupt
+        if self.asked is not None:
+            raise Interrupted(self.asked)
 
     def __exit__(self, *exc):
-        if self._previous is not None:
-            signal.signal(signal.SIGINT, self._previous)
+        for signum, previous in self._previous.items():
+            signal.signal(signum, previous)
         return False
 
 
@@ -697,7 +746,7 @@ def _run(cfg: DictConfig, env, runs: list[_Run], batch: Batch) -> list[dict]:
         initial=first,
         total=cfg.iterations,
         desc=f"{cfg.optimiser.name} rep {reps[0]}" + (f"-{reps[-1]}" if len(reps) > 1 else ""),
-        disable=not cfg.progress,
+        disable=not cfg.progress or not sys.stderr.isatty(),  # no carriage returns in a pipe
     )
     summaries = None
     with _Interrupt() as interrupt:
@@ -721,7 +770,7 @@ def _run(cfg: DictConfig, env, runs: list[_Run], batch: Batch) -> list[dict]:
                     shown = row.get("objective/exact")
                     shown = shown if shown is not None else row["objective/estimate"]
                     bar.set_postfix(objective=f"{shown:.4g}")
-                if interrupt.asked:  # sparse checkpoints (checkpoint_every > 1): write them now
+                if interrupt.asked is not None:  # checkpoint_every > 1: write them now
                     for run, state in zip(runs, states, strict=True):
                         save_checkpoint(run.checkpoint, state)
                 interrupt.check()

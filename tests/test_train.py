@@ -4,8 +4,10 @@ import json
 import math
 import os
 import re
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -22,7 +24,7 @@ from pgn.experiments.tabular import report
 from pgn.train import train
 
 ROOT = Path(__file__).resolve().parent.parent
-PGN = [sys.executable, "-c", "from pgn.cli import main; main()"]
+PGN = [sys.executable, "-m", "pgn"]
 
 
 def config(*overrides):
@@ -420,9 +422,9 @@ def test_a_run_closes_with_one_line_and_the_version_is_pgns(tmp_path):
     assert json.loads((tmp_path / "provenance.json").read_text())["packages"]["numba"]
 
 
-def test_ctrl_c_prints_the_command_that_resumes(tmp_path):
-    import signal
-    import time
+@pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_ctrl_c_and_sigterm_stop_after_the_iteration_and_print_the_resume(tmp_path, signum, code):
+    """A scheduler's SIGTERM stops a run as Ctrl-C does: after the current iteration is written."""
 
     run_dir = tmp_path / "run"
     process = subprocess.Popen(
@@ -442,17 +444,19 @@ def test_ctrl_c_prints_the_command_that_resumes(tmp_path):
     deadline = time.monotonic() + 120
     while not (run_dir / "checkpoint.pt").exists() and time.monotonic() < deadline:
         time.sleep(0.05)
-    process.send_signal(signal.SIGINT)
+    process.send_signal(signum)
     _, stderr = process.communicate(timeout=60)
-    assert process.returncode == 130
+    assert process.returncode == code
     assert f"continue with: pgn resume {run_dir}" in stderr and "Traceback" not in stderr
+    rows = (run_dir / "history.jsonl").read_text().splitlines()
+    assert json.loads(rows[-1])["iteration"] == len(rows) - 1  # every row whole, none lost
 
 
 @pytest.mark.parametrize(
     "override, message",
     [
         ("step.alpha=abc", "full_key: step.alpha"),
-        ("optimiser=adam", "Could not find 'optimiser/adam'"),
+        ("optimiser=adam", "optimiser=adam: no such option"),
         ("hydra.run.dir=/proc/no/run", "hydra.run.dir=/proc/no/run: the run directory cannot be"),
     ],
 )

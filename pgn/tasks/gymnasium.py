@@ -62,6 +62,32 @@ def check(env: GymnasiumEnvConfig, cfg, checks) -> None:
         f"a network policy runs {HESSIAN_FREE} (no d x d curvature is formed)",
     )
     checks.sampled("Gymnasium", "a schedule or step=step_set")
+    bound = MAX_REWARD_OFFSET
+    ok = abs(env.reward_offset) <= bound
+    checks.require("env.reward_offset", ok, f"must lie in [-{bound:g}, {bound:g}] (curvature "
+                   "weights of the order offset x max_steps overflow beyond)")  # fmt: skip
+    problem = unknown_id(env.id)
+    if problem:
+        checks.fail("env.id", env.id, problem)
+
+
+MAX_REWARD_OFFSET = 1e6
+
+
+def unknown_id(env_id: str) -> str | None:
+    """Why Gymnasium cannot make `env_id` (its module missing, or no such id), or None."""
+    import importlib
+
+    import gymnasium
+
+    module, _, _ = env_id.rpartition(":")
+    try:
+        if module:  # "module:Id" registers Id on import
+            importlib.import_module(module)
+        gymnasium.spec(env_id)
+    except (ImportError, gymnasium.error.Error) as error:
+        return f"Gymnasium cannot make it ({type(error).__name__}: {str(error).splitlines()[0]})"
+    return None
 
 
 ACTIVATIONS = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}

@@ -40,12 +40,12 @@ def check(env: TabularEnvConfig, cfg, checks) -> None:
     checks.require("env.n_states", env.n_states >= 2, "must be >= 2")
     checks.require("env.n_actions", env.n_actions >= 2, "must be >= 2")
     checks.require("env.n_features", env.n_features >= 1, "must be >= 1")
-    gib = 8 * env.n_states * env.n_actions * env.n_features**2 / 2**30  # per-pair Hessians
-    checks.require(
-        "env.n_features",
-        gib <= 8,
-        f"the exact statistics' per-(state, action) Hessians would need {gib:.3g} GiB "
-        "(at most 8 GiB here)",
+    S, A, d = env.n_states, env.n_actions, env.n_features
+    checks.fits("env.n_states", 8 * S * A * S / 2**30, "the dense transitions (S x A x S float64)")
+    checks.fits(
+        "env.n_features" if d * d >= S else "env.n_states",
+        8 * S * A * d * d / 2**30,
+        "the exact statistics' per-(state, action) Hessians (S x A x d x d float64)",
     )
     checks.require("env.gamma", 0 <= env.gamma < 1, "must lie in [0, 1)")
     checks.require("env.branching", 1 <= env.branching <= env.n_states, "in [1, env.n_states]")
