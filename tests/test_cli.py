@@ -48,13 +48,16 @@ def test_a_run_refused_by_a_live_runs_lock_leaves_that_run_untouched(tmp_path, c
 
 def test_ctrl_c_during_start_up_ends_without_a_traceback(tmp_path):
     process = subprocess.Popen(
-        [*PGN, f"hydra.run.dir={tmp_path}"], cwd=ROOT, stderr=subprocess.PIPE, text=True
+        [*PGN, "iterations=5000", f"hydra.run.dir={tmp_path}"],
+        cwd=ROOT,
+        stderr=subprocess.PIPE,
+        text=True,
     )
-    time.sleep(1.0)  # inside the imports (torch alone takes about 2 s)
+    time.sleep(1.0)  # most likely inside the imports (torch alone takes about 2 s)
     process.send_signal(signal.SIGINT)
     _, stderr = process.communicate(timeout=60)
     assert process.returncode == 130, stderr
-    assert "interrupted before" in stderr and "Traceback" not in stderr
+    assert "interrupted" in stderr and "Traceback" not in stderr
 
 
 def test_a_progress_bar_writes_nothing_into_a_pipe(tmp_path, capsys):

@@ -3,6 +3,7 @@ would be alone, resumable like one, with compact histories and sparse checkpoint
 
 import dataclasses
 import json
+import signal
 
 import pytest
 import torch
@@ -174,7 +175,7 @@ def test_ctrl_c_writes_the_sparse_checkpoints_before_it_stops(tmp_path, monkeypa
     class AskedAfterThree(pgn.train._Interrupt):
         @property
         def asked(self):
-            return len(written) >= 6  # 2 lanes x 3 iterations
+            return signal.SIGINT if len(written) >= 6 else None  # 2 lanes x 3 iterations
 
         @asked.setter
         def asked(self, value):

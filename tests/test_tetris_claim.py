@@ -116,7 +116,7 @@ def test_the_tolerance_variant_runs_on_its_own_seeds_and_is_reported_under_its_o
     """--tolerance 1 --master 1 adds exactly step.tolerance=1 and seeds.master=1 to the sweep and
     names its report after OUT; the protocol itself adds neither; bad values are named."""
     jobs = []
-    monkeypatch.setattr(claim, "run_jobs", lambda given: jobs.extend(given))
+    monkeypatch.setattr(claim, "run_jobs", lambda given, workers=2: jobs.extend(given))
     monkeypatch.setattr(claim, "figure", lambda values, path: path.write_bytes(b""))  # no runs
     out = tmp_path / "tetris_claim_cautious"
     claim.main(["--repetitions", "2", "--tolerance", "1", "--master", "1", "--out", str(out)])

@@ -159,7 +159,7 @@ def test_play_command_names_bad_input(tmp_path, capsys):
     assert main(["play", str(tmp_path / "missing.dat")]) == 2
     assert "cannot read policy file" in capsys.readouterr().err
     assert main(["play", str(BERTSEKAS_INITIAL), "--games", "1"]) == 2
-    assert "--games must be >= 2" in capsys.readouterr().err
+    assert "--games: 1 is invalid: it must be >= 2" in capsys.readouterr().err
 
 
 def test_watch_a_run_and_a_file(tmp_path, capsys):

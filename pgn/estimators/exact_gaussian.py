@@ -198,6 +198,16 @@ def objective(problem, policy, params) -> torch.Tensor:
     return expected_rewards(problem, means, covs).sum(-1)
 
 
+def _eigh_each(symmetric: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """torch.linalg.eigh of (..., n, n), one matrix per call: a batched call can differ from a
+    single one in the last bits, and a lane must give its run alone bit for bit (pgn.tasks.batch).
+    Returns eigenvalues (..., n) and eigenvectors (..., n, n)."""
+    n = symmetric.shape[-1]
+    parts = [torch.linalg.eigh(matrix) for matrix in symmetric.reshape(-1, n, n)]
+    values = torch.stack([v for v, _ in parts]).reshape(symmetric.shape[:-1])
+    return values, torch.stack([q for _, q in parts]).reshape(symmetric.shape)
+
+
 def _sigma_points(weight, first, second):
     """2n points and weights whose weighted sums of any quadratic f equal the mixture's: total
     weight (...), first moment (..., n), second moment (..., n, n) -> (points (..., 2n, n),
@@ -207,7 +217,7 @@ def _sigma_points(weight, first, second):
     safe = torch.where(empty, torch.ones_like(weight), weight)
     mean = first / safe[..., None]
     cov = second / safe[..., None, None] - mean.unsqueeze(-1) * mean.unsqueeze(-2)
-    eig, vec = torch.linalg.eigh(0.5 * (cov + cov.mT))
+    eig, vec = _eigh_each(0.5 * (cov + cov.mT))
     root = vec * torch.sqrt(torch.clamp(eig, min=0) * n).unsqueeze(-2)  # columns sqrt(n) L_i
     points = torch.cat([mean.unsqueeze(-2) + root.mT, mean.unsqueeze(-2) - root.mT], -2)
     points = torch.where(empty[..., None, None], torch.zeros_like(points), points)
