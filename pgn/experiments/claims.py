@@ -42,7 +42,7 @@ from pgn.estimators.exact_gaussian import gaussian
 from pgn.estimators.exact_tabular import cross_terms, solve_chain
 from pgn.experiments import nonlinear as report_nonlinear
 from pgn.experiments.arm import arm_runs
-from pgn.experiments.runs import load_runs
+from pgn.experiments.runs import load_runs, markdown_row
 from pgn.paired import family, median_interval
 from pgn.policies import GibbsPolicy
 from pgn.seeds import generator
@@ -512,10 +512,10 @@ def table(rows: list[Row]) -> str:
     head = "| claim | experiment | statistic | estimate | 95% interval | n | verdict | figure |\n"
     head += "|---|---|---|---|---|---|---|---|\n"
     body = "".join(
-        f"| {r.claim} | {r.experiment} | {r.statistic} | {r.estimate} | {r.interval} | {r.n} "
-        f"| **{r.verdict}** | {f'[{r.figure}]({r.figure})' if r.figure else ''} |\n"
+        markdown_row([r.claim, r.experiment, r.statistic, r.estimate, r.interval, r.n,
+                      f"**{r.verdict}**", f"[{r.figure}]({r.figure})" if r.figure else ""])
         for r in rows
-    )
+    )  # fmt: skip
     return head + body
 
 

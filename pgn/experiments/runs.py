@@ -48,6 +48,11 @@ def load_runs(sweep: Path) -> list[dict]:
     return runs
 
 
+def markdown_row(cells) -> str:
+    """One Markdown table row; a `|` inside a cell is escaped, so it cannot split the cell."""
+    return "| " + " | ".join(str(c).replace("|", "\\|") for c in cells) + " |\n"
+
+
 def _curve(rows: list[dict], key: str) -> np.ndarray:
     return np.array([r.get(key, np.nan) for r in rows], dtype=float)
 
