@@ -226,12 +226,8 @@ def _seed_matrices(cfg: DictConfig) -> None:
               f"{gib:.3g} GiB (at most {SEED_MATRICES_GIB} GiB)")  # fmt: skip
 
 
-def validate(cfg: DictConfig):
-    """Check every value's range; returns the typed env config."""
-    _known_keys(cfg)
-    env = typed_env(cfg)
-    _finite(cfg, env)
-    cores = os.cpu_count() or 1
+def _check_optimiser_and_step(cfg: DictConfig) -> None:
+    """The optimiser's and the step rule's ranges."""
     _check(cfg, "optimiser.name", cfg.optimiser.name in OPTIMISERS, f"one of {OPTIMISERS}")
     _check(cfg, "optimiser.floor", 0 < cfg.optimiser.floor < 1, "must lie in (0, 1)")
     _check(cfg, "optimiser.cg_tolerance", 0 < cfg.optimiser.cg_tolerance < 1, "must lie in (0, 1)")
@@ -259,6 +255,15 @@ def validate(cfg: DictConfig):
         _check(cfg, f"step.{key}", ok, "must be null or a finite number > 0")
     _check(cfg, "step.max_evaluations", cfg.step.max_evaluations >= 1, "must be >= 1")
     _check(cfg, "step.max_kl", cfg.step.max_kl > 0, "must be > 0")
+
+
+def validate(cfg: DictConfig):
+    """Check every value's range; returns the typed env config."""
+    _known_keys(cfg)
+    env = typed_env(cfg)
+    _finite(cfg, env)
+    cores = os.cpu_count() or 1
+    _check_optimiser_and_step(cfg)
     _check(cfg, "seeds.master", cfg.seeds.master >= 0, "must be >= 0")
     _check(cfg, "seeds.n_experiments", cfg.seeds.n_experiments >= 1, "must be >= 1")
     _check(

@@ -3,7 +3,8 @@
 import subprocess
 import sys
 
-from pgn.experiments.reproduce import _sweep, run_jobs, sweep_jobs
+from pgn.experiments.jobs import run_jobs, sweep_jobs
+from pgn.experiments.sweeps import _sweep
 
 
 def test_queued_jobs_land_in_the_multirun_directories(tmp_path, monkeypatch):
@@ -23,7 +24,7 @@ def test_queued_jobs_land_in_the_multirun_directories(tmp_path, monkeypatch):
 
 
 def test_the_paper_scale_sweeps_three_tabular_sizes_into_their_own_directories(tmp_path):
-    from pgn.experiments.reproduce import SCALES, tabular_sweeps
+    from pgn.experiments.sweeps import SCALES, tabular_sweeps
 
     paper = tabular_sweeps(SCALES["paper"], tmp_path)
     directories = sorted({o for job in paper for o in job if o.startswith("hydra.sweep.dir=")})

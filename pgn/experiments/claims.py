@@ -41,6 +41,7 @@ from pgn.envs.tabular import gibbs_observer, random_mdp
 from pgn.estimators.exact_gaussian import gaussian
 from pgn.estimators.exact_tabular import cross_terms, solve_chain
 from pgn.experiments import nonlinear as report_nonlinear
+from pgn.experiments import tetris_claim, tetris_directions
 from pgn.experiments.arm import arm_runs
 from pgn.experiments.runs import load_runs, markdown_row
 from pgn.paired import family, median_interval
@@ -182,8 +183,6 @@ def tetris_claim_rows(sweep: Path, name: str = "tetris_claim") -> list[Row]:
     approximate Newton against each optimiser at iterations 12 and 30, on the paired t of
     log(1 + lines per game), Holm within a mark; on all repetitions, then on the replication's
     alone (when it has two or more)."""
-    from pgn.experiments import tetris_claim  # here: it imports reproduce, which imports claims
-
     values = tetris_claim.scores(sweep)
     since = tetris_claim.REPLICATION
     rows = []
@@ -211,8 +210,6 @@ def tetris_claim_rows(sweep: Path, name: str = "tetris_claim") -> list[Row]:
 def tetris_direction_rows(policies: Path) -> list[Row]:
     """tetris_directions (pgn.experiments.tetris_directions): approximate Newton's held-out gain
     against each direction's at fixed policies, and how far apart it and natural gradient are."""
-    from pgn.experiments import tetris_directions  # here: it imports reproduce, as above
-
     records = [json.loads(p.read_text()) for p in sorted(policies.glob("*.json"))]
     if not records:
         return []

@@ -47,7 +47,7 @@ from pathlib import Path
 import numpy as np
 from omegaconf import OmegaConf
 
-from pgn.experiments.reproduce import run_jobs
+from pgn.experiments.jobs import run_jobs
 from pgn.experiments.runs import copy_out, save
 from pgn.paired import holm, paired_t, sample_size, sign_test, verdict_mean
 

@@ -44,8 +44,9 @@ from pgn.directions.agreement import COMPARED, agreement, angle
 from pgn.envs.tetris.games import game_seeds, play
 from pgn.estimators.tetris_recurrent import games_statistics
 from pgn.estimators.tetris_traces import play_traced
-from pgn.experiments.reproduce import SCALES, run_sweep, tetris_sweeps
+from pgn.experiments.jobs import run_sweep
 from pgn.experiments.runs import copy_out, load_runs, save
+from pgn.experiments.sweeps import SCALES, tetris_sweeps
 from pgn.paired import family, median_interval
 
 MASTER = 20121203  # the study's seed: every game below comes from it

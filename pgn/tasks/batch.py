@@ -18,6 +18,7 @@ import torch
 
 from pgn.statistics import Statistics
 from pgn.steps.base import Evaluation
+from pgn.tasks.registry import environment
 from pgn.tasks.task import Task
 
 
@@ -38,3 +39,11 @@ class Batch:
             return [tasks[i].evaluate(p, s) for i, p, s in zip(lanes, points, seeds, strict=True)]
 
         return Batch(tuple(tasks), estimate, evaluate)
+
+
+def build_batch(env_config, tasks: list[Task], needs: frozenset, needs_slope: bool = True):
+    """The lanes' tasks as one Batch: the environment module's own `batch` where it has one (the
+    arm's instances in one compiled pass, computing only what the direction needs and slopes at
+    line-search trials only if the search uses them), else lane by lane."""
+    batch = getattr(environment(env_config.name), "batch", None)
+    return Batch.of(tasks) if batch is None else batch(tasks, needs, needs_slope)

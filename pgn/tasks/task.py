@@ -25,6 +25,7 @@ import torch
 
 from pgn.statistics import Statistics
 from pgn.steps.base import Evaluation
+from pgn.tasks.registry import environment
 
 
 @dataclass(frozen=True)
@@ -57,17 +58,4 @@ class TaskContext:
 
 def build_task(env_config, context: TaskContext) -> Task:
     """The task of env_config.name's module (pgn.tasks.registry): its `task(env, context)`."""
-    from pgn.tasks.registry import environment
-
     return environment(env_config.name).task(env_config, context)
-
-
-def build_batch(env_config, tasks: list[Task], needs: frozenset, needs_slope: bool = True):
-    """The lanes' tasks as one Batch (pgn.tasks.batch): the environment module's own `batch`
-    where it has one (the arm's instances in one compiled pass, computing only what the direction
-    needs and slopes at line-search trials only if the search uses them), else lane by lane."""
-    from pgn.tasks.batch import Batch
-    from pgn.tasks.registry import environment
-
-    batch = getattr(environment(env_config.name), "batch", None)
-    return Batch.of(tasks) if batch is None else batch(tasks, needs, needs_slope)
