@@ -17,22 +17,16 @@ from typing import Any
 from omegaconf import MISSING, DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
+import pgn.directions  # noqa: F401  (its modules fill the registry)
+import pgn.steps  # noqa: F401  (likewise)
+from pgn.directions.registry import DIRECTIONS
+from pgn.errors import ConfigError, RunError
+from pgn.statistics import CURVATURES
 from pgn.steps.line_search import INITIALISATIONS, METHODS
+from pgn.steps.registry import STEPS
 from pgn.tasks.registry import ENVIRONMENTS, environment
 
-OPTIMISERS = ("steepest", "natural", "em", "approximate_newton", "diagonal_newton", "newton",
-              "gauss_newton", "diagonal_gauss_newton", "approximate_newton_cg",
-              "natural_cg")  # fmt: skip
-CONJUGATE_GRADIENT = ("approximate_newton_cg", "natural_cg")  # Hessian-free: optimiser.cg_*
-STEPS = ("fixed", "inverse_sqrt", "linear_anneal", "step_set", "line_search", "kl_radius")
-
-
-class RunError(ValueError):
-    """A run cannot go on; the message says why and what to do. The CLI prints it, exit code 2."""
-
-
-class ConfigError(RunError):
-    """A configuration value is invalid; the message names the key and the value."""
+__all__ = ["Config", "ConfigError", "RunError", "validate"]
 
 
 MEMORY_GIB = 8  # the most one array a config implies may take (the machine has 24 GiB)
@@ -41,7 +35,7 @@ SEED_MATRICES_GIB = 1  # the direction and step seed matrices, n_experiments x i
 
 @dataclass
 class OptimiserConfig:
-    name: str = "approximate_newton"  # one of OPTIMISERS
+    name: str = "approximate_newton"  # a registered direction (pgn.directions.registry)
     floor: float = 1e-8  # eigenvalue floor of the curvature safeguard, relative to the largest
     cg_tolerance: float = 1e-10  # the CG optimisers stop at |residual| <= this x |grad U|
     cg_iterations: int = 0  # the CG optimisers' most curvature products (0: d)
@@ -50,7 +44,7 @@ class OptimiserConfig:
 
 @dataclass
 class StepConfig:
-    name: str = "line_search"  # one of STEPS
+    name: str = "line_search"  # a registered step rule (pgn.steps.registry)
     alpha: float = 1.0  # fixed / inverse_sqrt / linear_anneal
     candidates: list[float] = field(default_factory=lambda: [0.1, 0.5, 1.0, 2.0, 4.0])  # step_set
     tolerance: float = 0.0  # step_set: smallest candidate within this many s.e. of the best
@@ -228,12 +222,12 @@ def _seed_matrices(cfg: DictConfig) -> None:
 
 def _check_optimiser_and_step(cfg: DictConfig) -> None:
     """The optimiser's and the step rule's ranges."""
-    _check(cfg, "optimiser.name", cfg.optimiser.name in OPTIMISERS, f"one of {OPTIMISERS}")
+    _check(cfg, "optimiser.name", cfg.optimiser.name in DIRECTIONS, f"one of {sorted(DIRECTIONS)}")
     _check(cfg, "optimiser.floor", 0 < cfg.optimiser.floor < 1, "must lie in (0, 1)")
     _check(cfg, "optimiser.cg_tolerance", 0 < cfg.optimiser.cg_tolerance < 1, "must lie in (0, 1)")
     _check(cfg, "optimiser.cg_iterations", cfg.optimiser.cg_iterations >= 0, "must be >= 0")
     _check(cfg, "optimiser.cg_damping", cfg.optimiser.cg_damping >= 0, "must be >= 0")
-    _check(cfg, "step.name", cfg.step.name in STEPS, f"one of {STEPS}")
+    _check(cfg, "step.name", cfg.step.name in STEPS, f"one of {sorted(STEPS)}")
     _check(cfg, "step.alpha", cfg.step.alpha > 0, "must be > 0")
     _check(cfg, "step.candidates", len(cfg.step.candidates) > 0, "must be non-empty")
     if any(not c > 0 for c in cfg.step.candidates):
@@ -301,6 +295,26 @@ def validate(cfg: DictConfig):
     default_policy = OmegaConf.structured(PolicyConfig)
     if not getattr(module, "READS_POLICY", False) and cfg.policy != default_policy:
         _fail("policy", OmegaConf.to_container(cfg.policy), f"env={env.name} has its own policy")
-    if cfg.optimiser.name == "em" and cfg.step.name != "fixed":
-        _fail("step.name", cfg.step.name, "EM takes its M-step whole: use step=fixed (alpha 1)")
+    _provided(cfg, env.name, module)
+    only = DIRECTIONS[cfg.optimiser.name].step
+    if only is not None and cfg.step.name != only:
+        _fail("step.name", cfg.step.name, f"optimiser={cfg.optimiser.name} takes step={only}")
     return env
+
+
+def _provided(cfg: DictConfig, env_name: str, module) -> None:
+    """What the direction and the step rule read is what the task provides: its PROVIDES (dense
+    Statistics fields, default all of CURVATURES) or, where products suffice, its PRODUCTS."""
+    dense = frozenset(getattr(module, "PROVIDES", CURVATURES))
+    products = frozenset(getattr(module, "PRODUCTS", ()))
+    direction, rule = DIRECTIONS[cfg.optimiser.name], STEPS[cfg.step.name]
+    for key, needs, by_products in (("optimiser.name", direction.needs, direction.products),
+                                    ("step.name", rule.needs, True)):  # fmt: skip
+        available = dense | products if by_products else dense
+        missing = sorted(needs - available)
+        if missing:
+            extra = f" and products of {sorted(products)}" if products else ""
+            how = " as matrices" if missing[0] in products else ""
+            _fail(key, OmegaConf.select(cfg, key),
+                  f"it reads Statistics.{', '.join(missing)}, which env={env_name} does not "
+                  f"provide{how} (it provides {sorted(dense)}{extra})")  # fmt: skip

@@ -112,15 +112,17 @@ class Statistics:
 CURVATURES = ("h2", "d2", "fisher", "hessian", "h1", "likelihood")
 
 
-def needs(*fields: str):
+def needs(*fields: str, products: bool = False):
     """Declare the Statistics fields (of CURVATURES) a direction reads, as its `needs`
-    attribute: the trainer asks the estimator for those alone."""
+    attribute: the trainer asks the estimator for those alone. products=True: the direction
+    reads its curvatures through Statistics.operator, so an estimator's products suffice."""
     unknown = set(fields) - set(CURVATURES)
     if unknown:
         raise ValueError(f"needs: unknown Statistics fields {sorted(unknown)}")
 
     def declare(direction):
         direction.needs = frozenset(fields)
+        direction.products = products
         return direction
 
     return declare

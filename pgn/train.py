@@ -36,15 +36,15 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
-from pgn import directions
 from pgn.checkpoint import load_checkpoint, save_checkpoint
-from pgn.config import CONJUGATE_GRADIENT, Config, ConfigError, RunError, flat_keys, validate
+from pgn.config import Config, ConfigError, RunError, flat_keys, validate
+from pgn.directions import registry as directions
 from pgn.directions.agreement import agreement
-from pgn.directions.held import held_fixed
 from pgn.linalg import NonFiniteCurvature
 from pgn.provenance import as_markdown, provenance
 from pgn.seeds import SeedPlan
-from pgn.steps import Fixed, InverseSqrt, KLRadius, LinearAnneal, LineSearch, StepSet
+from pgn.steps import LineSearch
+from pgn.steps import registry as step_rules
 from pgn.tasks import build_batch, build_task
 from pgn.tasks.batch import Batch
 from pgn.tasks.task import Task, TaskContext
@@ -89,54 +89,6 @@ _NOT_SCALARS = ("iteration", "seed/direction", "seed/step", "params", "step/reas
 _STALLED = ("no_progress", "best_found", "not_ascent", "not_finite_start")
 
 
-def make_direction(optimiser):
-    """(stats, params, held) -> Direction; held: indices of parameters kept fixed, or None."""
-    function = getattr(directions, optimiser.name)
-    if optimiser.name == "em":
-        base = function
-    elif optimiser.name == "steepest":
-        base = lambda stats, params: function(stats)  # noqa: E731
-    elif optimiser.name in CONJUGATE_GRADIENT:
-        limit = optimiser.cg_iterations or None
-        base = lambda stats, params: function(  # noqa: E731
-            stats, optimiser.cg_tolerance, limit, optimiser.cg_damping
-        )
-    else:
-        base = lambda stats, params: function(stats, optimiser.floor)  # noqa: E731
-
-    def choose(stats, params, held):
-        if held is None:
-            return base(stats, params)
-        return held_fixed(base, stats, params, held, restrict=optimiser.name != "em")
-
-    return choose
-
-
-def make_step(step, iterations: int):
-    return {
-        "fixed": lambda: Fixed(step.alpha),
-        "inverse_sqrt": lambda: InverseSqrt(step.alpha),
-        "linear_anneal": lambda: LinearAnneal(step.alpha, iterations),
-        "step_set": lambda: StepSet(tuple(step.candidates), step.tolerance),
-        "kl_radius": lambda: KLRadius(step.max_kl),
-        "line_search": lambda: LineSearch(
-            step.method,
-            step.initialisation,
-            step.initial,
-            step.c1,
-            step.c2,
-            step.first_trial_max,
-            step.max_step,
-            step.max_evaluations,
-        ),
-    }[step.name]()
-
-
-def _reads(rule) -> frozenset:
-    """The Statistics fields a step rule reads (its `needs`; none if it declares none)."""
-    return getattr(rule, "needs", frozenset())
-
-
 def _identity(cfg: DictConfig) -> str:
     plain = OmegaConf.to_container(cfg, resolve=True)
     for key in _RUN_ONLY_KEYS:
@@ -150,7 +102,7 @@ def _check_resumable(saved: str, cfg: DictConfig, done: int, run_dir: Path) -> N
     before, now = flat_keys(json.loads(saved)), flat_keys(json.loads(_identity(cfg)))
     before.update({k: v for k, v in _ADDED.items() if k not in before})
     keys = sorted(k for k in before.keys() | now.keys() if before.get(k) != now.get(k))
-    extensible = cfg.step.name != "linear_anneal"  # its schedule is a function of iterations
+    extensible = step_rules.STEPS[cfg.step.name].extensible  # not a schedule of the run's length
     changed = [k for k in keys if k not in _HARMLESS and not (k == "iterations" and extensible)]
     if changed:
         shown = ", ".join(
@@ -416,7 +368,7 @@ def _bind(lanes: list[tuple[DictConfig, Path]], env) -> tuple[list[_Run], Batch]
     cfg = lanes[0][0]
     plan = SeedPlan(cfg.seeds.master, cfg.seeds.n_experiments, cfg.iterations)
     # what the direction reads, and what the step rule reads (kl_radius: the Fisher)
-    needs = getattr(directions, cfg.optimiser.name).needs | _reads(make_step(cfg.step, 1))
+    needs = directions.DIRECTIONS[cfg.optimiser.name].needs | step_rules.STEPS[cfg.step.name].needs
     direction_seeds, step_seeds = plan.matrix("direction"), plan.matrix("step_search")
     problem_seeds, init_seeds = plan.per_experiment("problem"), plan.per_experiment("init")
     evaluation_seeds = plan.per_experiment("evaluation")
@@ -442,8 +394,8 @@ def _bind(lanes: list[tuple[DictConfig, Path]], env) -> tuple[list[_Run], Batch]
                 direction_seeds[rep],
                 step_seeds[rep],
                 int(evaluation_seeds[rep]),
-                make_direction(lane.optimiser),
-                make_step(lane.step, lane.iterations),
+                directions.build(lane.optimiser),
+                step_rules.build(lane.step, lane.iterations),
                 lane.iterations,
                 lane.history,
                 lane.checkpoint_every,
@@ -537,10 +489,11 @@ def _steps(runs, batch, lanes, params, all_stats, chosen, states, k):
         return [], []
     if not isinstance(rule, LineSearch):
         steps, times = [], []
+        reads = step_rules.STEPS[runs[0].cfg.step.name].needs
         for j, direction, _, _ in chosen:
             begun = time.perf_counter()
             metric = {}
-            if _reads(rule):  # kl_radius: the Fisher of this lane's estimate
+            if reads:  # kl_radius: the Fisher of this lane's estimate
                 metric["metric"] = all_stats[j].operator("fisher", "step=kl_radius")
             steps.append(
                 rule(

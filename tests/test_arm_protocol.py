@@ -214,8 +214,10 @@ def test_a_curvature_that_overflows_ends_a_deterministic_run_and_names_it(tmp_pa
     """A learned sigma collapsing to 1e-80 makes H1' ~ sigma^-4 infinite: a deterministic run
     ends at the last iteration it could take (no row for the one it could not), a sampled run is
     a named error."""
-    from pgn import directions
+    from dataclasses import replace
+
     from pgn.config import RunError
+    from pgn.directions import registry
     from pgn.linalg import NonFiniteCurvature
 
     calls = []
@@ -228,7 +230,10 @@ def test_a_curvature_that_overflows_ends_a_deterministic_run_and_names_it(tmp_pa
         return real(stats, floor)
 
     overflowing.needs = real.needs
-    monkeypatch.setattr(directions, "approximate_newton", overflowing)
+    registered = registry.DIRECTIONS["approximate_newton"]
+    monkeypatch.setitem(
+        registry.DIRECTIONS, "approximate_newton", replace(registered, function=overflowing)
+    )
     exact = config(*SHORT, "optimiser=approximate_newton", "iterations=6", "env.noise=fixed")
     summary = train(exact, tmp_path / "exact")
     assert summary["stopped"] == {"iteration": 2, "reason": "curvature_not_finite"}

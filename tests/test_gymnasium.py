@@ -156,7 +156,10 @@ def test_a_gymnasium_run_is_bitwise_reproducible_sync_and_async(tmp_path):
     ("override", "message"),
     [
         ("env.id=NoSuchEnv-v0", "env.id='NoSuchEnv-v0'"),
-        ("optimiser=approximate_newton", "a network policy runs"),
+        (
+            "optimiser=approximate_newton",
+            "it reads Statistics.h2, which env=gymnasium does not provide as matrices",
+        ),
         ("step=line_search", "the Gymnasium objective is sampled"),
         ("env.baseline=median", "env.baseline='median' is invalid: none or mean"),
         ("env.evaluation_episodes=6", "env.evaluation_episodes=6 .*multiple of env.num_envs=4"),

@@ -47,7 +47,7 @@ def test_tetris_logs_the_protocol(tmp_path):
 @pytest.mark.parametrize(
     "override, message",
     [
-        ("optimiser=em", "Tetris's streamed estimator supports"),
+        ("optimiser=em", "it reads Statistics.likelihood, which env=tetris does not provide"),
         ("step=line_search", "the Tetris objective is sampled"),
         ("env.initial=[1.0,2.0]", "needs 21 weights for bertsekas features"),
         ("env.features=tetrominoes", "bertsekas or dellacherie"),

@@ -244,7 +244,7 @@ def test_each_iteration_estimates_with_its_own_seed_of_the_matrix(tmp_path):
             "seeds.repetition=9",
             r"seeds.repetition=9 is invalid: must lie in \[0, seeds.n_experiments=8\)",
         ),
-        ("optimiser=em", "EM takes its M-step whole"),
+        ("optimiser=em", "optimiser=em takes step=fixed"),
         ("step.tolerance=-0.5", r"step.tolerance=-0.5 is invalid: must be finite and >= 0"),
         ("patience=0", "patience=0 is invalid: must be null or >= 1"),
         ("samples_budget=0", "samples_budget=0 is invalid: must be null or >= 1"),
@@ -398,7 +398,8 @@ def test_a_diverging_run_stops_named_and_writes_no_non_finite_number(tmp_path, m
     # validation now refuses it, and a step that overflows all the same stops the run
     from pgn.steps.base import Step
 
-    monkeypatch.setattr(pgn.train, "make_step", lambda step, n: lambda *a, **k: Step(math.inf))
+    overflowing = lambda step, n: lambda *a, **k: Step(math.inf)  # noqa: E731
+    monkeypatch.setattr(pgn.train.step_rules, "build", overflowing)
     with pytest.raises(RunError, match="diverged at iteration 1"):
         train(config("iterations=3"), tmp_path)
     text = (tmp_path / "history.jsonl").read_text()

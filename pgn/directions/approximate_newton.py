@@ -3,6 +3,7 @@
 form uses -H2. The direction is affine invariant (supplement 6.4); where -H2 is not positive
 definite (a learned variance, sampling noise) pgn.linalg's safeguard applies and is reported."""
 
+from pgn.directions import registry
 from pgn.linalg import safeguarded_solve
 from pgn.statistics import Direction, Statistics, needs
 
@@ -12,3 +13,6 @@ def approximate_newton(stats: Statistics, floor: float = 1e-8) -> Direction:
     stats.require("approximate_newton", "h2")
     p, diagnostics = safeguarded_solve(-stats.h2, stats.gradient, floor)
     return Direction(p, (stats.gradient @ p).item(), "approximate_newton", diagnostics)
+
+
+registry.register("approximate_newton", approximate_newton, registry.floor)

@@ -3,11 +3,12 @@ conjugate gradients on H2-vector products (pgn.linalg.conjugate_gradient), stopp
 curvature, which a neural policy's H2 can have (the safeguard is reported). For any d: memory
 is that of a few vectors plus the product's."""
 
+from pgn.directions import registry
 from pgn.linalg import conjugate_gradient
 from pgn.statistics import Direction, Statistics, needs
 
 
-@needs("h2")
+@needs("h2", products=True)
 def approximate_newton_cg(
     stats: Statistics,
     tolerance: float = 1e-10,
@@ -23,3 +24,6 @@ def approximate_newton_cg(
         damping=damping,
     )
     return Direction(p, (stats.gradient @ p).item(), "approximate_newton_cg", diagnostics)
+
+
+registry.register("approximate_newton_cg", approximate_newton_cg, registry.conjugate_gradient)

@@ -5,6 +5,7 @@ negative (diag H1' >= 0 can outweigh diag H2 <= 0) and is reported."""
 
 import torch
 
+from pgn.directions import registry
 from pgn.linalg import safeguarded_divide
 from pgn.statistics import Direction, Statistics, needs
 
@@ -15,3 +16,6 @@ def diagonal_gauss_newton(stats: Statistics, floor: float = 1e-8) -> Direction:
     curvature = torch.diagonal(stats.h1) + stats.d2
     p, diagnostics = safeguarded_divide(-curvature, stats.gradient, floor)
     return Direction(p, (stats.gradient @ p).item(), "diagonal_gauss_newton", diagnostics)
+
+
+registry.register("diagonal_gauss_newton", diagonal_gauss_newton, registry.floor)

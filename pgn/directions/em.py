@@ -6,6 +6,7 @@ Gibbs (concave). When log pi is quadratic in w this is the approximate Newton st
 
 import torch
 
+from pgn.directions import registry
 from pgn.statistics import Direction, Statistics, needs
 
 
@@ -15,3 +16,6 @@ def em(stats: Statistics, params: torch.Tensor) -> Direction:
     target, diagnostics = stats.likelihood.maximise(params)
     p = target - params
     return Direction(p, (stats.gradient @ p).item(), "em", diagnostics)
+
+
+registry.register("em", em, reads_params=True, step="fixed")

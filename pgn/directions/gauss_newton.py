@@ -6,6 +6,7 @@ that does not differentiate Q; H12 + H12^T vanishes at an optimum where the poli
 consistent. Unlike -H2, -(H1' + H2) need not be positive definite (H1' >= 0 offsets H2 <= 0), so
 the safeguard of pgn.linalg makes it an ascent direction and says when it acted."""
 
+from pgn.directions import registry
 from pgn.linalg import safeguarded_solve
 from pgn.statistics import Direction, Statistics, needs
 
@@ -15,3 +16,6 @@ def gauss_newton(stats: Statistics, floor: float = 1e-8) -> Direction:
     stats.require("gauss_newton", "h1", "h2")
     p, diagnostics = safeguarded_solve(-(stats.h1 + stats.h2), stats.gradient, floor)
     return Direction(p, (stats.gradient @ p).item(), "gauss_newton", diagnostics)
+
+
+registry.register("gauss_newton", gauss_newton, registry.floor)

@@ -2,6 +2,7 @@
 E_{p_gamma}[grad log pi grad^T log pi] (paper-notes 4.5). G is singular along features with no
 variance under pi; the eigenvalue safeguard of pgn.linalg handles that and reports it."""
 
+from pgn.directions import registry
 from pgn.linalg import safeguarded_solve
 from pgn.statistics import Direction, Statistics, needs
 
@@ -11,3 +12,6 @@ def natural(stats: Statistics, floor: float = 1e-8) -> Direction:
     stats.require("natural", "fisher")
     p, diagnostics = safeguarded_solve(stats.fisher, stats.gradient, floor)
     return Direction(p, (stats.gradient @ p).item(), "natural", diagnostics)
+
+
+registry.register("natural", natural, registry.floor)

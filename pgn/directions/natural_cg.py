@@ -3,11 +3,12 @@ gradients on Fisher-vector products, TRPO's solver (Schulman et al. 2015) withou
 region (the step rule chooses the length). G is positive semidefinite; the CG safeguard stops at
 a null direction."""
 
+from pgn.directions import registry
 from pgn.linalg import conjugate_gradient
 from pgn.statistics import Direction, Statistics, needs
 
 
-@needs("fisher")
+@needs("fisher", products=True)
 def natural_cg(
     stats: Statistics,
     tolerance: float = 1e-10,
@@ -19,3 +20,6 @@ def natural_cg(
         fisher, stats.gradient, tolerance=tolerance, max_iterations=max_iterations, damping=damping
     )
     return Direction(p, (stats.gradient @ p).item(), "natural_cg", diagnostics)
+
+
+registry.register("natural_cg", natural_cg, registry.conjugate_gradient)

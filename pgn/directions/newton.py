@@ -2,6 +2,7 @@
 indefinite in general (paper-notes 4.2): the safeguard flips negative curvature, so the direction
 stays an ascent direction, and the diagnostics count the flips."""
 
+from pgn.directions import registry
 from pgn.linalg import safeguarded_solve
 from pgn.statistics import Direction, Statistics, needs
 
@@ -11,3 +12,6 @@ def newton(stats: Statistics, floor: float = 1e-8) -> Direction:
     stats.require("newton", "hessian")
     p, diagnostics = safeguarded_solve(-stats.hessian, stats.gradient, floor)
     return Direction(p, (stats.gradient @ p).item(), "newton", diagnostics)
+
+
+registry.register("newton", newton, registry.floor)

@@ -1,5 +1,6 @@
 """Steepest gradient ascent: p = grad U (eq. (4))."""
 
+from pgn.directions import registry
 from pgn.statistics import Direction, Statistics, needs
 
 
@@ -7,3 +8,6 @@ from pgn.statistics import Direction, Statistics, needs
 def steepest(stats: Statistics) -> Direction:
     g = stats.gradient
     return Direction(g.clone(), (g @ g).item(), "steepest")
+
+
+registry.register("steepest", steepest)

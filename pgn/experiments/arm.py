@@ -29,8 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pgn.config import OPTIMISERS
-from pgn.experiments.runs import load_runs, publish, save
+from pgn.experiments.runs import OPTIMISERS, load_runs, publish, save
 from pgn.paired import family
 from pgn.tasks.arm import NOISE_PROTOCOLS
 

@@ -17,8 +17,7 @@ import numpy as np
 import torch
 from omegaconf import OmegaConf
 
-from pgn.config import OPTIMISERS
-from pgn.experiments.runs import load_runs, mean_and_stderr, publish, save
+from pgn.experiments.runs import OPTIMISERS, load_runs, mean_and_stderr, publish, save
 from pgn.tasks.nonlinear import NonlinearEnvConfig
 from pgn.tasks.nonlinear import task as nonlinear_task
 from pgn.tasks.task import TaskContext

@@ -11,6 +11,11 @@ from pathlib import Path
 import numpy as np
 from omegaconf import OmegaConf
 
+# the order in which reports list optimisers (rows, legends, colours)
+OPTIMISERS = ("steepest", "natural", "em", "approximate_newton", "diagonal_newton", "newton",
+              "gauss_newton", "diagonal_gauss_newton", "approximate_newton_cg",
+              "natural_cg")  # fmt: skip
+
 
 def load_runs(sweep: Path) -> list[dict]:
     """Every run under `sweep`: config, per-iteration curves, summary (None if unfinished)."""

@@ -16,8 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pgn.config import OPTIMISERS
-from pgn.experiments.runs import command_line, load_runs, publish, save
+from pgn.experiments.runs import OPTIMISERS, command_line, load_runs, publish, save
 
 
 def normalise_progress(runs: list[dict]) -> None:

@@ -17,8 +17,7 @@ from pathlib import Path
 import numpy as np
 from omegaconf import OmegaConf
 
-from pgn.config import OPTIMISERS
-from pgn.experiments.runs import command_line, mean_and_stderr, publish, save
+from pgn.experiments.runs import OPTIMISERS, command_line, mean_and_stderr, publish, save
 
 PUBLISHED = (
     ("lambda-policy iteration (Scherrer 2013, Bertsekas-Ioffe protocol)", "about 4,000"),

@@ -2,6 +2,7 @@
 
 from dataclasses import dataclass
 
+from pgn.steps import registry
 from pgn.steps.base import Step
 
 
@@ -17,3 +18,6 @@ class Fixed:
         self, params, direction, evaluate, *, iteration, previous=None, seed=None, start=None
     ):
         return Step(self.alpha)
+
+
+registry.register("fixed", lambda step, iterations: Fixed(step.alpha))

@@ -12,6 +12,7 @@ product from the estimate of this iteration (the rule `needs` the Fisher).
 
 from dataclasses import dataclass
 
+from pgn.steps import registry
 from pgn.steps.base import Step
 
 
@@ -44,3 +45,6 @@ class KLRadius:
         if not curvature > 0:  # p in G's null space (or p = 0): no KL to measure it by
             return Step(0.0, info={"kl_curvature": curvature}, reason="flat_metric")
         return Step((2 * self.max_kl / curvature) ** 0.5, info={"kl_curvature": curvature})
+
+
+registry.register("kl_radius", lambda step, iterations: KLRadius(step.max_kl), needs=KLRadius.needs)

@@ -40,6 +40,7 @@ from dataclasses import dataclass
 
 import torch
 
+from pgn.steps import registry
 from pgn.steps.base import Evaluation, Step
 
 METHODS = ("halving", "interpolation", "cubic", "bisection", "wolfe")
@@ -315,3 +316,11 @@ def _score(result: Evaluation, vector: torch.Tensor) -> tuple[float, float]:
     if not finite:
         return (math.inf, math.nan)
     return (-result.score, math.nan if gradient is None else -(gradient @ vector).item())
+
+
+def _build(step, iterations: int) -> LineSearch:
+    return LineSearch(step.method, step.initialisation, step.initial, step.c1, step.c2,
+                      step.first_trial_max, step.max_step, step.max_evaluations)  # fmt: skip
+
+
+registry.register("line_search", _build)

@@ -7,6 +7,7 @@ LinearAnneal: alpha_k = (1 - k/N) alpha + k/N, from alpha towards the natural st
 
 from dataclasses import dataclass
 
+from pgn.steps import registry
 from pgn.steps.base import Step
 
 
@@ -40,3 +41,10 @@ class LinearAnneal:
     ):
         fraction = min(iteration / self.iterations, 1.0)
         return Step((1 - fraction) * self.alpha + fraction)
+
+
+registry.register("inverse_sqrt", lambda step, iterations: InverseSqrt(step.alpha))
+# its schedule is a function of the run's length: a run may not be extended
+registry.register(
+    "linear_anneal", lambda step, iterations: LinearAnneal(step.alpha, iterations), extensible=False
+)

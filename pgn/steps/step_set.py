@@ -19,6 +19,7 @@ error (`stderr`) and the unit step the best score alone would have taken (`argma
 import math
 from dataclasses import dataclass
 
+from pgn.steps import registry
 from pgn.steps.base import Step
 
 
@@ -66,3 +67,8 @@ class StepSet:
             sum(r.samples for r in results),
             {"unit_step": self.candidates[chosen], "at_edge": float(edge), **scores, **extra},
         )
+
+
+registry.register(
+    "step_set", lambda step, iterations: StepSet(tuple(step.candidates), step.tolerance)
+)

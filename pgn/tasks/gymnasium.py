@@ -8,7 +8,6 @@ from dataclasses import dataclass
 
 import torch
 
-from pgn.config import CONJUGATE_GRADIENT
 from pgn.envs.gymnasium_env import GymnasiumVector
 from pgn.estimators.episodes import EpisodeSampling
 from pgn.policies.torch_policy import TorchPolicy
@@ -34,7 +33,9 @@ class GymnasiumEnvConfig:
 CONFIG = GymnasiumEnvConfig
 FINAL_SAMPLES = "final_episodes"  # the key `pgn evaluate --episodes` sets
 READS_POLICY = True  # its network is the `policy` group's (policy=mlp)
-HESSIAN_FREE = ("steepest", *CONJUGATE_GRADIENT)  # a network policy forms no d x d matrix
+# a network policy forms no d x d matrix: H2 and the Fisher as products only
+PROVIDES = frozenset()
+PRODUCTS = frozenset({"h2", "fisher"})
 
 
 def check(env: GymnasiumEnvConfig, cfg, checks) -> None:
@@ -55,11 +56,6 @@ def check(env: GymnasiumEnvConfig, cfg, checks) -> None:
         "policy.log_std",
         cfg.policy.log_std in ("state_independent", "learned"),
         "state_independent or learned",
-    )
-    checks.require(
-        "optimiser.name",
-        cfg.optimiser.name in HESSIAN_FREE,
-        f"a network policy runs {HESSIAN_FREE} (no d x d curvature is formed)",
     )
     checks.sampled("Gymnasium", "a schedule or step=step_set")
     bound = MAX_REWARD_OFFSET

@@ -11,9 +11,9 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from pgn.config import CONJUGATE_GRADIENT
 from pgn.envs.tetris.cluster import connect, play_on_ray
 from pgn.envs.tetris.games import Games, game_seeds, n_features, play
+from pgn.errors import ConfigError
 from pgn.estimators.tetris_recurrent import games_statistics
 from pgn.estimators.tetris_traces import play_traced
 from pgn.steps.base import sampled
@@ -41,8 +41,8 @@ class TetrisEnvConfig:
 CONFIG = TetrisEnvConfig
 FINAL_SAMPLES = "final_games"  # the key `pgn evaluate --episodes` sets
 # the streamed estimator keeps no samples (no EM) and no Hessian
-STOCHASTIC_ONLY = ("steepest", "natural", "diagonal_newton", "approximate_newton",
-                   "gauss_newton", "diagonal_gauss_newton", *CONJUGATE_GRADIENT)  # fmt: skip
+# the streamed estimator (supplement Algorithm 1): no EM samples, no Hessian H
+PROVIDES = frozenset({"h2", "d2", "fisher", "h1"})
 
 
 def check(env: TetrisEnvConfig, cfg, checks) -> None:
@@ -69,11 +69,6 @@ def check(env: TetrisEnvConfig, cfg, checks) -> None:
         "env.initial",
         len(env.initial) in (0, expected),
         f"needs {expected} weights for {env.features} features (or none)",
-    )
-    checks.require(
-        "optimiser.name",
-        cfg.optimiser.name in STOCHASTIC_ONLY,
-        f"Tetris's streamed estimator supports {STOCHASTIC_ONLY} (no EM samples, no H)",
     )
     checks.sampled("Tetris", "step=step_set")
 
@@ -111,8 +106,6 @@ def task(env: TetrisEnvConfig, context: TaskContext) -> Task:
         try:
             connect(env.ray_address, env.ray_cpus)
         except ValueError as error:
-            from pgn.config import ConfigError
-
             raise ConfigError(f"config: {error}") from None
 
     def player(mode: str, threads: int):
