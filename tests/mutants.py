@@ -36,6 +36,16 @@ class Mutant:
 TRACES_TEST = "tests/test_tetris.py::test_long_games_and_resets_equal_algorithm_1"
 
 MUTANTS = (
+    Mutant("approximate Newton preconditioned by H2, not -H2 (the safeguard takes |eig|)",
+           "pgn/directions/approximate_newton.py",
+           "safeguarded_solve(-stats.h2, stats.gradient, floor)",
+           "safeguarded_solve(stats.h2, stats.gradient, floor)",
+           ("tests/test_directions.py",)),
+    Mutant("diagonal approximate Newton divided by D2, not -D2",
+           "pgn/directions/diagonal_newton.py",
+           "safeguarded_divide(-stats.d2, stats.gradient, floor)",
+           "safeguarded_divide(stats.d2, stats.gradient, floor)",
+           ("tests/test_directions.py",)),
     Mutant("Dellacherie's wells: each well cell counts 1, without the empty cells below it",
            "pgn/envs/tetris/kernel.py",
            "                wells += 1 + empty_below\n",

@@ -226,3 +226,13 @@ def test_each_direction_declares_exactly_what_it_reads(mdp_and_features, name):
     for field in direction.needs:
         with pytest.raises(ValueError, match=rf"{name} needs Statistics\.{field}"):
             direction(dataclasses.replace(bare, **{field: None}))
+
+
+@pytest.mark.parametrize("name", sorted(set(CLOSED_FORMS) - {"steepest"}))
+def test_each_direction_inverts_a_positive_curvature_not_its_negative(mdp_and_features, name):
+    """At DISTINCT every preconditioner (G, -H2, -D2, -H, -(H1' + H2)) is positive definite, so
+    the safeguard flips nothing and its smallest eigenvalue is > 0. The safeguard divides by |eig|,
+    so inverting H2 instead of -H2 gives the same vector: only these diagnostics see the sign."""
+    mdp, features = mdp_and_features
+    diagnostics = getattr(directions, name)(exact.tabular(mdp, features, DISTINCT)).diagnostics
+    assert diagnostics["flipped"] == 0 and diagnostics["eig_min"] > 0
