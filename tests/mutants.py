@@ -36,7 +36,7 @@ class Mutant:
 TRACES_TEST = "tests/test_tetris.py::test_long_games_and_resets_equal_algorithm_1"
 
 MUTANTS = (
-    Mutant("approximate Newton preconditioned by H2, not -H2 (the safeguard takes |eig|)",
+    Mutant("approximate Newton preconditioned by H2, not -H2 (the safeguard divides by magnitudes)",
            "pgn/directions/approximate_newton.py",
            "safeguarded_solve(-stats.h2, stats.gradient, floor)",
            "safeguarded_solve(stats.h2, stats.gradient, floor)",
