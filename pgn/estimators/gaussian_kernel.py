@@ -34,10 +34,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-# Lanes per chunk, a compile-time constant (a width read from the arrays measured 15% slower).
-# Measured idle on 2026-12-15, U with its gradient, per instance: 120 us at 8, 126 at 4, 163 at 2
-# in batches of 100 (the instance-by-instance pass: 255); a lone instance, padded to a chunk,
-# 947, 510 and 343 (instance by instance: 264).
+# Lanes per chunk, a compile-time constant: the width that the measured costs chose
+# (docs/design.md, "The arm's compiled pass")
 WIDTH = 4
 _FLAGS = {"cache": True, "error_model": "numpy", "fastmath": {"contract"}}
 

@@ -19,14 +19,10 @@ because log scores of repetitions are near normal and, unlike times to a target,
 
 Power: from the measured standard deviation sd of each pair's differences, the repetitions a
 paired t test at alpha = 0.05 / 3 (Holm's first, strictest step) needs to detect, with power
-0.8, a 2x difference (log 2) and a 25% one (log 1.25) in 1 + L (pgn.paired.sample_size). The
-repetitions were sized in two stages, the second from the variance alone, not from the observed
-differences: a pilot of 4 measured sd (its 2x rows asked for at most 6 repetitions, its 25% rows
-up to 27), and the count was raised to 12, as many as one session of this machine could run;
-the 12 measured larger sds than the pilot, and their own power rows are in the report (README,
-"Tetris: the claim, `tetris_claim`"). Repetitions from REPLICATION = 12 on were added after the
-first 12's results had been seen; choosing to add them may bias the pooled test, so the report
-also gives those repetitions alone: a replication, whose test that choice cannot affect.
+0.8, a 2x difference (log 2) and a 25% one (log 1.25) in 1 + L (pgn.paired.sample_size). How the
+repetitions were sized, and why those from REPLICATION = 12 on are also reported alone (they
+were added after the first 12 had been seen): docs/experiments/tetris.md, "Tetris: the claim".
+Its pre-registered confirmation on fresh seeds is pgn.experiments.tetris_confirm.
 
 A variant, chosen after those results (so run on a fresh master seed, M = 1, and reported apart,
 in OUT's name): `--tolerance Z` sets step.tolerance, the step set's one-standard-error rule (the
