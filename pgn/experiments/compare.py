@@ -14,8 +14,8 @@ the methods differ only in where their directions point. MAX_KL was chosen once,
 comparison, from {0.01, 0.1, 1} on seed 1000 (not one of the compared seeds) of all three
 environments at 50,000 steps: the best mean rank over the 9 (environment, direction) pairs of the
 training return of the last 5 iterations (docs/own-problem.md, "Against the peers"). No line
-search, so every sample a pgn run draws estimates a direction. Approximate Newton also runs with the mean
-baseline (signed weights) and, where rewards can be negative, with them shifted to >= 0
+search, so every sample a pgn run draws estimates a direction. Approximate Newton also runs with
+the mean baseline (signed weights) and, where rewards can be negative, with them shifted to >= 0
 (`env.reward_offset` = FLOORS), so that both answers to "what if the weights are negative" are
 measured.
 
