@@ -27,7 +27,7 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -36,12 +36,13 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
+from pgn.callbacks import Callback, TensorBoard, hparams
 from pgn.checkpoint import load_checkpoint, save_checkpoint
 from pgn.config import Config, ConfigError, RunError, flat_keys, validate
 from pgn.directions import registry as directions
 from pgn.directions.agreement import agreement
 from pgn.linalg import NonFiniteCurvature
-from pgn.provenance import as_markdown, provenance
+from pgn.provenance import provenance
 from pgn.seeds import SeedPlan
 from pgn.steps import LineSearch
 from pgn.steps import registry as step_rules
@@ -84,7 +85,6 @@ _COMPACT = (
     "samples/total",
     "stopped",
 )
-_NOT_SCALARS = ("iteration", "seed/direction", "seed/step", "params", "step/reason", "stopped")
 # a deterministic search that stopped for one of these with alpha = 0 would repeat itself exactly
 _STALLED = ("no_progress", "best_found", "not_ascent", "not_finite_start")
 
@@ -186,78 +186,6 @@ def _same(a: torch.Tensor | None, b: torch.Tensor | None) -> bool:
     return (a is None and b is None) or (a is not None and b is not None and torch.equal(a, b))
 
 
-def _hparams(cfg: DictConfig, env) -> dict:
-    flat = {
-        "optimiser": cfg.optimiser.name,
-        "step": cfg.step.name,
-        "repetition": cfg.seeds.repetition,
-        "master_seed": cfg.seeds.master,
-        "iterations": cfg.iterations,
-    }
-    flat.update({f"env.{k}": v for k, v in vars(env).items() if isinstance(v, int | float | str)})
-    return flat
-
-
-class _Log:
-    """TensorBoard: every history row's scalars against iteration, and the objective again
-    against samples (for estimators that draw them), with the hparams and provenance, in one
-    event file and no sub-runs. The event file is a view of history.jsonl: a resumed run rewrites
-    it from the history (repaired to the checkpoint), so no point is lost or repeated."""
-
-    def __init__(self, run_dir: Path, enabled: bool, hparams: dict):
-        self.writer, self.hparams, self.samples = None, hparams, 0
-        if enabled:
-            from torch.utils.tensorboard import SummaryWriter
-
-            for old in (run_dir / "tb").glob("events.out.tfevents.*"):
-                old.unlink()
-            self.writer = SummaryWriter(str(run_dir / "tb"))
-
-    def row(self, row: dict) -> None:
-        """One history row: the estimate describes w_k-1, where it was made (logged at k - 1 and
-        the samples before it); everything else describes w_k."""
-        if self.writer is None:
-            return
-        k, samples, before = row["iteration"], row["samples/total"], self.samples
-        for tag, value in row.items():
-            if value is None or tag in _NOT_SCALARS or tag == "samples/total" and k > 0:
-                continue
-            at = (k - 1, before) if tag.startswith("objective/estimate") else (k, samples)
-            self.writer.add_scalar(tag, float(value), at[0])
-            if tag.startswith("objective/") and at[1] > 0:
-                self.writer.add_scalar(f"by_samples/{tag}", float(value), at[1])
-        self.writer.add_scalar("samples/total", float(samples), k)
-        self.samples = samples
-
-    def flush(self) -> None:
-        if self.writer is not None:
-            self.writer.flush()
-
-    def _hparams(self):
-        from torch.utils.tensorboard.summary import hparams
-
-        return hparams(self.hparams, {"final/objective": 0.0})
-
-    def header(self, record: dict) -> None:
-        if self.writer is None:
-            return
-        self.writer.add_text("provenance", as_markdown(record), 0)
-        self.writer.add_text("config", "```\n" + json.dumps(record["config"], indent=1) + "\n```")
-        experiment, start, _ = self._hparams()
-        self.writer.file_writer.add_summary(experiment)
-        self.writer.file_writer.add_summary(start)
-
-    def close(self, final: dict | None, iteration: int) -> None:
-        if self.writer is None:
-            return
-        if final is not None:
-            self.writer.add_scalar("final/objective", final["objective"], iteration)
-            for key, value in final["evaluation"].items():
-                self.writer.add_scalar(f"final/{key}", value, iteration)
-            self.writer.file_writer.add_summary(self._hparams()[2])
-        self.writer.close()
-
-
 def _record(stats, direction, step, exact_value, times, samples) -> dict:
     diagnostics = {
         f"direction/{k}": float(v)
@@ -283,9 +211,10 @@ def _record(stats, direction, step, exact_value, times, samples) -> dict:
     }
 
 
-def train(cfg: DictConfig, run_dir: Path) -> dict | list[dict]:
+def train(cfg: DictConfig, run_dir: Path, callbacks: Sequence[Callback] = ()) -> dict | list[dict]:
     """Run (or resume) one training run in `run_dir`, or with seeds.lanes > 1 one per lane in
-    run_dir/seeds.repetition=K; returns the summary (a list of them for lanes)."""
+    run_dir/seeds.repetition=K; returns the summary (a list of them for lanes). `callbacks`
+    (pgn.callbacks.Callback) see every lane's start, rows and end, after TensorBoard's."""
     env = validate(cfg)
     torch.set_num_threads(cfg.threads)
     lanes = _lanes(cfg, run_dir)
@@ -297,7 +226,7 @@ def train(cfg: DictConfig, run_dir: Path) -> dict | list[dict]:
         for _, lane_dir in lanes:
             lane_dir.mkdir(parents=True, exist_ok=True)
             locks.append(_hold(lane_dir))
-        summaries = _train(cfg, env, lanes)
+        summaries = _train(cfg, env, lanes, callbacks)
     finally:
         for lock in locks:
             lock.close()
@@ -664,17 +593,17 @@ def _ended(state: dict, iterations: int) -> bool:
     return state["iteration"] >= iterations or bool(state.get("stopped"))
 
 
-def _train(cfg: DictConfig, env, lanes: list[tuple[DictConfig, Path]]) -> list[dict]:
+def _train(cfg: DictConfig, env, lanes: list[tuple[DictConfig, Path]], callbacks) -> list[dict]:
     runs, batch = _bind(lanes, env)
     try:
-        return _run(cfg, env, runs, batch)
+        return _run(cfg, env, runs, batch, callbacks)
     finally:
         for run in runs:
             if run.task.close is not None:
                 run.task.close()
 
 
-def _run(cfg: DictConfig, env, runs: list[_Run], batch: Batch) -> list[dict]:
+def _run(cfg: DictConfig, env, runs: list[_Run], batch: Batch, callbacks) -> list[dict]:
     """The lanes' iterations from where their checkpoints left them, logged, then summarised."""
     started = [_start(run) for run in runs]
     states = [state for state, _ in started]
@@ -682,14 +611,13 @@ def _run(cfg: DictConfig, env, runs: list[_Run], batch: Batch) -> list[dict]:
     done = all(resumed and finished(st) for st, resumed in started)
     if done and all(run.summary.exists() for run in runs):  # nothing to run, nothing to log again
         return [json.loads(run.summary.read_text()) for run in runs]
-    logs = []
+    hooks = []  # each lane's callbacks: its own TensorBoard, and the caller's
     for run in runs:
-        log = _Log(run.run_dir, cfg.tensorboard, _hparams(run.cfg, env))
-        log.header(json.loads((run.run_dir / "provenance.json").read_text()))
-        for logged in _history(run.history):
-            log.row(logged)
-        log.flush()
-        logs.append(log)
+        lane = ([TensorBoard(hparams(run.cfg, env))] if cfg.tensorboard else []) + list(callbacks)
+        record = json.loads((run.run_dir / "provenance.json").read_text())
+        for hook in lane:
+            hook.start(run.run_dir, _history(run.history), record)
+        hooks.append(lane)
     # lanes that stopped early stay behind; a killed job's lanes may have checkpointed at
     # different iterations: the loop starts at the earliest lane still to run
     first = min((st["iteration"] for st in states if not finished(st)), default=cfg.iterations)
@@ -717,7 +645,7 @@ def _run(cfg: DictConfig, env, runs: list[_Run], batch: Batch) -> list[dict]:
                 new = _iteration([runs[i] for i in due], batch, due, [states[i] for i in due], k)
                 for i, state in zip(due, new, strict=True):
                     states[i] = state
-                    _write(runs[i], logs[i], state, k)
+                    _write(runs[i], hooks[i], state, k)
                 if len(runs) == 1 and states[0]["iteration"] == k:
                     row = states[0]["last_row"]
                     shown = row.get("objective/exact")
@@ -731,12 +659,15 @@ def _run(cfg: DictConfig, env, runs: list[_Run], batch: Batch) -> list[dict]:
             summaries = [_finish(run, state) for run, state in zip(runs, states, strict=True)]
         finally:
             bar.close()
-            for i, log in enumerate(logs):
-                log.close(summaries[i] if summaries else None, states[i]["iteration"])
+            for i, (run, lane) in enumerate(zip(runs, hooks, strict=True)):
+                for hook in lane:
+                    hook.end(
+                        run.run_dir, summaries[i] if summaries else None, states[i]["iteration"]
+                    )
     return summaries
 
 
-def _write(run: _Run, log: _Log, state: dict, k: int) -> None:
+def _write(run: _Run, hooks: list[Callback], state: dict, k: int) -> None:
     """After iteration k of one lane: its checkpoint (every checkpoint_every iterations, and when
     the run ends), then its history row and TensorBoard scalars (none if it stopped before k)."""
     saving = time.perf_counter()
@@ -749,5 +680,5 @@ def _write(run: _Run, log: _Log, state: dict, k: int) -> None:
         row["time/checkpoint"] = time.perf_counter() - saving
     with open(run.history, "a") as handle:
         handle.write(json.dumps(row, allow_nan=False) + "\n")
-    log.row(row)
-    log.flush()
+    for hook in hooks:
+        hook.row(run.run_dir, row)

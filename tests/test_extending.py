@@ -4,6 +4,7 @@ a direction that reads what the task cannot provide is refused by name (docs/ext
 import pytest
 import torch
 
+from pgn.callbacks import Callback
 from pgn.config import ConfigError
 from pgn.directions import registry as directions
 from pgn.statistics import Direction, Statistics, needs
@@ -64,3 +65,28 @@ def test_a_direction_that_reads_what_the_task_lacks_is_refused_by_name(monkeypat
 def test_a_direction_that_declares_no_needs_cannot_register():
     with pytest.raises(ValueError, match="declares no needs"):
         directions.register("bare", lambda stats: None)
+
+
+class Recorder(Callback):
+    """A user's logger: every event it sees, in order."""
+
+    def __init__(self):
+        self.events = []
+
+    def start(self, run_dir, rows, provenance):
+        self.events.append(("start", [r["iteration"] for r in rows]))
+
+    def row(self, run_dir, row):
+        self.events.append(("row", row["iteration"]))
+
+    def end(self, run_dir, summary, iteration):
+        self.events.append(("end", iteration, summary is not None))
+
+
+def test_a_users_callback_sees_every_row_once_across_a_resume(tmp_path):
+    first, second = Recorder(), Recorder()
+    train(config("iterations=2", "tensorboard=false"), tmp_path / "run", callbacks=[first])
+    extended = config("iterations=4", "tensorboard=false", "resume=true")
+    train(extended, tmp_path / "run", callbacks=[second])
+    assert first.events == [("start", [0]), ("row", 1), ("row", 2), ("end", 2, True)]
+    assert second.events == [("start", [0, 1, 2]), ("row", 3), ("row", 4), ("end", 4, True)]
