@@ -7,6 +7,7 @@ from __future__ import annotations
 import torch
 
 from benches.common import interleaved
+from pgn.core.seeds import generator
 from pgn.estimators.exact_gaussian import (
     LinearGaussianProblem,
     _sigma_points,
@@ -20,7 +21,6 @@ from pgn.estimators.exact_gaussian import (
     reward_weighted_moments_pairwise,
 )
 from pgn.policies import LinearGaussianPolicy
-from pgn.seeds import generator
 from pgn.tasks.arm import ArmEnvConfig, initial_policy, random_problem
 
 
@@ -118,8 +118,8 @@ def lanes(count: int, iterations: int) -> list[str]:
 
     from hydra import compose, initialize_config_dir
 
-    from pgn.cli import CONFIG_DIR
-    from pgn.train import train
+    from pgn.trainer.cli import CONFIG_DIR
+    from pgn.trainer.loop import train
 
     def config(*overrides):
         with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):

@@ -7,8 +7,8 @@ import torch
 from torch.func import jacrev
 
 from benches.common import interleaved
+from pgn.core.seeds import generator
 from pgn.policies import GibbsPolicy, LinearGaussianPolicy, derivatives
-from pgn.seeds import generator
 
 f64 = torch.float64
 

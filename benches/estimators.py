@@ -8,10 +8,10 @@ import torch
 
 from benches.common import interleaved
 from pgn import exact
+from pgn.core.seeds import generator
 from pgn.envs.tabular import TabularMDP, gibbs_observer, random_mdp
 from pgn.estimators import ForwardSampling, RecurrentState
 from pgn.policies import GibbsPolicy
-from pgn.seeds import generator
 
 
 def run() -> list[str]:

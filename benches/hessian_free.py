@@ -20,9 +20,9 @@ def _measure(width: int) -> dict:
     import torch
 
     from pgn import directions
+    from pgn.core.statistics import Statistics
     from pgn.policies.derivatives import weighted_sum
     from pgn.policies.torch_policy import TorchPolicy
-    from pgn.statistics import Statistics
 
     torch.manual_seed(0)
     torch.set_num_threads(1)

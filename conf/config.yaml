@@ -1,4 +1,4 @@
-# pgn's primary config. Every key is typed and documented in pgn/config.py (Config).
+# pgn's primary config. Every key is typed and documented in pgn/trainer/config.py (Config).
 defaults:
   - base_config
   - env: tabular
@@ -26,10 +26,10 @@ samples_budget: null
 
 hydra:
   callbacks:
-    sweep_progress:  # one bar for a whole multirun; its jobs draw none (pgn/sweep_progress.py)
-      _target_: pgn.sweep_progress.SweepProgress
+    sweep_progress:  # one bar for a whole multirun; its jobs draw none (pgn/trainer/sweep_progress.py)
+      _target_: pgn.trainer.sweep_progress.SweepProgress
   output_subdir: null
-  run:  # the process id (pgn.cli registers pgn.pid) tells runs started in one second apart
+  run:  # the process id (pgn.trainer.cli registers pgn.pid) tells runs started in one second apart
     dir: runs/${name}/${now:%Y-%m-%d_%H-%M-%S}_${pgn.pid:}
   sweep:
     dir: runs/${name}/${now:%Y-%m-%d_%H-%M-%S}_${pgn.pid:}

@@ -1,5 +1,5 @@
 """`python -m pgn` is the `pgn` command."""
 
-from pgn.entry import pgn
+from pgn.trainer.entry import pgn
 
 pgn()

@@ -3,8 +3,8 @@
 import pytest
 import torch
 
+from pgn.core.seeds import generator
 from pgn.envs.tabular import TabularMDP, random_mdp
-from pgn.seeds import generator
 
 
 @pytest.fixture

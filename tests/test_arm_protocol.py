@@ -11,11 +11,11 @@ import pytest
 import torch
 
 from pgn import directions
+from pgn.core.linalg import safeguarded_solve
 from pgn.directions.held import held_fixed
 from pgn.estimators.exact_gaussian import gaussian
 from pgn.experiments.arm import arm_runs, choose, report
-from pgn.linalg import safeguarded_solve
-from pgn.train import train
+from pgn.trainer.loop import train
 from tests.test_exact_gaussian import instance
 from tests.test_train import config
 
@@ -216,9 +216,9 @@ def test_a_curvature_that_overflows_ends_a_deterministic_run_and_names_it(tmp_pa
     a named error."""
     from dataclasses import replace
 
-    from pgn.config import RunError
+    from pgn.core.linalg import NonFiniteCurvature
     from pgn.directions import registry
-    from pgn.linalg import NonFiniteCurvature
+    from pgn.trainer.config import RunError
 
     calls = []
     real = directions.approximate_newton

@@ -9,8 +9,8 @@ import math
 import pytest
 import torch
 
-from pgn import cli, tetris_cli
-from pgn.train import train
+from pgn.trainer import cli, tetris_cli
+from pgn.trainer.loop import train
 from tests.test_train import config
 
 BERTSEKAS_FILE = "tests/data/bertsekas_initial.dat"

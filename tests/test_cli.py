@@ -11,8 +11,8 @@ import time
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
-from pgn import cli
-from pgn.train import _hold, train
+from pgn.trainer import cli
+from pgn.trainer.loop import _hold, train
 from tests.test_train import PGN, ROOT, config
 
 

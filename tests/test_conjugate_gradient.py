@@ -7,9 +7,9 @@ import pytest
 import torch
 
 from pgn import directions, exact
-from pgn.linalg import NonFiniteCurvature, conjugate_gradient
+from pgn.core.linalg import NonFiniteCurvature, conjugate_gradient
+from pgn.core.statistics import Statistics
 from pgn.policies.derivatives import weighted_sum
-from pgn.statistics import Statistics
 from tests.test_directions import DISTINCT
 
 f64 = torch.float64

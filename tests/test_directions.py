@@ -6,12 +6,12 @@ import pytest
 import torch
 
 from pgn import directions, exact
+from pgn.core.linalg import safeguarded_divide, safeguarded_solve
+from pgn.core.seeds import generator
+from pgn.core.statistics import Statistics
 from pgn.envs.tabular import TabularMDP
 from pgn.estimators import ForwardSampling
-from pgn.linalg import safeguarded_divide, safeguarded_solve
 from pgn.policies import PerturbationPolicy
-from pgn.seeds import generator
-from pgn.statistics import Statistics
 
 f64 = torch.float64
 
@@ -212,8 +212,8 @@ def test_agreement_measures_angles_and_how_far_h2_is_from_a_multiple_of_the_fish
 
 @pytest.mark.parametrize("name", sorted(CLOSED_FORMS))
 def test_each_direction_declares_exactly_what_it_reads(mdp_and_features, name):
-    """With only its declared `needs` (pgn.statistics.needs) the direction gives the same vector
-    as with every statistic; without any one of them it names the missing field. So an
+    """With only its declared `needs` (pgn.core.statistics.needs) the direction gives the same
+    vector as with every statistic; without any one of them it names the missing field. So an
     estimator that computes only the declared needs (the arm's) cannot change a direction."""
     import dataclasses
 

@@ -6,6 +6,7 @@ import pytest
 import torch
 from torch.func import grad
 
+from pgn.core.seeds import generator
 from pgn.envs.linear_gaussian import LinearGaussianEnv
 from pgn.estimators import ForwardSampling
 from pgn.estimators.exact_gaussian import (
@@ -21,7 +22,6 @@ from pgn.estimators.exact_gaussian import (
     reward_weighted_moments_pairwise,
 )
 from pgn.policies import LinearGaussianPolicy
-from pgn.seeds import generator
 from pgn.tasks.arm import ArmEnvConfig, initial_policy, random_problem
 
 f64 = torch.float64

@@ -4,13 +4,13 @@ a direction that reads what the task cannot provide is refused by name (docs/ext
 import pytest
 import torch
 
-from pgn.callbacks import Callback
-from pgn.config import ConfigError
+from pgn.core.statistics import Direction, Statistics, needs
 from pgn.directions import registry as directions
-from pgn.statistics import Direction, Statistics, needs
 from pgn.steps import registry as steps
 from pgn.steps.base import Step
-from pgn.train import train
+from pgn.trainer.callbacks import Callback
+from pgn.trainer.config import ConfigError
+from pgn.trainer.loop import train
 from tests.test_train import config, history
 
 

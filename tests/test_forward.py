@@ -4,10 +4,10 @@ import pytest
 import torch
 
 from pgn import exact
+from pgn.core.seeds import generator
 from pgn.envs.tabular import gibbs_observer
 from pgn.estimators import ForwardSampling
 from pgn.policies import GibbsPolicy
-from pgn.seeds import generator
 
 FIELDS = ("objective", "gradient", "h2", "d2", "fisher", "hessian", "h1")
 

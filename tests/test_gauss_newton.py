@@ -8,6 +8,8 @@ import torch
 from scipy.optimize import minimize
 
 from pgn import exact
+from pgn.core.seeds import generator
+from pgn.core.statistics import Statistics
 from pgn.directions import (
     approximate_newton,
     diagonal_gauss_newton,
@@ -17,8 +19,6 @@ from pgn.directions import (
 )
 from pgn.envs.tabular import random_mdp
 from pgn.estimators.exact_tabular import cross_terms
-from pgn.seeds import generator
-from pgn.statistics import Statistics
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])

@@ -10,11 +10,11 @@ import pytest
 import torch
 from torch.func import hessian
 
-from pgn.config import ConfigError, PolicyConfig
 from pgn.envs.gymnasium_env import GymnasiumVector
 from pgn.estimators.episodes import EpisodeSampling, play
 from pgn.tasks.gymnasium import network_policy
-from pgn.train import train
+from pgn.trainer.config import ConfigError, PolicyConfig
+from pgn.trainer.loop import train
 from tests.test_train import config
 
 f64 = torch.float64

@@ -5,12 +5,12 @@ the direction's length; and the trainer hands it the Fisher of the iteration's e
 import pytest
 import torch
 
-from pgn.config import ConfigError
+from pgn.core.statistics import Direction
 from pgn.directions import approximate_newton_cg, steepest
 from pgn.estimators.episodes import EpisodeSampling, play
-from pgn.statistics import Direction
 from pgn.steps import KLRadius
-from pgn.train import train
+from pgn.trainer.config import ConfigError
+from pgn.trainer.loop import train
 from tests.test_gymnasium import GYM, Countdown, history, small_policy
 from tests.test_train import config
 

@@ -8,9 +8,9 @@ import signal
 import pytest
 import torch
 
-import pgn.train
-from pgn.cli import resume
-from pgn.train import train
+import pgn.trainer.loop
+from pgn.trainer.cli import resume
+from pgn.trainer.loop import train
 from tests.test_train import config, history, train_killed_after
 
 ARM = ["experiment=arm_small", "env.horizon=30", "iterations=12", "tensorboard=false"]
@@ -71,17 +71,17 @@ def test_a_killed_lanes_job_with_sparse_checkpoints_resumes_to_the_same_runs(tmp
 
 
 def test_lanes_beyond_the_seed_matrix_are_refused():
-    from pgn.config import ConfigError, validate
+    from pgn.trainer.config import ConfigError, validate
 
     with pytest.raises(ConfigError, match=r"seeds.lanes=9 is invalid"):
         validate(config("seeds.repetition=0", "seeds.lanes=9"))
 
 
-_ADVANCE = pgn.train._advance
+_ADVANCE = pgn.trainer.loop._advance
 
 
 def stall_lane_0(run, state, stats, direction, held, step, times, k):
-    """pgn.train._advance, with lane 0's search unable to move w from iteration 3 on."""
+    """pgn.trainer.loop._advance, with lane 0's search unable to move w from iteration 3 on."""
     if run.cfg.seeds.repetition == 0 and k >= 3:
         step = dataclasses.replace(step, size=0.0, objective=None, reason="no_progress")
     return _ADVANCE(run, state, stats, direction, held, step, times, k)
@@ -89,7 +89,7 @@ def stall_lane_0(run, state, stats, direction, held, step, times, k):
 
 def test_lanes_that_stop_early_wait_for_the_rest(tmp_path, monkeypatch):
     """A lane whose search cannot move w stops (summary `stopped`) while the others go on."""
-    monkeypatch.setattr(pgn.train, "_advance", stall_lane_0)
+    monkeypatch.setattr(pgn.trainer.loop, "_advance", stall_lane_0)
     summaries = train(config(*ARM, "optimiser=steepest", "seeds.lanes=2"), tmp_path / "job")
     assert summaries[0]["stopped"] == {"iteration": 3, "reason": "no_progress"}
     assert summaries[1]["stopped"] is None and summaries[1]["iterations"] == 12
@@ -98,8 +98,8 @@ def test_lanes_that_stop_early_wait_for_the_rest(tmp_path, monkeypatch):
 def test_a_checkpoint_from_before_lanes_existed_still_resumes(tmp_path):
     """Runs written before seeds.lanes was a key (their identity lacks it) resume when the run
     keeps seeds.lanes=1, and are refused with the key named when it does not."""
-    from pgn.checkpoint import load_checkpoint, save_checkpoint
-    from pgn.config import ConfigError
+    from pgn.trainer.checkpoint import load_checkpoint, save_checkpoint
+    from pgn.trainer.config import ConfigError
 
     run = tmp_path / "old"
     train(config("iterations=2"), run)
@@ -123,11 +123,11 @@ def test_a_job_whose_lane_stopped_early_resumes_after_a_kill(tmp_path, monkeypat
     """Lane 0 stops at iteration 3; the job is killed after its checkpoints at 8 (lanes at 8, 8
     and the stopped one at 3) and resumed: the rest run on from 8, and every lane equals the
     uninterrupted job's."""
-    monkeypatch.setattr(pgn.train, "_advance", stall_lane_0)
+    monkeypatch.setattr(pgn.trainer.loop, "_advance", stall_lane_0)
     overrides = [*ARM, "optimiser=steepest", "seeds.lanes=3", "checkpoint_every=4"]
     train(config(*overrides), tmp_path / "reference")
     train_killed_after(6, config(*overrides), tmp_path / "job", monkeypatch)
-    monkeypatch.setattr(pgn.train, "_advance", stall_lane_0)
+    monkeypatch.setattr(pgn.trainer.loop, "_advance", stall_lane_0)
     summaries = train(config(*overrides, "resume=true"), tmp_path / "job")
     assert summaries[0]["stopped"]["iteration"] == 3 and summaries[1]["iterations"] == 12
     for r in range(3):
@@ -166,13 +166,15 @@ def test_a_lanes_time_is_its_share_of_the_batch():
 def test_ctrl_c_writes_the_sparse_checkpoints_before_it_stops(tmp_path, monkeypatch):
     """With checkpoint_every=5 a Ctrl-C after iteration 3 still leaves every lane's checkpoint
     at iteration 3, so nothing already in history.jsonl is recomputed on resume."""
-    from pgn.checkpoint import load_checkpoint
+    from pgn.trainer.checkpoint import load_checkpoint
 
     written = []
-    real_write = pgn.train._write
-    monkeypatch.setattr(pgn.train, "_write", lambda *a: (real_write(*a), written.append(a[3]))[0])
+    real_write = pgn.trainer.loop._write
+    monkeypatch.setattr(
+        pgn.trainer.loop, "_write", lambda *a: (real_write(*a), written.append(a[3]))[0]
+    )
 
-    class AskedAfterThree(pgn.train._Interrupt):
+    class AskedAfterThree(pgn.trainer.loop._Interrupt):
         @property
         def asked(self):
             return signal.SIGINT if len(written) >= 6 else None  # 2 lanes x 3 iterations
@@ -181,7 +183,7 @@ def test_ctrl_c_writes_the_sparse_checkpoints_before_it_stops(tmp_path, monkeypa
         def asked(self, value):
             pass
 
-    monkeypatch.setattr(pgn.train, "_Interrupt", AskedAfterThree)
+    monkeypatch.setattr(pgn.trainer.loop, "_Interrupt", AskedAfterThree)
     overrides = [*ARM, "optimiser=steepest", "seeds.lanes=2", "checkpoint_every=5"]
     with pytest.raises(KeyboardInterrupt):
         train(config(*overrides), tmp_path / "job")

@@ -6,11 +6,11 @@ import pytest
 import torch
 
 from pgn import directions
+from pgn.core.seeds import generator
 from pgn.envs.nonlinear import NonlinearSystem
 from pgn.estimators import ForwardSampling
 from pgn.policies import PerturbationPolicy
-from pgn.seeds import generator
-from pgn.train import train
+from pgn.trainer.loop import train
 from tests.test_train import config
 
 f64 = torch.float64

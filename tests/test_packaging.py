@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 import pgn
-from pgn.cli import CONFIG_DIR
+from pgn.trainer.cli import CONFIG_DIR
 
 ROOT = Path(__file__).resolve().parent.parent
 

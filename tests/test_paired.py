@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from pgn.paired import family, holm, paired_t, sample_size, sign_test, verdict, wilcoxon
+from pgn.experiments.paired import family, holm, paired_t, sample_size, sign_test, verdict, wilcoxon
 
 
 def test_sign_test_counts_censored_pairs_and_matches_the_binomial():
@@ -61,7 +61,7 @@ def test_verdicts():
 def test_median_interval_inverts_the_sign_test():
     """The textbook ranks: n = 10 gives [d_(2), d_(9)] (coverage 1 - 2 * 11/1024), n = 50 gives
     [d_(18), d_(33)]; below 6 pairs no interval reaches 95%."""
-    from pgn.paired import median_interval
+    from pgn.experiments.paired import median_interval
 
     ten = median_interval(np.arange(10.0)[::-1])
     assert (ten.low, ten.high) == (1.0, 8.0) and ten.median == 4.5

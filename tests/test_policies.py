@@ -4,8 +4,8 @@ import pytest
 import torch
 from torch.func import grad
 
+from pgn.core.seeds import generator
 from pgn.policies import GibbsPolicy, LinearGaussianPolicy, PerturbationPolicy, derivatives
-from pgn.seeds import generator
 
 f64 = torch.float64
 

@@ -6,8 +6,8 @@ import json
 
 from omegaconf import OmegaConf
 
-from pgn import sweep_progress
-from pgn.train import train
+from pgn.trainer import sweep_progress
+from pgn.trainer.loop import train
 from tests.test_tetris_train import TINY
 from tests.test_train import config, history
 

@@ -4,10 +4,10 @@ import torch
 from torch.func import grad
 
 from pgn import exact
+from pgn.core.seeds import generator
 from pgn.envs.tabular import gibbs_observer
 from pgn.estimators import RecurrentState
 from pgn.policies import GibbsPolicy
-from pgn.seeds import generator
 from tests.conftest import single_action_recurrent_mdp
 
 

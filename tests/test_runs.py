@@ -4,8 +4,8 @@ import csv
 import json
 import subprocess
 
-from pgn.runs import evaluate, export
-from pgn.train import train
+from pgn.trainer.loop import train
+from pgn.trainer.saved import evaluate, export
 from tests.test_train import PGN, ROOT, config
 
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import torch
 
-from pgn.seeds import SeedPlan, generator
+from pgn.core.seeds import SeedPlan, generator
 
 
 def test_matrices_are_deterministic_and_distinct():

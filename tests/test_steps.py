@@ -8,7 +8,7 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pgn.statistics import Direction
+from pgn.core.statistics import Direction
 from pgn.steps import Evaluation, Fixed, InverseSqrt, LinearAnneal, LineSearch, StepSet
 from pgn.steps.base import sampled
 

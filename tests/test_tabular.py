@@ -3,8 +3,8 @@
 import pytest
 import torch
 
+from pgn.core.seeds import generator
 from pgn.envs.tabular import TabularMDP
-from pgn.seeds import generator
 
 f64 = torch.float64
 

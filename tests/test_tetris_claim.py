@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from pgn.experiments import tetris_claim as claim
-from pgn.paired import sample_size
+from pgn.experiments.paired import sample_size
 
 
 def values(ratio, noise, repetitions=8, seed=0):

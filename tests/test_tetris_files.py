@@ -11,8 +11,8 @@ import pytest
 from pgn.envs.tetris import game_seeds, placement_table, play, replay
 from pgn.envs.tetris.pieces import ORIENTATIONS
 from pgn.envs.tetris.policy_file import PolicyFileError, read
-from pgn.tetris_cli import main
-from pgn.train import train
+from pgn.trainer.loop import train
+from pgn.trainer.tetris_cli import main
 from tests.test_tetris_train import TINY
 from tests.test_train import config
 

@@ -11,7 +11,7 @@ import ray
 from pgn.envs.tetris import game_seeds, play
 from pgn.envs.tetris.cluster import connect, play_on_ray
 from pgn.estimators.tetris_traces import play_traced
-from pgn.train import train
+from pgn.trainer.loop import train
 from tests.test_tetris_train import TINY
 from tests.test_train import config, history
 
@@ -65,7 +65,7 @@ def test_a_local_rays_workers_run_at_normal_priority(local_ray):
 
 def test_a_ray_address_nobody_answers_is_named(tmp_path):
     """Port 1 on this host refuses at once; Ray itself would retry for minutes."""
-    from pgn.config import ConfigError
+    from pgn.trainer.config import ConfigError
 
     with pytest.raises(ConfigError, match="env.ray_address='127.0.0.1:1': no Ray head answers"):
         train(config(*TINY, "env.backend=ray", "env.ray_address='127.0.0.1:1'"), tmp_path)

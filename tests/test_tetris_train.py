@@ -4,8 +4,8 @@ import json
 
 import pytest
 
-from pgn.config import ConfigError
-from pgn.train import train
+from pgn.trainer.config import ConfigError
+from pgn.trainer.loop import train
 from tests.test_train import config, history, train_killed_after
 
 TINY = [

@@ -12,24 +12,21 @@ from pathlib import Path
 
 import pytest
 import torch
-from hydra import compose, initialize_config_dir
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
 import pgn
-import pgn.train
-from pgn.checkpoint import CheckpointError
-from pgn.cli import CONFIG_DIR
-from pgn.config import ConfigError, RunError
+import pgn.trainer.loop
 from pgn.experiments.tabular import report
-from pgn.train import train
+from pgn.trainer.checkpoint import CheckpointError
+from pgn.trainer.config import ConfigError, RunError
+from pgn.trainer.loop import train
 
 ROOT = Path(__file__).resolve().parent.parent
 PGN = [sys.executable, "-m", "pgn"]
 
 
 def config(*overrides):
-    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
-        return compose("config", overrides=["progress=false", *overrides])
+    return pgn.compose("progress=false", *overrides)
 
 
 def history(run_dir):
@@ -54,7 +51,7 @@ def test_same_seed_gives_bitwise_identical_runs(tmp_path, overrides):
 
 def train_killed_after(checkpoints: int, cfg, run_dir, monkeypatch) -> None:
     """Run the trainer, killing it (KeyboardInterrupt) right after its n-th checkpoint."""
-    saved = pgn.train.save_checkpoint
+    saved = pgn.trainer.loop.save_checkpoint
     calls = []
 
     def dies(path, state):
@@ -63,10 +60,10 @@ def train_killed_after(checkpoints: int, cfg, run_dir, monkeypatch) -> None:
         if len(calls) == checkpoints:
             raise KeyboardInterrupt("killed")
 
-    monkeypatch.setattr(pgn.train, "save_checkpoint", dies)
+    monkeypatch.setattr(pgn.trainer.loop, "save_checkpoint", dies)
     with pytest.raises(KeyboardInterrupt):
         train(cfg, run_dir)
-    monkeypatch.setattr(pgn.train, "save_checkpoint", saved)
+    monkeypatch.setattr(pgn.trainer.loop, "save_checkpoint", saved)
 
 
 def test_killed_run_resumes_bitwise_identical(tmp_path, monkeypatch):
@@ -207,9 +204,9 @@ def test_each_iteration_estimates_with_its_own_seed_of_the_matrix(tmp_path):
     and it is the one the estimate used: the sampled statistics at w_{k-1} drawn again with it
     give the logged objective/estimate bit for bit (a trainer that reused one seed for every
     iteration would log the matrix but estimate from the wrong stream)."""
-    from pgn.config import validate
-    from pgn.seeds import SeedPlan
+    from pgn.core.seeds import SeedPlan
     from pgn.tasks import TaskContext, build_task
+    from pgn.trainer.config import validate
 
     cfg = config("iterations=4", *SAMPLED, "optimiser=steepest", "seeds.repetition=2")
     train(cfg, tmp_path)
@@ -399,7 +396,7 @@ def test_a_diverging_run_stops_named_and_writes_no_non_finite_number(tmp_path, m
     from pgn.steps.base import Step
 
     overflowing = lambda step, n: lambda *a, **k: Step(math.inf)  # noqa: E731
-    monkeypatch.setattr(pgn.train.step_rules, "build", overflowing)
+    monkeypatch.setattr(pgn.trainer.loop.step_rules, "build", overflowing)
     with pytest.raises(RunError, match="diverged at iteration 1"):
         train(config("iterations=3"), tmp_path)
     text = (tmp_path / "history.jsonl").read_text()

@@ -8,11 +8,11 @@ import math
 
 import torch
 
+from pgn.core.statistics import Statistics
 from pgn.directions.approximate_newton import approximate_newton
 from pgn.directions.diagonal_newton import diagonal_newton
 from pgn.directions.natural import natural
 from pgn.directions.steepest import steepest
-from pgn.statistics import Statistics
 
 COMPARED = {
     "steepest": steepest,

@@ -1,11 +1,12 @@
 """Approximate Newton (eq. (8)): p = (-H2)^-1 grad U with H2 = E_{p_gamma Q}[grad grad^T log pi]
 (eq. (9)). The supplement's `v + alpha H2^-1 grad U` (6.4) is a sign slip: H2 <= 0, so the ascent
 form uses -H2. The direction is affine invariant (supplement 6.4); where -H2 is not positive
-definite (a learned variance, sampling noise) pgn.linalg's safeguard applies and is reported."""
+definite (a learned variance, sampling noise) pgn.core.linalg's safeguard applies and is
+reported."""
 
+from pgn.core.linalg import safeguarded_solve
+from pgn.core.statistics import Direction, Statistics, needs
 from pgn.directions import registry
-from pgn.linalg import safeguarded_solve
-from pgn.statistics import Direction, Statistics, needs
 
 
 @needs("h2")

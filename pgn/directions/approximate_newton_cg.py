@@ -1,11 +1,11 @@
 """Approximate Newton without forming H2 (issue 10): p solves (-H2) p = grad U (eq. (8)) by
-conjugate gradients on H2-vector products (pgn.linalg.conjugate_gradient), stopping at negative
+conjugate gradients on H2-vector products (pgn.core.linalg.conjugate_gradient), stopping at negative
 curvature, which a neural policy's H2 can have (the safeguard is reported). For any d: memory
 is that of a few vectors plus the product's."""
 
+from pgn.core.linalg import conjugate_gradient
+from pgn.core.statistics import Direction, Statistics, needs
 from pgn.directions import registry
-from pgn.linalg import conjugate_gradient
-from pgn.statistics import Direction, Statistics, needs
 
 
 @needs("h2", products=True)

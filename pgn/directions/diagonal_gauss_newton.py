@@ -1,13 +1,13 @@
 """The diagonal of the first Gauss-Newton method (JMLR 2016; paper-notes 3.3):
 p = (-diag(H1' + H2))^-1 grad U, O(d) per iteration and invariant to a rescaling of each parameter,
-as the diagonal approximate Newton; the safeguard of pgn.linalg acts on entries that are not
+as the diagonal approximate Newton; the safeguard of pgn.core.linalg acts on entries that are not
 negative (diag H1' >= 0 can outweigh diag H2 <= 0) and is reported."""
 
 import torch
 
+from pgn.core.linalg import safeguarded_divide
+from pgn.core.statistics import Direction, Statistics, needs
 from pgn.directions import registry
-from pgn.linalg import safeguarded_divide
-from pgn.statistics import Direction, Statistics, needs
 
 
 @needs("h1", "d2")

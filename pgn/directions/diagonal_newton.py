@@ -1,9 +1,9 @@
 """Diagonal approximate Newton: p = (-D2)^-1 grad U, D2 = diag(H2) (paper-notes 3.1, 4.4).
 O(d) per iteration and invariant to a rescaling of each parameter (supplement 6.4)."""
 
+from pgn.core.linalg import safeguarded_divide
+from pgn.core.statistics import Direction, Statistics, needs
 from pgn.directions import registry
-from pgn.linalg import safeguarded_divide
-from pgn.statistics import Direction, Statistics, needs
 
 
 @needs("d2")

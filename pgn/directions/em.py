@@ -6,8 +6,8 @@ Gibbs (concave). When log pi is quadratic in w this is the approximate Newton st
 
 import torch
 
+from pgn.core.statistics import Direction, Statistics, needs
 from pgn.directions import registry
-from pgn.statistics import Direction, Statistics, needs
 
 
 @needs("likelihood")

@@ -11,7 +11,7 @@ involve sigma, so it does there.
 
 import torch
 
-from pgn.statistics import Direction, Statistics
+from pgn.core.statistics import Direction, Statistics
 
 
 def held_fixed(

@@ -3,9 +3,9 @@ gradients on Fisher-vector products, TRPO's solver (Schulman et al. 2015) withou
 region (the step rule chooses the length). G is positive semidefinite; the CG safeguard stops at
 a null direction."""
 
+from pgn.core.linalg import conjugate_gradient
+from pgn.core.statistics import Direction, Statistics, needs
 from pgn.directions import registry
-from pgn.linalg import conjugate_gradient
-from pgn.statistics import Direction, Statistics, needs
 
 
 @needs("fisher", products=True)

@@ -2,9 +2,9 @@
 indefinite in general (paper-notes 4.2): the safeguard flips negative curvature, so the direction
 stays an ascent direction, and the diagnostics count the flips."""
 
+from pgn.core.linalg import safeguarded_solve
+from pgn.core.statistics import Direction, Statistics, needs
 from pgn.directions import registry
-from pgn.linalg import safeguarded_solve
-from pgn.statistics import Direction, Statistics, needs
 
 
 @needs("hessian")

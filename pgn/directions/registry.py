@@ -2,7 +2,7 @@
 own module (its last line) and open to a user's (`register`, docs/extending.md).
 
 An entry holds the pure direction (Statistics -> Direction, its `needs` declared with
-pgn.statistics.needs), how its keyword arguments come from the optimiser config, whether it
+pgn.core.statistics.needs), how its keyword arguments come from the optimiser config, whether it
 reads the parameters w (EM: its M-step target minus w), and the one step rule it takes, if it
 takes only one. The trainer checks the direction's needs against what the task provides
 (pgn.tasks.registry) and never tests a name.
@@ -16,8 +16,8 @@ from typing import Any
 
 import torch
 
+from pgn.core.statistics import Direction, Statistics
 from pgn.directions.held import held_fixed
-from pgn.statistics import Direction, Statistics
 
 
 @dataclass(frozen=True)
@@ -45,12 +45,13 @@ def no_arguments(optimiser) -> dict:
 
 
 def floor(optimiser) -> dict:
-    """The eigenvalue floor of the curvature safeguard (pgn.linalg)."""
+    """The eigenvalue floor of the curvature safeguard (pgn.core.linalg)."""
     return {"floor": optimiser.floor}
 
 
 def conjugate_gradient(optimiser) -> dict:
-    """The Hessian-free directions' stopping rule and damping (pgn.linalg.conjugate_gradient)."""
+    """The Hessian-free directions' stopping rule and damping
+    (pgn.core.linalg.conjugate_gradient)."""
     return {
         "tolerance": optimiser.cg_tolerance,
         "max_iterations": optimiser.cg_iterations or None,  # 0: d products
@@ -70,7 +71,7 @@ def register(
     if not hasattr(function, "needs"):
         raise ValueError(
             f"register: direction {name!r} declares no needs; decorate it with "
-            "pgn.statistics.needs(...)"
+            "pgn.core.statistics.needs(...)"
         )
     DIRECTIONS[name] = Entry(function, arguments, reads_params, step)
 

@@ -1,7 +1,7 @@
 """Steepest gradient ascent: p = grad U (eq. (4))."""
 
+from pgn.core.statistics import Direction, Statistics, needs
 from pgn.directions import registry
-from pgn.statistics import Direction, Statistics, needs
 
 
 @needs()

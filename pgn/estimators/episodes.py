@@ -17,7 +17,7 @@ The paper's theory (H2 negative semidefinite for log-concave policies, approxima
 ascent method) needs c >= 0, that is rewards >= 0 and no baseline. pgn uses the weights as they
 are: a negative reward or a baseline gives signed weights, and -H2 may then be indefinite (as it
 may anyway for a network's log-likelihood). The conjugate-gradient directions stop at negative
-curvature and log it (pgn.linalg.conjugate_gradient). `offset` shifts every reward, so that an
+curvature and log it (pgn.core.linalg.conjugate_gradient). `offset` shifts every reward, so that an
 environment whose rewards are bounded below can have non-negative weights; it changes the
 objective by offset times the expected discounted length of an episode.
 """
@@ -30,10 +30,10 @@ import numpy as np
 import torch
 from torch.func import grad, vmap
 
+from pgn.core.seeds import generator
+from pgn.core.statistics import Statistics
 from pgn.estimators.forward import mean_and_stderr
 from pgn.policies.torch_policy import TorchPolicy
-from pgn.seeds import generator
-from pgn.statistics import Statistics
 
 BASELINES = ("none", "mean")
 

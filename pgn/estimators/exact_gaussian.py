@@ -23,7 +23,7 @@ whose gradient and Hessian at w_k are grad U and H2, and whose maximiser is the 
 
 Everything carries an optional leading batch dimension B over problem instances (`gaussian_batch`,
 the lanes of a training job); `gaussian` is the same code on one instance. `needs` limits the
-curvatures computed to those a direction reads (pgn.statistics.needs).
+curvatures computed to those a direction reads (pgn.core.statistics.needs).
 """
 
 from __future__ import annotations
@@ -34,10 +34,10 @@ from functools import cached_property
 import numpy as np
 import torch
 
+from pgn.core.statistics import Statistics
 from pgn.estimators.gaussian_kernel import exact_batch
 from pgn.estimators.likelihood import WeightedLikelihood
 from pgn.policies.gaussian import LinearGaussianPolicy
-from pgn.statistics import Statistics
 
 
 @dataclass(frozen=True)
@@ -401,7 +401,7 @@ _COMPLEX_STEP = 1e-200
 
 
 def _exact(problem: LinearGaussianProblem, params: torch.Tensor, needs: frozenset) -> dict:
-    """The exact quantities `needs` asks for (of pgn.statistics.CURVATURES) at params (..., d),
+    """The exact quantities `needs` asks for (of pgn.core.statistics.CURVATURES) at params (..., d),
     batched as params is, each None if not asked for: U (...) and the gradient (..., d) always,
     H2 and its diagonal, the Fisher (..., d, d) in closed form from the moments, the
     reward-weighted sigma points of (s, a) and their weights (EM's objective), the Hessian and
@@ -485,7 +485,7 @@ def gaussian_batch(
 ) -> list[Statistics]:
     """Exact Statistics of U for each row of params (B, d), as one batched tensor program;
     `problem` is batched (B instances, LinearGaussianProblem.stack) or shared by every row.
-    needs (pgn.statistics.CURVATURES) limits the curvatures computed (the others are None);
+    needs (pgn.core.statistics.CURVATURES) limits the curvatures computed (the others are None);
     None: all of them but H1' (an O(H^2) pass per instance)."""
     policy = LinearGaussianPolicy(problem.n_states, problem.n_actions)
     if params.dim() != 2 or params.shape[1] != policy.n_params:

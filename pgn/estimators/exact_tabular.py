@@ -20,10 +20,10 @@ from __future__ import annotations
 import torch
 from torch.func import hessian, jacrev
 
+from pgn.core.statistics import Statistics
 from pgn.envs.tabular import TabularMDP, gibbs_observer
 from pgn.estimators.likelihood import WeightedLikelihood
 from pgn.policies.gibbs import GibbsPolicy
-from pgn.statistics import Statistics
 
 
 def _check(mdp: TabularMDP, features: torch.Tensor, params: torch.Tensor) -> None:

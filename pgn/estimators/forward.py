@@ -18,9 +18,9 @@ from dataclasses import dataclass
 
 import torch
 
+from pgn.core.statistics import Statistics
 from pgn.estimators.likelihood import WeightedLikelihood
 from pgn.policies.policy import Policy
-from pgn.statistics import Statistics
 
 _CHUNK_ELEMENTS = 1 << 22  # bounds the (n, H, d, d) per-sample Hessian block of one chunk
 

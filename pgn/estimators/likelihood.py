@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import torch
 from torch.func import grad, jacrev
 
-from pgn.linalg import safeguarded_solve
+from pgn.core.linalg import safeguarded_solve
 from pgn.policies.derivatives import weighted_sum
 from pgn.policies.policy import Policy
 

@@ -27,8 +27,8 @@ from dataclasses import dataclass
 
 import torch
 
+from pgn.core.statistics import Statistics
 from pgn.policies.policy import Policy
-from pgn.statistics import Statistics
 
 
 class _Moments:

@@ -11,7 +11,7 @@ noise protocol: the median and quartiles against iteration and against seconds; 
 the instances that reach 99% of the best and the median iterations and seconds they took;
 approximate Newton against every other optimiser, paired on instances: a sign test on seconds to
 99% (never = inf), the Wilcoxon test on the pairs where both got there, Holm across the
-optimisers of one protocol (pgn.paired states the verdict rule).
+optimisers of one protocol (pgn.experiments.paired states the verdict rule).
 
 Tuning (`choose`): per optimiser, the (method, first trial) pair whose tuning runs reach 99% of
 their instance's best on the most tuning instances, then with the fewest objective evaluations
@@ -29,8 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
+from pgn.experiments.paired import family
 from pgn.experiments.runs import OPTIMISERS, load_runs, publish, save
-from pgn.paired import family
 from pgn.tasks.arm import NOISE_PROTOCOLS
 
 TARGET = 0.99

@@ -12,8 +12,9 @@ share: the instance, its start and every random number. Per experiment the stati
     nonlinear U_A - U_B of the final U on fresh trajectories, each at its tuned step scale
     arm       seconds (or iterations) to 99% of the instance's best U, never = inf (lower)
 The estimate is the median paired difference and the interval the distribution-free one that
-inverts the sign test (pgn.paired.median_interval; none below 6 pairs). The verdict is the sign
-test's, Holm-adjusted within the experiment's family of comparisons (pgn.paired.verdict):
+inverts the sign test (pgn.experiments.paired.median_interval; none below 6 pairs). The verdict
+is the sign test's, Holm-adjusted within the experiment's family of comparisons
+(pgn.experiments.paired.verdict):
 "supported" if A wins significantly more pairs, "not supported" if it loses significantly more,
 "inconclusive" otherwise.
 
@@ -36,6 +37,7 @@ import torch
 from scipy.optimize import minimize, minimize_scalar
 
 from pgn import exact
+from pgn.core.seeds import generator
 from pgn.directions import approximate_newton, em, natural
 from pgn.envs.tabular import gibbs_observer, random_mdp
 from pgn.estimators.exact_gaussian import gaussian
@@ -43,10 +45,9 @@ from pgn.estimators.exact_tabular import cross_terms, solve_chain
 from pgn.experiments import nonlinear as report_nonlinear
 from pgn.experiments import tetris_claim, tetris_directions
 from pgn.experiments.arm import arm_runs
+from pgn.experiments.paired import family, median_interval
 from pgn.experiments.runs import load_runs, markdown_row
-from pgn.paired import family, median_interval
 from pgn.policies import GibbsPolicy
-from pgn.seeds import generator
 from pgn.tasks.arm import ArmEnvConfig, initial_policy, random_problem
 
 AN, DIAG, GN = "approximate_newton", "diagonal_newton", "gauss_newton"
@@ -98,7 +99,7 @@ def compare(
     resolution: float = 0.0,
 ):
     """Rows for one experiment's family. values: {optimiser: {instance: metric}}; pairs within
-    `resolution` tie (pgn.paired)."""
+    `resolution` tie (pgn.experiments.paired)."""
     found = []
     for a, b in pairs:
         shared = sorted(set(values.get(a, {})) & set(values.get(b, {})))

@@ -25,8 +25,9 @@ mean undiscounted return of `--episodes` fresh episodes of the stochastic policy
 seeds shared by all methods. Learning curve: the undiscounted returns of the training episodes
 against the environment steps taken when they ended. Seconds: the wall time of training alone,
 one run a core (`--jobs` at once), per 100,000 steps. Comparison: per environment, approximate
-Newton (CG) against each other method, paired on seeds (pgn.paired: sign test and Wilcoxon on
-the differences of final return, Holm across the methods; the verdict rule is pgn.paired's).
+Newton (CG) against each other method, paired on seeds (pgn.experiments.paired: sign test and
+Wilcoxon on the differences of final return, Holm across the methods; the verdict rule is
+pgn.experiments.paired's).
 Every run has its own directory and a finished run is never re-run, so a killed comparison
 resumes where it was.
 
@@ -50,10 +51,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from pgn.core.seeds import SeedPlan, generator
 from pgn.envs.gymnasium_env import GymnasiumVector
+from pgn.experiments.paired import family, paired_t
 from pgn.experiments.runs import copy_out, mean_and_stderr
-from pgn.paired import family, paired_t
-from pgn.seeds import SeedPlan, generator
 
 ENVS = ("CartPole-v1", "Acrobot-v1", "Pendulum-v1")
 SCALES = {"small": {"seeds": 5, "budget": 100_000}, "full": {"seeds": 10, "budget": 300_000}}
@@ -303,7 +304,8 @@ def report(results: list[dict], budget: int) -> str:
             "95% interval (infinite below 6 seeds), the mean difference with its t interval and "
             "paired t p (a reading, not the verdict), wins-losses, the sign test, Wilcoxon, Holm "
             "across the methods of an environment; verdict on 'approximate Newton (CG) returns "
-            "more' (pgn.paired's rule, on the Holm-adjusted sign test: it cannot reject below 6 "
+            "more' (pgn.experiments.paired's rule, on the Holm-adjusted sign test: it cannot "
+            "reject below 6 "
             "seeds, nor below 8 across 6 methods).",
             "",
             "| environment | paired difference | seeds | median [95% interval] "

@@ -37,7 +37,7 @@ def preset_config(overrides: list[str]):
     """The config these overrides compose, with Hydra's own section, as a multirun sees it."""
     from hydra import compose, initialize_config_dir
 
-    from pgn.cli import CONFIG_DIR
+    from pgn.trainer.cli import CONFIG_DIR
 
     plain = [o for o in overrides if "," not in o.split("=", 1)[1]]  # a sweep's values: any one
     with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):

@@ -72,7 +72,7 @@ def preset(experiment: str):
     """The composed config of an experiment preset."""
     from hydra import compose, initialize_config_dir
 
-    from pgn.cli import CONFIG_DIR
+    from pgn.trainer.cli import CONFIG_DIR
 
     with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
         return compose("config", overrides=[f"experiment={experiment}"])

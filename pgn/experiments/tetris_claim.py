@@ -13,16 +13,18 @@ policy of iteration k (the 1,000 direction games played there; at the last itera
 fresh final games), at the marks k = MARKS. Each pair (approximate Newton, B) is compared on the
 paired differences s_AN - s_B: their mean with its t interval (exp of it: the ratio of 1 + L),
 the paired t p-value, Holm-adjusted over the three pairs of a mark, with the sign test beside
-it. Verdict rule (pgn.paired.verdict_mean): supported if the adjusted t p < 0.05 and the mean
-difference is > 0, not supported if < 0, else inconclusive. The t test is the primary one here
-because log scores of repetitions are near normal and, unlike times to a target, never censored.
+it. Verdict rule (pgn.experiments.paired.verdict_mean): supported if the adjusted t p < 0.05
+and the mean difference is > 0, not supported if < 0, else inconclusive. The t test is the
+primary one here because log scores of repetitions are near normal and, unlike times to a
+target, never censored.
 
 Power: from the measured standard deviation sd of each pair's differences, the repetitions a
 paired t test at alpha = 0.05 / 3 (Holm's first, strictest step) needs to detect, with power
-0.8, a 2x difference (log 2) and a 25% one (log 1.25) in 1 + L (pgn.paired.sample_size). How the
-repetitions were sized, and why those from REPLICATION = 12 on are also reported alone (they
-were added after the first 12 had been seen): docs/experiments/tetris.md, "Tetris: the claim".
-Its pre-registered confirmation on fresh seeds is pgn.experiments.tetris_confirm.
+0.8, a 2x difference (log 2) and a 25% one (log 1.25) in 1 + L
+(pgn.experiments.paired.sample_size). How the repetitions were sized, and why those from
+REPLICATION = 12 on are also reported alone (they were added after the first 12 had been
+seen): docs/experiments/tetris.md, "Tetris: the claim". Its pre-registered confirmation on
+fresh seeds is pgn.experiments.tetris_confirm.
 
 A variant, chosen after those results (so run on a fresh master seed, M = 1, and reported apart,
 in OUT's name): `--tolerance Z` sets step.tolerance, the step set's one-standard-error rule (the
@@ -44,8 +46,8 @@ import numpy as np
 from omegaconf import OmegaConf
 
 from pgn.experiments.jobs import run_jobs
+from pgn.experiments.paired import holm, paired_t, sample_size, sign_test, verdict_mean
 from pgn.experiments.runs import copy_out, save
-from pgn.paired import holm, paired_t, sample_size, sign_test, verdict_mean
 
 OPTIMISERS = ("steepest", "natural", "diagonal_newton", "approximate_newton")
 REFERENCE = "approximate_newton"
@@ -169,7 +171,8 @@ def report(
         "",
         "Paired on repetitions: d = log(1 + L_AN) - log(1 + L_B); ratio = exp(mean d) with its "
         "95% t interval; Holm over the three pairs of a mark; verdict on 'approximate Newton "
-        "scores higher' (pgn.paired.verdict_mean). Power: repetitions a paired t test at alpha "
+        "scores higher' (pgn.experiments.paired.verdict_mean). Power: repetitions a paired t test "
+        "at alpha "
         f"{ALPHA:.4f} needs for power {POWER} at the measured sd of d.",
         "",
         *PAIRS_HEADER,

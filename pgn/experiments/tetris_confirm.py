@@ -8,8 +8,8 @@ used.
 The runs are tetris_claim's protocol (its sweep, scores and pairs: pgn.experiments.tetris_claim)
 for the plan's optimisers and master seed. The primary test is the plan's one pair at its mark:
 the paired t on d = log(1 + L_AN) - log(1 + L_other) with the verdict rule
-pgn.paired.verdict_mean at the plan's alpha, given only once every planned repetition has
-finished. Everything else in the report is labelled secondary.
+pgn.experiments.paired.verdict_mean at the plan's alpha, given only once every planned
+repetition has finished. Everything else in the report is labelled secondary.
 """
 
 from __future__ import annotations
@@ -21,9 +21,9 @@ from pathlib import Path
 import numpy as np
 from omegaconf import OmegaConf
 
+from pgn.experiments.paired import paired_t, sign_test, verdict_mean
 from pgn.experiments.runs import copy_out
 from pgn.experiments.tetris_claim import MARKS, figure, scores, sweep
-from pgn.paired import paired_t, sign_test, verdict_mean
 
 PLAN = Path(__file__).resolve().parents[2] / "docs/preregistration/tetris_confirmation.yaml"
 

@@ -22,8 +22,8 @@ Training runs confound a direction with the path it took; this study holds the p
    log((1 + L(alpha*)) / (1 + L(w))), L the mean lines per game on the second half (the 1 keeps
    a policy that clears no lines finite).
 5. Comparison: approximate Newton's held-out gain against each other direction's, paired on
-   policies (pgn.paired: sign test, Wilcoxon, Holm; its verdict rule), and the median gain with
-   its distribution-free 95% interval per direction.
+   policies (pgn.experiments.paired: sign test, Wilcoxon, Holm; its verdict rule), and the median
+   gain with its distribution-free 95% interval per direction.
 
 Each policy's measurements are written to policies/<index>.json as they finish, so a killed
 study resumes. Seeds: every batch's games come from SeedSequence([MASTER, policy index, batch]).
@@ -45,9 +45,9 @@ from pgn.envs.tetris.games import game_seeds, play
 from pgn.estimators.tetris_recurrent import games_statistics
 from pgn.estimators.tetris_traces import play_traced
 from pgn.experiments.jobs import run_sweep
+from pgn.experiments.paired import family, median_interval
 from pgn.experiments.runs import copy_out, load_runs, save
 from pgn.experiments.sweeps import SCALES, tetris_sweeps
-from pgn.paired import family, median_interval
 
 MASTER = 20121203  # the study's seed: every game below comes from it
 STEPS = (0.5, 2.0, 8.0, 32.0, 128.0)  # unit steps scored (issue 8's shorter set)
@@ -172,7 +172,8 @@ def report(records: list[dict], settings: str) -> str:
         )
     out += [
         "",
-        "Paired on policies (pgn.paired; verdict on 'approximate Newton's held-out gain is "
+        "Paired on policies (pgn.experiments.paired; verdict on 'approximate Newton's held-out "
+        "gain is "
         "larger'):",
         "",
         "| paired difference of gain | policies | median [95% interval] | wins-losses "

@@ -6,8 +6,8 @@ with k = 1, 2, ..., `evaluate(params, seed) -> Evaluation` the objective and the
 s the iteration's step-search seed (common random numbers; a deterministic objective ignores it)
 and U the objective at params where the caller knows it exactly (else None; a line search then
 evaluates it). A rule may declare `needs`, the Statistics fields it reads besides the direction
-(pgn.statistics.needs); the trainer then passes them too (kl_radius: metric=v -> G v, the Fisher
-of the iteration's estimate). Rules hold no state;
+(pgn.core.statistics.needs); the trainer then passes them too (kl_radius: metric=v -> G v, the
+Fisher of the iteration's estimate). Rules hold no state;
 whatever carries over between iterations (`previous`) lives in the trainer's checkpoint.
 """
 

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 import torch
 
+from pgn.core.seeds import generator
 from pgn.envs.arm import double_integrator
 from pgn.estimators.exact_gaussian import (
     LinearGaussianProblem,
@@ -16,7 +17,6 @@ from pgn.estimators.exact_gaussian import (
     gaussian_batch,
 )
 from pgn.policies.gaussian import LinearGaussianPolicy
-from pgn.seeds import generator
 from pgn.steps.base import Evaluation
 from pgn.tasks.batch import Batch
 from pgn.tasks.task import Task, TaskContext
@@ -40,7 +40,7 @@ NOISE_PROTOCOLS = ("learned", "fixed", "two_phase")
 
 
 def check(env: ArmEnvConfig, cfg, checks) -> None:
-    """env's ranges (pgn.config.Checks names the key that fails)."""
+    """env's ranges (pgn.trainer.config.Checks names the key that fails)."""
     checks.require("env.links", 1 <= env.links <= 10, "must lie in [1, 10]")
     checks.require("env.dt", env.dt > 0, "must be > 0")
     checks.require("env.horizon", env.horizon >= 1, "must be >= 1")

@@ -1,4 +1,4 @@
-"""A Batch: the tasks of the lanes of one lockstep training job (pgn.train runs seeds.lanes
+"""A Batch: the tasks of the lanes of one lockstep training job (pgn.trainer.loop runs seeds.lanes
 repetitions of one configuration side by side), estimated and evaluated together.
 
 estimate  (lanes, params (n, d), seeds) -> n Statistics: lane lanes[j] at params[j]
@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import torch
 
-from pgn.statistics import Statistics
+from pgn.core.statistics import Statistics
 from pgn.steps.base import Evaluation
 from pgn.tasks.registry import environment
 from pgn.tasks.task import Task

@@ -8,10 +8,11 @@ from dataclasses import dataclass
 
 import torch
 
+from pgn.core.errors import ConfigError
+from pgn.core.seeds import generator
 from pgn.envs.gymnasium_env import GymnasiumVector
 from pgn.estimators.episodes import EpisodeSampling
 from pgn.policies.torch_policy import TorchPolicy
-from pgn.seeds import generator
 from pgn.steps.base import sampled
 from pgn.tasks.task import Task, TaskContext
 
@@ -39,7 +40,7 @@ PRODUCTS = frozenset({"h2", "fisher"})
 
 
 def check(env: GymnasiumEnvConfig, cfg, checks) -> None:
-    """env's ranges (pgn.config.Checks names the key that fails)."""
+    """env's ranges (`checks` names the key that fails)."""
     checks.require("env.num_envs", env.num_envs >= 2, "must be >= 2")
     checks.require("env.vectorization", env.vectorization in ("sync", "async"), "sync or async")
     checks.require("env.max_steps", env.max_steps >= 1, "must be >= 1")
@@ -123,8 +124,6 @@ def task(env: GymnasiumEnvConfig, context: TaskContext) -> Task:
     try:
         vector = GymnasiumVector(env.id, env.num_envs, env.vectorization)
     except ValueError as error:
-        from pgn.config import ConfigError
-
         raise ConfigError(f"config: {error}") from None
     policy = network_policy(vector, context.policy, context.init_seed)
     sampling = EpisodeSampling(

@@ -7,10 +7,10 @@ from dataclasses import dataclass, field
 
 import torch
 
+from pgn.core.seeds import generator
 from pgn.envs.nonlinear import NonlinearSystem
 from pgn.estimators.forward import ForwardSampling
 from pgn.policies.perturbation import PerturbationPolicy
-from pgn.seeds import generator
 from pgn.steps.base import sampled
 from pgn.tasks.task import Task, TaskContext
 
@@ -35,7 +35,7 @@ FINAL_SAMPLES = "final_trajectories"  # the key `pgn evaluate --episodes` sets
 
 
 def check(env: NonlinearEnvConfig, cfg, checks) -> None:
-    """env's ranges (pgn.config.Checks names the key that fails)."""
+    """env's ranges (pgn.trainer.config.Checks names the key that fails)."""
     checks.require("env.horizon", env.horizon >= 1, "must be >= 1")
     for key in ("n_trajectories", "evaluation_trajectories", "final_trajectories"):
         checks.require(f"env.{key}", getattr(env, key) >= 2, "must be >= 2")

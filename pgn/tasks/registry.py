@@ -1,6 +1,6 @@
 """The environments, registered in one place (issue 10). Each is a module of pgn.tasks that owns
     CONFIG                      its config dataclass (env.* is validated against it),
-    check(env, cfg, checks)     its range checks (pgn.config.Checks names the key that fails),
+    check(env, cfg, checks)     its range checks (pgn.trainer.config.Checks names the failing key),
     task(env, context)          its Task (pgn.tasks.task.TaskContext),
 and optionally batch(tasks, needs, needs_slope), a Batch for lanes that compute together;
 FINAL_SAMPLES, the env key that sizes a final evaluation (`pgn evaluate --episodes`); and
@@ -23,5 +23,6 @@ ENVIRONMENTS = {
 
 
 def environment(name: str) -> ModuleType:
-    """The module of env.name (KeyError if it is not registered; pgn.config names it first)."""
+    """The module of env.name (KeyError if it is not registered; pgn.trainer.config names it
+    first)."""
     return importlib.import_module(ENVIRONMENTS[name])

@@ -7,11 +7,11 @@ from dataclasses import dataclass
 import torch
 from torch.func import grad_and_value
 
+from pgn.core.seeds import generator
 from pgn.envs.tabular import gibbs_observer, random_mdp
 from pgn.estimators.exact_tabular import solve_chain, tabular
 from pgn.estimators.forward import ForwardSampling
 from pgn.policies.gibbs import GibbsPolicy
-from pgn.seeds import generator
 from pgn.steps.base import Evaluation, sampled
 from pgn.tasks.task import Task, TaskContext
 
@@ -36,7 +36,7 @@ CONFIG = TabularEnvConfig
 
 
 def check(env: TabularEnvConfig, cfg, checks) -> None:
-    """env's ranges (pgn.config.Checks names the key that fails)."""
+    """env's ranges (pgn.trainer.config.Checks names the key that fails)."""
     checks.require("env.n_states", env.n_states >= 2, "must be >= 2")
     checks.require("env.n_actions", env.n_actions >= 2, "must be >= 2")
     checks.require("env.n_features", env.n_features >= 1, "must be >= 1")

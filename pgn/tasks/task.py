@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import torch
 
-from pgn.statistics import Statistics
+from pgn.core.statistics import Statistics
 from pgn.steps.base import Evaluation
 from pgn.tasks.registry import environment
 
@@ -45,9 +45,9 @@ class Task:
 @dataclass(frozen=True)
 class TaskContext:
     """What a task builder gets besides its env config: the repetition's problem and init seeds,
-    the Statistics fields the direction reads (pgn.statistics.needs; the arm computes only
+    the Statistics fields the direction reads (pgn.core.statistics.needs; the arm computes only
     those), whether to show a bar inside an iteration (Tetris's games), and the network policy's
-    config (pgn.config.PolicyConfig; env=gymnasium)."""
+    config (pgn.trainer.config.PolicyConfig; env=gymnasium)."""
 
     problem_seed: int
     init_seed: int

@@ -11,9 +11,9 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from pgn.core.errors import ConfigError
 from pgn.envs.tetris.cluster import connect, play_on_ray
 from pgn.envs.tetris.games import Games, game_seeds, n_features, play
-from pgn.errors import ConfigError
 from pgn.estimators.tetris_recurrent import games_statistics
 from pgn.estimators.tetris_traces import play_traced
 from pgn.steps.base import sampled
@@ -46,7 +46,7 @@ PROVIDES = frozenset({"h2", "d2", "fisher", "h1"})
 
 
 def check(env: TetrisEnvConfig, cfg, checks) -> None:
-    """env's ranges (pgn.config.Checks names the key that fails)."""
+    """env's ranges (pgn.trainer.config.Checks names the key that fails)."""
     checks.require("env.width", 4 <= env.width <= 30, "must lie in [4, 30]")
     checks.require("env.height", 4 <= env.height <= 58, "must lie in [4, 58]")
     checks.require(

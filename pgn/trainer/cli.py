@@ -1,4 +1,4 @@
-"""The `pgn` command: a Hydra app around pgn.train.
+"""The `pgn` command: a Hydra app around pgn.trainer.loop.
 
 pgn                                          one run with conf/config.yaml's defaults
 pgn optimiser=natural step=line_search       choose config-group options
@@ -26,14 +26,24 @@ from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from pgn import runs
-from pgn.config import Config, ConfigError, RunError, check_overrides
-from pgn.train import train
+from pgn.trainer import saved as saved_runs
+from pgn.trainer.config import Config, ConfigError, RunError, check_overrides
+from pgn.trainer.loop import train
 
-CONFIG_DIR = str(Path(__file__).resolve().parent / "conf")  # conf/, linked or shipped beside
+CONFIG_DIR = str(Path(__file__).resolve().parents[1] / "conf")  # pgn/conf: linked, or shipped
 ConfigStore.instance().store(name="base_config", node=Config)
 # default run directories end in the process id, so two runs started in one second differ
 OmegaConf.register_new_resolver("pgn.pid", os.getpid, use_cache=True, replace=True)
+
+
+def compose(*overrides: str) -> DictConfig:
+    """The config `pgn OVERRIDES` runs, composed in-process (Hydra's compose API): for
+    pgn.train(compose("optimiser=natural"), "runs/mine")."""
+    from hydra import compose as compose_config
+    from hydra import initialize_config_dir
+
+    with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
+        return compose_config("config", overrides=list(overrides))
 
 
 _entered = []  # set once Hydra has composed a config and handed it over
@@ -48,8 +58,10 @@ def _app(cfg: DictConfig) -> float | None:
         print(f"pgn: {error}", file=sys.stderr)
         raise SystemExit(2) from None
     multirun = HydraConfig.get().mode == RunMode.MULTIRUN
-    sweep_bar = multirun and cfg.progress  # the sweep's one bar (pgn.sweep_progress) stands for
-    cfg.progress = cfg.progress and not multirun  # its jobs' bars, which would interleave
+    # the sweep's one bar (pgn.trainer.sweep_progress) stands for its jobs' bars, which would
+    # interleave
+    sweep_bar = multirun and cfg.progress
+    cfg.progress = cfg.progress and not multirun
     code, summary = _run(cfg, Path(HydraConfig.get().runtime.output_dir), sweep_bar)
     if code:
         raise SystemExit(code)
@@ -112,7 +124,7 @@ def resume(args: list[str]) -> int:
         return 2
     run_dir = Path(args[0])
     try:
-        saved = runs.saved_config(run_dir)
+        saved = saved_runs.saved_config(run_dir)
         changes = _typed_changes(saved, args[1:])
     except RunError as error:
         print(f"pgn: resume: {error}", file=sys.stderr)
@@ -193,7 +205,7 @@ def main(args: list[str] | None = None) -> int:
         print(_help())
         return 0
     if args[:1] in (["evaluate"], ["export"], ["compare"]):
-        return runs.main(args[0], args[1:])
+        return saved_runs.main(args[0], args[1:])
     if args[:1] == ["resume"]:
         return resume(args[1:])
     if (problem := _writable_output(args) or _unknown_option(args)) is not None:

@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-SEED_LIMIT = 2**63  # seeds are int64 (pgn.seeds, numba's game seeds)
+SEED_LIMIT = 2**63  # seeds are int64 (pgn.core.seeds, numba's game seeds)
 
 
 def seed(text: str) -> int:

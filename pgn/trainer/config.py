@@ -19,9 +19,9 @@ from omegaconf.errors import OmegaConfBaseException
 
 import pgn.directions  # noqa: F401  (its modules fill the registry)
 import pgn.steps  # noqa: F401  (likewise)
+from pgn.core.errors import ConfigError, RunError
+from pgn.core.statistics import CURVATURES
 from pgn.directions.registry import DIRECTIONS
-from pgn.errors import ConfigError, RunError
-from pgn.statistics import CURVATURES
 from pgn.steps.line_search import INITIALISATIONS, METHODS
 from pgn.steps.registry import STEPS
 from pgn.tasks.registry import ENVIRONMENTS, environment
@@ -39,7 +39,9 @@ class OptimiserConfig:
     floor: float = 1e-8  # eigenvalue floor of the curvature safeguard, relative to the largest
     cg_tolerance: float = 1e-10  # the CG optimisers stop at |residual| <= this x |grad U|
     cg_iterations: int = 0  # the CG optimisers' most curvature products (0: d)
-    cg_damping: float = 0.0  # the CG optimisers' damping, relative (pgn.linalg.conjugate_gradient)
+    cg_damping: float = (
+        0.0  # the CG optimisers' damping, relative (pgn.core.linalg.conjugate_gradient)
+    )
 
 
 @dataclass
@@ -74,8 +76,8 @@ class SeedsConfig:
     master: int = 0  # the one seed every random stream derives from
     n_experiments: int = 8  # rows of the seed matrices (repetitions)
     repetition: int = 0  # which row this run uses
-    # rows repetition .. repetition + lanes - 1 run side by side in one process (pgn.train), each
-    # in RUN_DIR/seeds.repetition=K, each bit for bit the run it would be alone
+    # rows repetition .. repetition + lanes - 1 run side by side in one process (pgn.trainer.loop),
+    # each in RUN_DIR/seeds.repetition=K, each bit for bit the run it would be alone
     lanes: int = 1
     tuning: int = 0  # the last `tuning` rows are tuning instances, disjoint from the evaluated ones
 
@@ -210,7 +212,8 @@ def check_overrides(cfg: DictConfig, overrides: list[str]) -> None:
 
 
 def _seed_matrices(cfg: DictConfig) -> None:
-    """The direction and step seed matrices (pgn.seeds.SeedPlan) must fit before they are drawn."""
+    """The direction and step seed matrices (pgn.core.seeds.SeedPlan) must fit before they are
+    drawn."""
     n, k = cfg.seeds.n_experiments, cfg.iterations
     gib = 2 * 16 * n * k / 2**30  # two int64 matrices, drawn as uint64 words
     if gib > SEED_MATRICES_GIB:

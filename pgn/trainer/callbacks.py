@@ -2,7 +2,7 @@
 always writes (resume depends on them): callbacks. A callback sees each run start, with the
 history rows it already has (so a resumed run's view is whole and no row is seen twice), each new
 row, and the end with the summary (None if the run was interrupted). TensorBoard is the built-in
-one (`tensorboard=true`); pass your own to pgn.train.train(cfg, run_dir, callbacks=[...]).
+one (`tensorboard=true`); pass your own to pgn.trainer.loop.train(cfg, run_dir, callbacks=[...]).
 """
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from pgn.provenance import as_markdown
+from pgn.trainer.provenance import as_markdown
 
 # history keys that are no scalars
 NOT_SCALARS = ("iteration", "seed/direction", "seed/step", "params", "step/reason", "stopped")

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import torch
 
-from pgn.config import RunError
+from pgn.trainer.config import RunError
 
 
 def save_checkpoint(path: Path, state: dict) -> None:

@@ -8,12 +8,9 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import torch
-
-if TYPE_CHECKING:
-    from pgn.estimators.likelihood import WeightedLikelihood
 
 
 @dataclass(frozen=True)
@@ -49,7 +46,7 @@ class Statistics:
     h1: torch.Tensor | None = None
     stderr: Statistics | None = None
     samples: int = 0
-    likelihood: WeightedLikelihood | None = field(default=None, repr=False)
+    likelihood: Any = field(default=None, repr=False)  # pgn.estimators.likelihood's, or None
     info: dict[str, float] = field(default_factory=dict)
     # v -> H2 v and v -> G v where the estimator gives products and not the matrices (d large)
     h2_product: Callable | None = field(default=None, repr=False)

@@ -27,12 +27,12 @@ from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 from yaml import YAMLError
 
-from pgn.arguments import at_least, output_file, seed
-from pgn.checkpoint import load_checkpoint
-from pgn.config import RunError, flat_keys, validate
-from pgn.seeds import SeedPlan
+from pgn.core.seeds import SeedPlan
 from pgn.tasks import TaskContext, build_task
 from pgn.tasks.registry import environment
+from pgn.trainer.arguments import at_least, output_file, seed
+from pgn.trainer.checkpoint import load_checkpoint
+from pgn.trainer.config import RunError, flat_keys, validate
 
 # the config keys that tell runs apart in a table (where the run's config has them)
 IDENTITY = ("env.name", "env.estimator", "env.noise", "optimiser.name", "step.name", "step.method",

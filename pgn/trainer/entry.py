@@ -31,8 +31,8 @@ def _guarded(module: str) -> None:
 
 
 def pgn() -> None:
-    _guarded("pgn.cli")
+    _guarded("pgn.trainer.cli")
 
 
 def pgn_tetris() -> None:
-    _guarded("pgn.tetris_cli")
+    _guarded("pgn.trainer.tetris_cli")

@@ -26,11 +26,11 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from pgn.arguments import at_least, non_negative, output_file, seed
-from pgn.config import RunError
 from pgn.envs.tetris import game_seeds, play, replay
 from pgn.envs.tetris.policy_file import PolicyFileError, read
-from pgn.runs import saved_config, saved_params
+from pgn.trainer.arguments import at_least, non_negative, output_file, seed
+from pgn.trainer.config import RunError
+from pgn.trainer.saved import saved_config, saved_params
 
 CHUNK = 2000  # games per kernel call: the progress bar's step
 

@@ -36,19 +36,19 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
-from pgn.callbacks import Callback, TensorBoard, hparams
-from pgn.checkpoint import load_checkpoint, save_checkpoint
-from pgn.config import Config, ConfigError, RunError, flat_keys, validate
+from pgn.core.linalg import NonFiniteCurvature
+from pgn.core.seeds import SeedPlan
 from pgn.directions import registry as directions
 from pgn.directions.agreement import agreement
-from pgn.linalg import NonFiniteCurvature
-from pgn.provenance import provenance
-from pgn.seeds import SeedPlan
 from pgn.steps import LineSearch
 from pgn.steps import registry as step_rules
 from pgn.tasks import build_batch, build_task
 from pgn.tasks.batch import Batch
 from pgn.tasks.task import Task, TaskContext
+from pgn.trainer.callbacks import Callback, TensorBoard, hparams
+from pgn.trainer.checkpoint import load_checkpoint, save_checkpoint
+from pgn.trainer.config import Config, ConfigError, RunError, flat_keys, validate
+from pgn.trainer.provenance import provenance
 
 _RUN_ONLY_KEYS = ("resume", "progress", "sweeps")  # left out of a run's identity
 # may differ between a run and its resumption: they change no number (Tetris games are seeded per
@@ -214,8 +214,8 @@ def _record(stats, direction, step, exact_value, times, samples) -> dict:
 def train(cfg: DictConfig, run_dir: Path, callbacks: Sequence[Callback] = ()) -> dict | list[dict]:
     """Run (or resume) one training run in `run_dir`, or with seeds.lanes > 1 one per lane in
     run_dir/seeds.repetition=K; returns the summary (a list of them for lanes). `callbacks`
-    (pgn.callbacks.Callback) see every lane's start, rows and end, after TensorBoard's."""
-    env = validate(cfg)
+    (pgn.trainer.callbacks.Callback) see every lane's start, rows and end, after TensorBoard's."""
+    env, run_dir = validate(cfg), Path(run_dir)
     torch.set_num_threads(cfg.threads)
     lanes = _lanes(cfg, run_dir)
     if cfg.seeds.lanes > 1:  # `pgn resume RUN_DIR` reads it

@@ -1,5 +1,5 @@
 """A sweep-level progress bar: the one line a multirun shows (conf/config.yaml registers it as a
-Hydra callback). Parallel jobs write no bars of their own (pgn.cli), so nothing interleaves.
+Hydra callback). Parallel jobs write no bars of their own (pgn.trainer.cli), so nothing interleaves.
 
 The bar lives in the launching process and counts the runs under hydra.sweep.dir that have
 written summary.json (a resumed sweep starts from those already finished), out of the jobs the
