@@ -291,12 +291,18 @@ def main(argv: list[str] | None = None) -> None:
         f"step set {{0.5, 2, 8, 32, 128}} on 200 games{rule}, games capped at 2,000 placements; "
         f"seeds.master {args.master})."
     )
-    text = report(values, settings, steps(directory))
-    args.out.mkdir(parents=True, exist_ok=True)
-    written = [args.out / f"{args.out.name}.md", args.out / f"{args.out.name}.png"]
+    write(
+        args.out / args.out.name, report(values, settings, steps(directory)), values, args.publish
+    )
+
+
+def write(prefix: Path, text: str, values: dict, publish: Path | None) -> None:
+    """PREFIX.md (text) and PREFIX.png (figure(values)), also copied to `publish`; prints text."""
+    prefix.parent.mkdir(parents=True, exist_ok=True)
+    written = [prefix.with_suffix(".md"), prefix.with_suffix(".png")]
     written[0].write_text(text)
     figure(values, written[1])
-    copy_out(written, args.publish)
+    copy_out(written, publish)
     print(text)
 
 

@@ -22,8 +22,7 @@ import numpy as np
 from omegaconf import OmegaConf
 
 from pgn.experiments.paired import paired_t, sign_test, verdict_mean
-from pgn.experiments.runs import copy_out
-from pgn.experiments.tetris_claim import MARKS, figure, scores, sweep
+from pgn.experiments.tetris_claim import MARKS, scores, sweep, write
 
 PLAN = Path(__file__).resolve().parents[2] / "docs/preregistration/tetris_confirmation.yaml"
 
@@ -105,13 +104,7 @@ def main(argv: list[str] | None = None) -> None:
         variant = [f"seeds.master={plan['master']}"]
         sweep(args.out, plan["repetitions"], variant, tuple(plan["optimisers"]), args.workers)
     values = scores(directory)
-    text = report(values, plan)
-    args.out.mkdir(parents=True, exist_ok=True)
-    written = [args.out / "tetris_confirm.md", args.out / "tetris_confirm.png"]
-    written[0].write_text(text)
-    figure(values, written[1])
-    copy_out(written, args.publish)
-    print(text)
+    write(args.out / "tetris_confirm", report(values, plan), values, args.publish)
 
 
 if __name__ == "__main__":
