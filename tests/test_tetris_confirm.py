@@ -4,7 +4,7 @@ primary verdict only once every planned repetition has finished."""
 import numpy as np
 import pytest
 
-from pgn.experiments.tetris_confirm import PLAN, load_plan, report
+from pgn.experiments.tetris_confirm import PLAN, load_plan, load_scores, report, save_scores
 
 
 def _values(n: int, gain: float) -> dict:
@@ -43,3 +43,12 @@ def test_no_verdict_before_every_planned_repetition_has_finished():
     text = report(_values(plan["repetitions"] - 1, 0.2), plan)
     assert "none yet (22 of 23)" in text and "**supported**" not in text
     assert "No result: 0 of 23" in report({}, plan)
+
+
+def test_the_published_scores_rebuild_the_report_exactly(tmp_path):
+    plan = load_plan(PLAN)
+    values = _values(plan["repetitions"], 0.1)
+    save_scores(values, tmp_path / "scores.csv")
+    again = load_scores(tmp_path / "scores.csv")
+    assert report(again, plan) == report(values, plan)
+    assert all(np.array_equal(again[n][r], values[n][r]) for n in values for r in values[n])

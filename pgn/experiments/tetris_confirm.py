@@ -3,18 +3,23 @@ docs/preregistration/tetris_confirmation.yaml fixes, on seeds the exploratory te
 used.
 
     python -m pgn.experiments.tetris_confirm [--out runs/tetris_confirm] [--workers 1]
-        [--report-only] [--publish DIR]
+        [--report-only] [--publish DIR] [--from-data docs/results/data/tetris_confirm.csv]
 
 The runs are tetris_claim's protocol (its sweep, scores and pairs: pgn.experiments.tetris_claim)
 for the plan's optimisers and master seed. The primary test is the plan's one pair at its mark:
 the paired t on d = log(1 + L_AN) - log(1 + L_other) with the verdict rule
 pgn.experiments.paired.verdict_mean at the plan's alpha, given only once every planned
 repetition has finished. Everything else in the report is labelled secondary.
+
+With --publish the per-run scores (log(1 + L) at every iteration, one row a run) are written
+beside the report as data/tetris_confirm.csv; --from-data rebuilds the report from that file
+alone, byte for byte, without the runs.
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
 import math
 from pathlib import Path
 
@@ -88,6 +93,26 @@ def report(values: dict, plan: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def save_scores(values: dict, path: Path) -> None:
+    """values ({optimiser: {repetition: (K + 1,) log scores}}) as CSV: optimiser, repetition,
+    then the K + 1 scores in repr (exact) form."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="") as handle:
+        rows = csv.writer(handle)
+        for name in sorted(values):
+            for rep in sorted(values[name]):
+                rows.writerow([name, rep, *(repr(float(x)) for x in values[name][rep])])
+
+
+def load_scores(path: Path) -> dict:
+    """The values save_scores wrote."""
+    values: dict = {}
+    with open(path, newline="") as handle:
+        for name, rep, *logs in csv.reader(handle):
+            values.setdefault(name, {})[int(rep)] = np.array([float(x) for x in logs])
+    return values
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--plan", type=Path, default=PLAN)
@@ -95,16 +120,21 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--workers", type=int, default=1, help="runs at a time")
     parser.add_argument("--publish", type=Path, help="also copy the report and figure here")
     parser.add_argument("--report-only", action="store_true", help="report the runs found")
+    parser.add_argument("--from-data", type=Path, help="report from a published scores file")
     args = parser.parse_args(argv)
     if args.workers < 1:
         raise SystemExit(f"tetris_confirm: --workers must be >= 1, got {args.workers}")
     plan = load_plan(args.plan)
-    directory = args.out / "sweep"
-    if not args.report_only:
-        variant = [f"seeds.master={plan['master']}"]
-        sweep(args.out, plan["repetitions"], variant, tuple(plan["optimisers"]), args.workers)
-    values = scores(directory)
+    if args.from_data is not None:
+        values = load_scores(args.from_data)
+    else:
+        if not args.report_only:
+            variant = [f"seeds.master={plan['master']}"]
+            sweep(args.out, plan["repetitions"], variant, tuple(plan["optimisers"]), args.workers)
+        values = scores(args.out / "sweep")
     write(args.out / "tetris_confirm", report(values, plan), values, args.publish)
+    if args.publish is not None:
+        save_scores(values, args.publish / "data" / "tetris_confirm.csv")
 
 
 if __name__ == "__main__":
