@@ -39,9 +39,7 @@ class OptimiserConfig:
     floor: float = 1e-8  # eigenvalue floor of the curvature safeguard, relative to the largest
     cg_tolerance: float = 1e-10  # the CG optimisers stop at |residual| <= this x |grad U|
     cg_iterations: int = 0  # the CG optimisers' most curvature products (0: d)
-    cg_damping: float = (
-        0.0  # the CG optimisers' damping, relative (pgn.core.linalg.conjugate_gradient)
-    )
+    cg_damping: float = 0.0  # the CG optimisers' damping, relative (pgn.core.linalg)
 
 
 @dataclass
