@@ -5,6 +5,7 @@ directory."""
 
 import json
 import math
+import shutil
 
 import pytest
 import torch
@@ -81,8 +82,6 @@ def finished(tmp_path_factory):
 
 
 def copy_of(finished, tmp_path, unfinished: bool = False):
-    import shutil
-
     run_dir = tmp_path / "run"
     shutil.copytree(finished, run_dir)
     if unfinished:  # as if killed after its last checkpoint

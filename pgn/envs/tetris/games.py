@@ -11,6 +11,7 @@ import numpy as np
 import torch
 
 from pgn.envs.tetris import kernel
+from pgn.envs.tetris.board import column_heights, grid_to_rows
 from pgn.envs.tetris.pieces import placement_table
 
 FEATURE_SETS = {"bertsekas": kernel.BERTSEKAS, "dellacherie": kernel.DELLACHERIE, "all": kernel.ALL}
@@ -156,8 +157,6 @@ def kernel_features(grids, pieces, feature_set: str = "dellacherie") -> np.ndarr
     """The kernel's features of every placement of pieces (B,) on grids (B, H, W) bool (row 0 at
     the bottom): (B, A, d) float64, zeros where a slot is illegal; what the compiled games score,
     for comparing with the numpy definitions in pgn.envs.tetris.board."""
-    from pgn.envs.tetris.board import column_heights, grid_to_rows
-
     grids, pieces = np.asarray(grids, bool), np.asarray(pieces, np.int64)
     B, H, W = grids.shape
     weights, _, code, table = checked_rules(
