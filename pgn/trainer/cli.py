@@ -79,7 +79,7 @@ def _run(cfg: DictConfig, run_dir: Path, sweep_bar: bool = False):
         print(f"pgn: {error}", file=sys.stderr)
         return 2, None
     except KeyboardInterrupt as stop:
-        if (run_dir / "checkpoint.pt").exists():
+        if any(run_dir.rglob("checkpoint.pt")):  # the run's, or its lanes'
             print(f"pgn: interrupted; continue with: pgn resume {run_dir}", file=sys.stderr)
         else:
             print("pgn: interrupted before the first iteration was saved", file=sys.stderr)
