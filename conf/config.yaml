@@ -35,7 +35,7 @@ hydra:
     dir: runs/${name}/${now:%Y-%m-%d_%H-%M-%S}_${pgn.pid:}
     # one directory level per overridden key (swept or fixed), so that every job of a sweep has
     # its own directory whatever is swept; keys that may differ between a run and its resumption
-    # are left out
+    # are left out (pgn.trainer.config.unnamed_keys)
     subdir: ${hydra.job.override_dirname}
   job:
     chdir: false
@@ -43,5 +43,4 @@ hydra:
       override_dirname:
         kv_sep: "="
         item_sep: /
-        exclude_keys: [resume, progress, tensorboard, threads, checkpoint_every, history,
-                       seeds.n_experiments]
+        exclude_keys: ${pgn.unnamed_keys:}

@@ -12,7 +12,8 @@ from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
 from pgn.trainer import cli
-from pgn.trainer.loop import _hold, train
+from pgn.trainer.loop import train
+from pgn.trainer.run_dir import hold
 from tests.test_train import PGN, ROOT, config
 
 
@@ -36,7 +37,7 @@ def test_a_run_refused_by_a_live_runs_lock_leaves_that_run_untouched(tmp_path, c
     run_dir = tmp_path / "live"
     train(config("iterations=2", "tensorboard=false"), run_dir)
     before = {p.name: p.read_bytes() for p in run_dir.iterdir() if p.is_file()}
-    lock = _hold(run_dir)  # the live run
+    lock = hold(run_dir)  # the live run
     try:
         code = cli.main(["optimiser=natural", "resume=true", f"hydra.run.dir={run_dir}"])
     finally:

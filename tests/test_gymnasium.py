@@ -139,9 +139,10 @@ def history(run_dir):
     return [{k: v for k, v in r.items() if not k.startswith("time/")} for r in rows]
 
 
-GYM = ["env=gymnasium", "env.num_envs=4", "env.max_steps=60", "policy.hidden=[8]",
-       "env.evaluation_episodes=4", "env.final_episodes=4", "optimiser=approximate_newton_cg",
-       "step=fixed", "step.alpha=0.1", "iterations=3", "tensorboard=false"]  # fmt: skip
+NETWORK = ["env=gymnasium", "env.num_envs=4", "env.max_steps=60", "policy.hidden=[8]",
+           "env.evaluation_episodes=4", "env.final_episodes=4", "optimiser=approximate_newton_cg",
+           "iterations=3", "tensorboard=false"]  # fmt: skip
+GYM = [*NETWORK, "step=fixed", "step.alpha=0.1"]
 
 
 def test_a_gymnasium_run_is_bitwise_reproducible_sync_and_async(tmp_path):
@@ -167,7 +168,7 @@ def test_a_gymnasium_run_is_bitwise_reproducible_sync_and_async(tmp_path):
 )
 def test_gymnasium_configurations_it_cannot_run_are_named(tmp_path, override, message):
     with pytest.raises(ConfigError, match=message):
-        train(config(*GYM, override), tmp_path)
+        train(config(*NETWORK, "step=fixed", override), tmp_path)
 
 
 def test_a_network_is_refused_for_an_environment_with_its_own_policy(tmp_path):

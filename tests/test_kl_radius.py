@@ -11,7 +11,7 @@ from pgn.estimators.episodes import EpisodeSampling, play
 from pgn.steps import KLRadius
 from pgn.trainer.config import ConfigError
 from pgn.trainer.loop import train
-from tests.test_gymnasium import GYM, Countdown, history, small_policy
+from tests.test_gymnasium import NETWORK, Countdown, history, small_policy
 from tests.test_train import config
 
 f64 = torch.float64
@@ -72,7 +72,7 @@ def test_a_direction_the_metric_cannot_measure_takes_no_step():
 def test_a_gymnasium_run_takes_kl_radius_steps(tmp_path):
     """The trainer passes each lane the Fisher of its own estimate: every step is logged with
     its curvature p^T G p, and alpha^2 p^T G p / 2 = max_kl."""
-    cfg = config(*GYM, "step=kl_radius", "step.max_kl=0.02", "optimiser.cg_damping=0.1")
+    cfg = config(*NETWORK, "step=kl_radius", "step.max_kl=0.02", "optimiser.cg_damping=0.1")
     train(cfg, tmp_path)
     rows = history(tmp_path)[1:]
     assert len(rows) == 3
@@ -84,8 +84,11 @@ def test_a_gymnasium_run_takes_kl_radius_steps(tmp_path):
 
 @pytest.mark.parametrize(
     ("override", "message"),
-    [("step.max_kl=0", "step.max_kl=0"), ("optimiser.cg_damping=-1", "optimiser.cg_damping=-1")],
+    [
+        ("step.max_kl=0", "KLRadius: max_kl must be > 0, got 0.0"),
+        ("optimiser.cg_damping=-1", "optimiser.cg_damping=-1"),
+    ],
 )
 def test_bad_radii_and_dampings_are_named(tmp_path, override, message):
     with pytest.raises(ConfigError, match=message):
-        train(config(*GYM, "step=kl_radius", override), tmp_path)
+        train(config(*NETWORK, "step=kl_radius", override), tmp_path)

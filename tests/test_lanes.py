@@ -119,6 +119,44 @@ def test_a_checkpoint_from_before_lanes_existed_still_resumes(tmp_path):
         train(config("iterations=4", "resume=true"), run)
 
 
+# what a checkpoint recorded when every direction and step rule shared one config dataclass
+SHARED_OPTIMISER = {"floor": 1e-8, "cg_tolerance": 1e-10, "cg_iterations": 0, "cg_damping": 0.0}
+SHARED_STEP = {"alpha": 1.0, "candidates": [0.1, 0.5, 1.0, 2.0, 4.0], "tolerance": 0.0,
+               "method": "halving", "initialisation": "double", "initial": 1.0, "c1": 1e-4,
+               "c2": 0.9, "first_trial_max": 1.0, "max_step": None, "max_evaluations": 60,
+               "max_kl": 0.01}  # fmt: skip
+
+
+@pytest.mark.parametrize("optimiser", ["approximate_newton", "steepest"])
+def test_a_checkpoint_of_the_shared_optimiser_and_step_config_still_resumes(tmp_path, optimiser):
+    """Such a checkpoint records every component's keys: the ones the run's direction and step
+    rule never read are left out, the ones they read still count."""
+    from pgn.trainer.checkpoint import load_checkpoint, save_checkpoint
+    from pgn.trainer.config import ConfigError
+
+    def rewrite(run, **changes):
+        state = load_checkpoint(run / "checkpoint.pt")
+        identity = json.loads(state["identity"])
+        name = identity["optimiser"]["name"]
+        identity["optimiser"] = {"name": name, **SHARED_OPTIMISER, **changes.get("optimiser", {})}
+        identity["step"] = {"name": "line_search", **SHARED_STEP, **changes.get("step", {})}
+        state["identity"] = json.dumps(identity, sort_keys=True)
+        save_checkpoint(run / "checkpoint.pt", state)
+
+    run = tmp_path / "old"
+    train(config(f"optimiser={optimiser}", "iterations=2"), run)
+    rewrite(run, step={"alpha": 3.0, "max_kl": 5.0})  # keys line_search never read
+    resumed = train(config(f"optimiser={optimiser}", "iterations=3", "resume=true"), run)
+    assert resumed["iterations"] == 3
+    rewrite(run, step={"method": "wolfe"})  # a key it does read
+    with pytest.raises(ConfigError, match=r"step.method \(checkpoint 'wolfe', now 'halving'\)"):
+        train(config(f"optimiser={optimiser}", "iterations=4", "resume=true"), run)
+    if optimiser == "approximate_newton":
+        rewrite(run, optimiser={"floor": 1e-3})
+        with pytest.raises(ConfigError, match=r"optimiser.floor \(checkpoint 0.001, now 1e-08\)"):
+            train(config(f"optimiser={optimiser}", "iterations=4", "resume=true"), run)
+
+
 def test_a_job_whose_lane_stopped_early_resumes_after_a_kill(tmp_path, monkeypatch):
     """Lane 0 stops at iteration 3; the job is killed after its checkpoints at 8 (lanes at 8, 8
     and the stopped one at 3) and resumed: the rest run on from 8, and every lane equals the
@@ -174,7 +212,7 @@ def test_ctrl_c_writes_the_sparse_checkpoints_before_it_stops(tmp_path, monkeypa
         pgn.trainer.loop, "_write", lambda *a: (real_write(*a), written.append(a[3]))[0]
     )
 
-    class AskedAfterThree(pgn.trainer.loop._Interrupt):
+    class AskedAfterThree(pgn.trainer.loop.Interrupt):
         @property
         def asked(self):
             return signal.SIGINT if len(written) >= 6 else None  # 2 lanes x 3 iterations
@@ -183,7 +221,7 @@ def test_ctrl_c_writes_the_sparse_checkpoints_before_it_stops(tmp_path, monkeypa
         def asked(self, value):
             pass
 
-    monkeypatch.setattr(pgn.trainer.loop, "_Interrupt", AskedAfterThree)
+    monkeypatch.setattr(pgn.trainer.loop, "Interrupt", AskedAfterThree)
     overrides = [*ARM, "optimiser=steepest", "seeds.lanes=2", "checkpoint_every=5"]
     with pytest.raises(KeyboardInterrupt):
         train(config(*overrides), tmp_path / "job")

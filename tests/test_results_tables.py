@@ -6,7 +6,10 @@ from pathlib import Path
 
 import pytest
 
+from pgn.experiments import includes
 from pgn.experiments.runs import markdown_row
+
+ROOT = Path(__file__).resolve().parents[1]
 
 RESULTS = Path(__file__).resolve().parent.parent / "docs" / "results"
 UNESCAPED = re.compile(r"(?<!\\)\|")
@@ -37,3 +40,23 @@ def test_every_row_has_the_headers_cells(path):
 def test_a_bar_inside_a_cell_is_escaped():
     row = markdown_row(["||(-H2)/c - G||", "3"])
     assert cells(row) == 2 and row.startswith("| \\|\\|(-H2)/c")
+
+
+DOCS = sorted((ROOT / "docs").glob("*.md")) + sorted((ROOT / "docs/experiments").glob("*.md"))
+
+
+def test_every_table_a_doc_includes_is_its_reports_table():
+    """The hand-written docs show the tables the reports wrote, not a copy that went stale."""
+    assert sum(d.read_text().count("<!-- include ") for d in DOCS) >= 8
+    assert [line for doc in DOCS for line in includes.stale(doc)] == []
+
+
+def test_a_stale_include_is_named_and_refreshed(tmp_path):
+    (tmp_path / "report.md").write_text("# r\n\n| a | b |\n|---|---|\n| 1 | 2 |\n\nend\n")
+    doc = tmp_path / "doc.md"
+    doc.write_text("x\n<!-- include report.md table 1 -->\n\n| a | b |\n|---|---|\n| 1 | 3 |\n\n"
+                   "<!-- end include -->\ny\n")  # fmt: skip
+    assert includes.stale(doc) == [f"{doc}: report.md table 1"]
+    assert includes.refresh([doc]) == [doc]
+    assert "| 1 | 2 |" in doc.read_text() and "| 1 | 3 |" not in doc.read_text()
+    assert includes.stale(doc) == [] and includes.refresh([doc]) == []

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 import torch
+from hydra.errors import ConfigCompositionException
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
 import pgn
@@ -231,10 +232,13 @@ def test_each_iteration_estimates_with_its_own_seed_of_the_matrix(tmp_path):
         ("env.gamma=1.5", r"env.gamma=1.5 is invalid: must lie in \[0, 1\)"),
         ("optimiser.name=adam", "optimiser.name='adam' is invalid"),
         ("+env.colour=3", "env.colour is invalid: Key 'colour' not in 'TabularEnvConfig'"),
-        ("env.n_states=many", "env.n_states is invalid: Value 'many' of type 'str' could not"),
+        ("env.n_states=many", "Error merging override env.n_states=many"),  # Hydra's own
         ("env.init_scale=inf", "env.init_scale=inf is invalid: must be finite"),
         ("step.initial=inf", "step.initial=inf is invalid: must be finite"),
-        ("step.candidates=[1,nan]", r"step.candidates=\[1.0, nan\] is invalid: must be finite"),
+        (
+            "step=step_set step.candidates=[1,nan]",
+            r"step.candidates=\[1.0, nan\] is invalid: must be finite",
+        ),
         ("threads=1000", r"threads=1000 is invalid: must lie in \[1, \d+\] \(the cores\)"),
         ("env.n_features=100000", r"env.n_features=100000 is invalid: .* would need 3.58e\+03 GiB"),
         (
@@ -242,7 +246,11 @@ def test_each_iteration_estimates_with_its_own_seed_of_the_matrix(tmp_path):
             r"seeds.repetition=9 is invalid: must lie in \[0, seeds.n_experiments=8\)",
         ),
         ("optimiser=em", "optimiser=em takes step=fixed"),
-        ("step.tolerance=-0.5", r"step.tolerance=-0.5 is invalid: must be finite and >= 0"),
+        (
+            "step=step_set step.tolerance=-0.5",
+            r"step=step_set is invalid: StepSet: tolerance must be finite and >= 0, got -0.5",
+        ),
+        ("step.alpha=0.5", "Could not override 'step.alpha'"),  # Hydra's: not line_search's key
         ("patience=0", "patience=0 is invalid: must be null or >= 1"),
         ("samples_budget=0", "samples_budget=0 is invalid: must be null or >= 1"),
         ("patience_tolerance=-1", r"patience_tolerance=-1.0 is invalid: must lie in \[0, 1\)"),
@@ -250,9 +258,10 @@ def test_each_iteration_estimates_with_its_own_seed_of_the_matrix(tmp_path):
     ],
 )
 def test_bad_config_values_are_named(tmp_path, override, message):
-    """Each is refused at start-up with its full key named (regression: inf passed `> 0`)."""
-    with pytest.raises(ConfigError, match=message):
-        train(config(override), tmp_path)
+    """Each is refused at start-up with its full key named (regression: inf passed `> 0`), by
+    pgn's checks or, for a type or a key of another option, by Hydra's composition."""
+    with pytest.raises((ConfigError, ConfigCompositionException), match=message):
+        train(config(*override.split()), tmp_path)
 
 
 def test_cli_reports_a_bad_value_without_a_traceback(tmp_path):

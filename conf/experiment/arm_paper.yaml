@@ -22,12 +22,9 @@
 #     more than 1 ulp (6e-15).
 defaults:
   - override /env: arm
-  - override /step: line_search
+  - override /step: wolfe
 name: arm_paper
 iterations: 10000
-step:
-  method: wolfe
-  initialisation: double
 seeds:
   n_experiments: 110
   tuning: 10

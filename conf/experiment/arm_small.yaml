@@ -10,12 +10,9 @@
 #                   env.noise=learned,fixed,two_phase seeds.repetition=0 seeds.lanes=8
 defaults:
   - override /env: arm
-  - override /step: line_search
+  - override /step: wolfe
 name: arm_small
 iterations: 500
-step:
-  method: wolfe
-  initialisation: double
 seeds:
   n_experiments: 10
   tuning: 2

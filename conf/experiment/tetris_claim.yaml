@@ -9,7 +9,7 @@
 #   pgn -m experiment=tetris_claim optimiser=steepest,natural,diagonal_newton,approximate_newton
 defaults:
   - override /env: tetris
-  - override /step: step_set
+  - override /step: tetris_claim_set
 name: tetris_claim
 iterations: 30
 env:
@@ -17,8 +17,6 @@ env:
   evaluation_games: 200
   final_games: 1000
   max_placements: 2000
-step:
-  candidates: [0.5, 2.0, 8.0, 32.0, 128.0]
 seeds:
   n_experiments: 4
 hydra:

@@ -7,15 +7,13 @@
 #       optimiser=steepest,natural,diagonal_newton,approximate_newton hydra/launcher=joblib
 defaults:
   - override /env: tetris
-  - override /step: step_set
+  - override /step: tetris_set
 name: tetris_paper
 iterations: 30
 env:
   direction_games: 1000
   evaluation_games: 1000
   final_games: 10000
-step:
-  candidates: [0.1, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0, 128.0]
 seeds:
   n_experiments: 5
 hydra:

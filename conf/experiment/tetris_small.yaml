@@ -2,15 +2,13 @@
 # The Tetris protocol of tetris_paper with fewer games and iterations (make reproduce).
 defaults:
   - override /env: tetris
-  - override /step: step_set
+  - override /step: tetris_set
 name: tetris_small
 iterations: 12
 env:
   direction_games: 200
   evaluation_games: 200
   final_games: 1000
-step:
-  candidates: [0.1, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0, 128.0]
 seeds:
   n_experiments: 3
 hydra:

@@ -16,4 +16,4 @@ def approximate_newton(stats: Statistics, floor: float = 1e-8) -> Direction:
     return Direction(p, (stats.gradient @ p).item(), "approximate_newton", diagnostics)
 
 
-registry.register("approximate_newton", approximate_newton, registry.floor)
+registry.register("approximate_newton", approximate_newton, registry.Floor)

@@ -26,4 +26,4 @@ def approximate_newton_cg(
     return Direction(p, (stats.gradient @ p).item(), "approximate_newton_cg", diagnostics)
 
 
-registry.register("approximate_newton_cg", approximate_newton_cg, registry.conjugate_gradient)
+registry.register("approximate_newton_cg", approximate_newton_cg, registry.ConjugateGradient)

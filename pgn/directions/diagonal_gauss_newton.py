@@ -18,4 +18,4 @@ def diagonal_gauss_newton(stats: Statistics, floor: float = 1e-8) -> Direction:
     return Direction(p, (stats.gradient @ p).item(), "diagonal_gauss_newton", diagnostics)
 
 
-registry.register("diagonal_gauss_newton", diagonal_gauss_newton, registry.floor)
+registry.register("diagonal_gauss_newton", diagonal_gauss_newton, registry.Floor)

@@ -13,4 +13,4 @@ def diagonal_newton(stats: Statistics, floor: float = 1e-8) -> Direction:
     return Direction(p, (stats.gradient @ p).item(), "diagonal_newton", diagnostics)
 
 
-registry.register("diagonal_newton", diagonal_newton, registry.floor)
+registry.register("diagonal_newton", diagonal_newton, registry.Floor)

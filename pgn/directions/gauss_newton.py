@@ -18,4 +18,4 @@ def gauss_newton(stats: Statistics, floor: float = 1e-8) -> Direction:
     return Direction(p, (stats.gradient @ p).item(), "gauss_newton", diagnostics)
 
 
-registry.register("gauss_newton", gauss_newton, registry.floor)
+registry.register("gauss_newton", gauss_newton, registry.Floor)

@@ -14,4 +14,4 @@ def natural(stats: Statistics, floor: float = 1e-8) -> Direction:
     return Direction(p, (stats.gradient @ p).item(), "natural", diagnostics)
 
 
-registry.register("natural", natural, registry.floor)
+registry.register("natural", natural, registry.Floor)

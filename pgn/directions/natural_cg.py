@@ -22,4 +22,4 @@ def natural_cg(
     return Direction(p, (stats.gradient @ p).item(), "natural_cg", diagnostics)
 
 
-registry.register("natural_cg", natural_cg, registry.conjugate_gradient)
+registry.register("natural_cg", natural_cg, registry.ConjugateGradient)

@@ -14,4 +14,4 @@ def newton(stats: Statistics, floor: float = 1e-8) -> Direction:
     return Direction(p, (stats.gradient @ p).item(), "newton", diagnostics)
 
 
-registry.register("newton", newton, registry.floor)
+registry.register("newton", newton, registry.Floor)

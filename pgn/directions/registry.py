@@ -2,9 +2,10 @@
 own module (its last line) and open to a user's (`register`, docs/extending.md).
 
 An entry holds the pure direction (Statistics -> Direction, its `needs` declared with
-pgn.core.statistics.needs), how its keyword arguments come from the optimiser config, whether it
-reads the parameters w (EM: its M-step target minus w), and the one step rule it takes, if it
-takes only one. The trainer checks the direction's needs against what the task provides
+pgn.core.statistics.needs), its options (a DirectionOptions dataclass: the `optimiser` group's
+schema for it, whose `arguments()` are the function's keyword arguments), whether it reads the
+parameters w (EM: its M-step target minus w), and the one step rule it takes, if it takes only
+one. The trainer checks the direction's needs against what the task provides
 (pgn.tasks.registry) and never tests a name.
 """
 
@@ -12,18 +13,61 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
 
 import torch
 
+from pgn.core.options import Options
 from pgn.core.statistics import Direction, Statistics
 from pgn.directions.held import held_fixed
+
+
+@dataclass
+class DirectionOptions(Options):
+    """A direction without options of its own (steepest ascent, EM)."""
+
+    GROUP = "optimiser"
+
+
+@dataclass
+class Floor(DirectionOptions):
+    """The curvature safeguard's eigenvalue floor, relative to the largest |eigenvalue|
+    (pgn.core.linalg.safeguarded_solve)."""
+
+    floor: float = 1e-8
+
+    def check(self) -> None:
+        self.require("floor", 0 < self.floor < 1, "must lie in (0, 1)")
+
+
+@dataclass
+class ConjugateGradient(DirectionOptions):
+    """The Hessian-free directions' stopping rule and damping (pgn.core.linalg.conjugate_gradient):
+    CG on A + lambda I, lambda = cg_damping x A's curvature along grad U, stops at |residual| <=
+    cg_tolerance x |grad U| or after cg_iterations products (0: d)."""
+
+    ADDED = ("cg_tolerance", "cg_iterations", "cg_damping")
+
+    cg_tolerance: float = 1e-10
+    cg_iterations: int = 0
+    cg_damping: float = 0.0
+
+    def check(self) -> None:
+        self.require("cg_tolerance", 0 < self.cg_tolerance < 1, "must lie in (0, 1)")
+        self.require("cg_iterations", self.cg_iterations >= 0, "must be >= 0")
+        self.require("cg_damping", self.cg_damping >= 0, "must be >= 0")
+
+    def arguments(self) -> dict:
+        return {
+            "tolerance": self.cg_tolerance,
+            "max_iterations": self.cg_iterations or None,
+            "damping": self.cg_damping,
+        }
 
 
 @dataclass(frozen=True)
 class Entry:
     function: Callable[..., Direction]
-    arguments: Callable[[Any], dict]  # the optimiser config -> the function's keyword arguments
+    options: type[DirectionOptions]  # the optimiser group's schema for this direction
     reads_params: bool = False  # called as function(stats, params, ...)
     step: str | None = None  # the only step rule (step.name) it takes, if any
 
@@ -40,47 +84,31 @@ class Entry:
 DIRECTIONS: dict[str, Entry] = {}
 
 
-def no_arguments(optimiser) -> dict:
-    return {}
-
-
-def floor(optimiser) -> dict:
-    """The eigenvalue floor of the curvature safeguard (pgn.core.linalg)."""
-    return {"floor": optimiser.floor}
-
-
-def conjugate_gradient(optimiser) -> dict:
-    """The Hessian-free directions' stopping rule and damping
-    (pgn.core.linalg.conjugate_gradient)."""
-    return {
-        "tolerance": optimiser.cg_tolerance,
-        "max_iterations": optimiser.cg_iterations or None,  # 0: d products
-        "damping": optimiser.cg_damping,
-    }
-
-
 def register(
     name: str,
     function: Callable[..., Direction],
-    arguments: Callable[[Any], dict] = no_arguments,
+    options: type[DirectionOptions] = DirectionOptions,
     *,
     reads_params: bool = False,
     step: str | None = None,
 ) -> None:
-    """Make `function` the direction of optimiser.name=name (it must declare its needs)."""
+    """Make `function` the direction of optimiser=name (it must declare its needs), called with
+    `options.arguments()` as keyword arguments."""
     if not hasattr(function, "needs"):
         raise ValueError(
             f"register: direction {name!r} declares no needs; decorate it with "
             "pgn.core.statistics.needs(...)"
         )
-    DIRECTIONS[name] = Entry(function, arguments, reads_params, step)
+    DIRECTIONS[name] = Entry(function, options, reads_params, step)
 
 
-def build(optimiser) -> Callable[[Statistics, torch.Tensor, torch.Tensor | None], Direction]:
-    """(stats, params, held) -> Direction for the optimiser config; held: the indices of the
-    parameters kept fixed (the arm's noise protocols), or None."""
+def build(
+    optimiser: DirectionOptions,
+) -> Callable[[Statistics, torch.Tensor, torch.Tensor | None], Direction]:
+    """(stats, params, held) -> Direction for the typed optimiser options; held: the indices of
+    the parameters kept fixed (the arm's noise protocols), or None."""
     entry = DIRECTIONS[optimiser.name]
-    arguments = entry.arguments(optimiser)
+    arguments = optimiser.arguments()
     if entry.reads_params:
         base = lambda stats, params: entry.function(stats, params, **arguments)  # noqa: E731
     else:

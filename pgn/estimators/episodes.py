@@ -31,8 +31,8 @@ import torch
 from torch.func import grad, vmap
 
 from pgn.core.seeds import generator
+from pgn.core.standard_error import mean_and_stderr
 from pgn.core.statistics import Statistics
-from pgn.estimators.forward import mean_and_stderr
 from pgn.policies.torch_policy import TorchPolicy
 
 BASELINES = ("none", "mean")

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import torch
 
+from pgn.core.standard_error import mean_and_stderr
 from pgn.core.statistics import Statistics
 from pgn.estimators.likelihood import WeightedLikelihood
 from pgn.policies.policy import Policy
@@ -36,14 +37,6 @@ def _rows(obs, rows: slice):
     if isinstance(obs, tuple):
         return tuple(_rows(part, rows) for part in obs)
     return obs[rows].reshape(-1, *obs.shape[2:])
-
-
-def mean_and_stderr(per_sample: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """Mean over the leading axis and its standard error: (N, ...) -> ((...), (...))."""
-    n = per_sample.shape[0]
-    if n < 2:
-        raise ValueError(f"a standard error needs at least 2 samples, got {n}")
-    return per_sample.mean(0), per_sample.std(0, correction=1) / n**0.5
 
 
 @dataclass(frozen=True)

@@ -42,7 +42,9 @@ class _Moments:
         self.total += values.sum(0)
         self.squares += (values**2).sum(0)
 
-    def mean_and_stderr(self, n: int):
+    def estimate(self, n: int):
+        """(mean, stderr) of the n values added: pgn.core.standard_error's estimate, from running
+        sums, since the per-cycle values (d x d each) are not kept."""
         mean = self.total / n
         variance = torch.clamp(self.squares / n - mean**2, min=0) * n / (n - 1)
         return mean, (variance / n).sqrt()
@@ -121,19 +123,15 @@ class RecurrentState:
                 f"RecurrentState: {self.max_steps} steps without completing {target} cycles per "
                 "chain; is s* recurrent under this policy?"
             )
-        n = int(done.sum())
-        means, errors = {}, {}
-        for key, value in moments.items():
-            means[key], errors[key] = value.mean_and_stderr(n)
-        for record in (means, errors):
-            record["d2"] = torch.diagonal(record["h2"]).clone()
-        return Statistics(
-            **means,
-            stderr=Statistics(**errors),
-            samples=int(steps),
-            info={
-                "cycles": n,
-                "average_reward": reward_sum / steps,
-                "cycle_length": steps / n,
-            },
-        )
+        return _statistics(moments, int(done.sum()), steps, reward_sum)
+
+
+def _statistics(moments: dict, n: int, steps: float, reward_sum: float) -> Statistics:
+    """The Statistics of n completed cycles' moments (d2 = diag(H2)), over `steps` steps."""
+    means, errors = {}, {}
+    for key, value in moments.items():
+        means[key], errors[key] = value.estimate(n)
+    for record in (means, errors):
+        record["d2"] = torch.diagonal(record["h2"]).clone()
+    info = {"cycles": n, "average_reward": reward_sum / steps, "cycle_length": steps / n}
+    return Statistics(**means, stderr=Statistics(**errors), samples=int(steps), info=info)

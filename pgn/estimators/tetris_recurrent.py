@@ -14,9 +14,9 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from pgn.core.standard_error import mean_and_stderr
 from pgn.core.statistics import Statistics
 from pgn.envs.tetris.games import Games
-from pgn.estimators.forward import mean_and_stderr
 
 
 def _effective_size(per_game: torch.Tensor) -> float:

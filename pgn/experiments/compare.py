@@ -52,9 +52,10 @@ import numpy as np
 import torch
 
 from pgn.core.seeds import SeedPlan, generator
+from pgn.core.standard_error import mean_and_stderr
 from pgn.envs.gymnasium_env import GymnasiumVector
 from pgn.experiments.paired import family, paired_t
-from pgn.experiments.runs import copy_out, mean_and_stderr
+from pgn.experiments.runs import copy_out
 
 ENVS = ("CartPole-v1", "Acrobot-v1", "Pendulum-v1")
 SCALES = {"small": {"seeds": 5, "budget": 100_000}, "full": {"seeds": 10, "budget": 300_000}}
@@ -208,8 +209,8 @@ def run_one(env_id: str, method: str, seed: int, budget: int, episodes: int, out
     (run_dir / "curve.json").write_text(json.dumps(facts["curve"]))
     values = episode_returns(act, env_id, evaluation, episodes)
     return {"env": env_id, "method": method, "seed": seed, "steps": int(facts["steps"]),
-            "seconds": float(facts["seconds"]), "return": float(values.mean()),
-            "stderr": float(values.std(ddof=1) / len(values) ** 0.5)}  # fmt: skip
+            "seconds": float(facts["seconds"]), "return": mean_and_stderr(values)[0],
+            "stderr": mean_and_stderr(values)[1]}  # fmt: skip
 
 
 def run(envs, seeds: int, budget: int, methods, episodes: int, out: Path, jobs: int = 1):
@@ -252,6 +253,19 @@ def run(envs, seeds: int, budget: int, methods, episodes: int, out: Path, jobs: 
     return [done[key] for key in sorted(done)]
 
 
+def _pairs(by: dict, methods: list[str]) -> list[tuple]:
+    """(method, the reference's returns, the method's) on the seeds both ran, for each method."""
+    pairs = []
+    for method in methods:
+        if method == REFERENCE or REFERENCE not in by:
+            continue
+        shared = sorted(set(by[REFERENCE]) & set(by[method]))
+        if shared:
+            ours = np.array([by[REFERENCE][s]["return"] for s in shared])
+            pairs.append((method, ours, np.array([by[method][s]["return"] for s in shared])))
+    return pairs
+
+
 def report(results: list[dict], budget: int) -> str:
     """Per environment: each method's final return (mean ± s.e. over seeds, its range), steps
     and seconds per 100k steps; and approximate Newton (CG) against each other method, paired on
@@ -279,15 +293,7 @@ def report(results: list[dict], budget: int) -> str:
                 f"| {env_id} | {method} | {len(values)} | {mean:.1f} ± {spread:.1f} "
                 f"| {min(values):.1f} .. {max(values):.1f} | {steps:,.0f} | {rate:,.0f} |"
             )
-        pairs = []
-        for method in methods:
-            if method == REFERENCE or REFERENCE not in by:
-                continue
-            shared = sorted(set(by[REFERENCE]) & set(by[method]))
-            if shared:
-                ours = np.array([by[REFERENCE][s]["return"] for s in shared])
-                pairs.append((method, ours, np.array([by[method][s]["return"] for s in shared])))
-        for c in family(pairs):
+        for c in family(_pairs(by, methods)):
             d, interval = c.differences, c.interval
             t = paired_t(d) if len(d) > 1 else None
             mean = f"{t.mean:+.1f} [{t.low:+.1f}, {t.high:+.1f}] | {t.p:.3g}" if t else "- | -"

@@ -17,7 +17,8 @@ import numpy as np
 import torch
 from omegaconf import OmegaConf
 
-from pgn.experiments.runs import OPTIMISERS, load_runs, mean_and_stderr, publish, save
+from pgn.core.standard_error import mean_and_stderr
+from pgn.experiments.runs import OPTIMISERS, load_runs, publish, save
 from pgn.tasks.nonlinear import NonlinearEnvConfig
 from pgn.tasks.nonlinear import task as nonlinear_task
 from pgn.tasks.task import TaskContext
@@ -135,8 +136,7 @@ def figures(runs, prefix: Path, grid, trajectories) -> None:
     for name, group in picked.items():
         length = min(len(g["estimate"]) for g in group)
         curves = np.stack([g["estimate"][1:length] for g in group])
-        mean = curves.mean(0)
-        se = curves.std(0, ddof=1) / len(group) ** 0.5 if len(group) > 1 else 0 * mean
+        mean, se = mean_and_stderr(curves, single=0.0)
         steps = np.arange(length - 1)
         (line,) = axis.plot(steps, mean, label=f"{name} (alpha {scale(group[0]):g})")
         axis.fill_between(steps, mean - se, mean + se, color=line.get_color(), alpha=0.2)

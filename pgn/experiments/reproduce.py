@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 
 from pgn.experiments import arm as report_arm
-from pgn.experiments import claims
+from pgn.experiments import claims, includes
 from pgn.experiments import nonlinear as report_nonlinear
 from pgn.experiments import tetris as report_tetris
 from pgn.experiments.jobs import run_jobs, run_sweep
@@ -71,6 +71,8 @@ def reproduce_nonlinear(scale: dict, sweeps: Path, out: Path) -> None:
     print(report_nonlinear.report(sweeps / "nonlinear", out / "nonlinear"))
 
 
+# the hand-written docs whose tables are included from the published reports
+DOCS = sorted(Path("docs").glob("*.md")) + sorted(Path("docs/experiments").glob("*.md"))
 PARTS = {
     "tabular": reproduce_tabular,
     "tetris": reproduce_tetris,
@@ -100,6 +102,8 @@ def main() -> None:
     published.mkdir(parents=True, exist_ok=True)
     for path in sorted(args.out.glob("*.png")) + sorted(args.out.glob("*.md")):
         shutil.copy(path, published / path.name)
+    for doc in includes.refresh(DOCS):  # the docs' tables, from the reports just published
+        print(f"pgn reproduce: refreshed the tables of {doc}")
     print(
         f"pgn reproduce: {args.scale} scale done in {time.perf_counter() - started:.0f} s; "
         f"outputs in {args.out}"

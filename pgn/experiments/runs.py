@@ -32,7 +32,7 @@ def load_runs(sweep: Path) -> list[dict]:
                 "optimiser": config["optimiser"]["name"],
                 "estimator": config["env"].get("estimator", config["env"]["name"]),
                 "step": config["step"]["name"],
-                "alpha": config["step"]["alpha"],
+                "alpha": config["step"].get("alpha"),  # a schedule's or a fixed step's
                 "repetition": config["seeds"]["repetition"],
                 "iterations": config["iterations"],
                 "summary": json.loads(summary.read_text()) if summary.exists() else None,
@@ -68,13 +68,6 @@ def publish(prefix: Path, title: str, draw, text: str) -> str:
     draw(prefix.with_suffix(".png"))
     prefix.with_suffix(".md").write_text(f"# {title}\n\n{text}")
     return text
-
-
-def mean_and_stderr(values) -> tuple[float, float]:
-    """The mean of values (n,) and its standard error (ddof 1; NaN for a single value)."""
-    values = np.asarray(values, dtype=float)
-    spread = values.std(ddof=1) / len(values) ** 0.5 if len(values) > 1 else float("nan")
-    return float(values.mean()), float(spread)
 
 
 def copy_out(paths: list[Path], destination: Path | None) -> None:

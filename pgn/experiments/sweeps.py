@@ -43,9 +43,9 @@ def tabular_sweeps(scale: dict, sweeps: Path) -> list[list[str]]:
             f"hydra.sweep.dir={sweeps / name}",
         ]
         jobs += [
-            [*common, "env.estimator=exact", "step=line_search", f"optimiser={ALL_BUT_EM}"],
+            [*common, "env.estimator=exact", "step=tabular_search", f"optimiser={ALL_BUT_EM}"],
             [*common, "env.estimator=exact", "step=fixed", "optimiser=em"],
-            [*common, "env.estimator=forward", "step=step_set", f"optimiser={ALL_BUT_EM}"],
+            [*common, "env.estimator=forward", "step=tabular_set", f"optimiser={ALL_BUT_EM}"],
             [*common, "env.estimator=forward", "step=fixed", "optimiser=em"],
         ]
     return jobs

@@ -17,7 +17,8 @@ from pathlib import Path
 import numpy as np
 from omegaconf import OmegaConf
 
-from pgn.experiments.runs import OPTIMISERS, command_line, mean_and_stderr, publish, save
+from pgn.core.standard_error import mean_and_stderr
+from pgn.experiments.runs import OPTIMISERS, command_line, publish, save
 
 PUBLISHED = (
     ("lambda-policy iteration (Scherrer 2013, Bertsekas-Ioffe protocol)", "about 4,000"),
@@ -82,8 +83,7 @@ def figure(runs: dict[str, list[dict]], path: Path, title: str) -> None:
     for name, group in runs.items():
         length = min(len(g["curve"]) for g in group)
         curves = np.stack([g["curve"][:length] for g in group])
-        mean = curves.mean(0)
-        se = curves.std(0, ddof=1) / len(group) ** 0.5 if len(group) > 1 else 0 * mean
+        mean, se = mean_and_stderr(curves, single=0.0)
         steps = np.arange(length)
         (line,) = axis.plot(steps, mean, label=name)
         axis.fill_between(steps, mean - se, mean + se, color=line.get_color(), alpha=0.2)

@@ -45,6 +45,7 @@ from pathlib import Path
 import numpy as np
 from omegaconf import OmegaConf
 
+from pgn.core.standard_error import mean_and_stderr
 from pgn.experiments.jobs import run_jobs
 from pgn.experiments.paired import holm, paired_t, sample_size, sign_test, verdict_mean
 from pgn.experiments.runs import copy_out, save
@@ -179,21 +180,7 @@ def report(
         *_pair_rows(values, 0),
     ]
     if taken:
-        lines += [
-            "",
-            "Steps: the share of iterations that took the step set's largest step, and that a "
-            "tolerance took below the best score's step (mean over runs); the largest |w| of a "
-            "run (median and maximum over runs).",
-            "",
-            "| optimiser | runs | at the set's top | backed off | largest abs(w): median | max |",
-            "|---|---|---|---|---|---|",
-        ]
-        for name in (n for n in OPTIMISERS if n in taken):
-            t = taken[name]
-            lines.append(
-                f"| {name} | {len(t['top'])} | {t['top'].mean():.1%} | {t['backed_off'].mean():.1%}"
-                f" | {np.median(t['largest_norm']):,.0f} | {t['largest_norm'].max():,.0f} |"
-            )
+        lines += _steps_table(taken)
     replication = _pair_rows(values, REPLICATION)
     if replication:
         lines += [
@@ -205,6 +192,26 @@ def report(
             *replication,
         ]
     return "\n".join(lines) + "\n"
+
+
+def _steps_table(taken: dict) -> list[str]:
+    """The report's lines on how far each optimiser's steps went (steps())."""
+    lines = [
+        "",
+        "Steps: the share of iterations that took the step set's largest step, and that a "
+        "tolerance took below the best score's step (mean over runs); the largest |w| of a "
+        "run (median and maximum over runs).",
+        "",
+        "| optimiser | runs | at the set's top | backed off | largest abs(w): median | max |",
+        "|---|---|---|---|---|---|",
+    ]
+    for name in (n for n in OPTIMISERS if n in taken):
+        t = taken[name]
+        lines.append(
+            f"| {name} | {len(t['top'])} | {t['top'].mean():.1%} | {t['backed_off'].mean():.1%}"
+            f" | {np.median(t['largest_norm']):,.0f} | {t['largest_norm'].max():,.0f} |"
+        )
+    return lines
 
 
 PAIRS_HEADER = (
@@ -241,8 +248,7 @@ def figure(values: dict[str, dict[int, np.ndarray]], path: Path) -> None:
             continue
         curves = np.array(list(values[name].values()))
         k = np.arange(curves.shape[1])
-        mean = curves.mean(0)
-        spread = curves.std(0, ddof=1) / len(curves) ** 0.5 if len(curves) > 1 else 0 * mean
+        mean, spread = mean_and_stderr(curves, single=0.0)
         ax.plot(k, np.expm1(mean), label=f"{name} ({len(curves)})")
         ax.fill_between(k, np.expm1(mean - spread), np.expm1(mean + spread), alpha=0.2)
     for mark in MARKS:

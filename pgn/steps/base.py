@@ -13,13 +13,14 @@ whatever carries over between iterations (`previous`) lives in the trainer's che
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
 import torch
+
+from pgn.core.standard_error import mean_and_stderr
 
 
 class Evaluation(NamedTuple):
@@ -36,8 +37,7 @@ class Evaluation(NamedTuple):
 def sampled(values, samples: int) -> Evaluation:
     """The Evaluation of a score that averages the (n,) per-episode values (numpy or torch): their
     mean, the samples drawn, and the mean's standard error sd (ddof 1) / sqrt(n) (nan if n < 2)."""
-    x = np.asarray(values, dtype=np.float64).reshape(-1)
-    stderr = float(x.std(ddof=1) / math.sqrt(x.size)) if x.size > 1 else math.nan
+    _, stderr = mean_and_stderr(np.asarray(values, dtype=np.float64).reshape(-1))
     return Evaluation(float(values.mean()), samples, stderr=stderr)
 
 

@@ -20,4 +20,5 @@ class Fixed:
         return Step(self.alpha)
 
 
-registry.register("fixed", lambda step, iterations: Fixed(step.alpha))
+FixedOptions = registry.options_for(Fixed, "alpha: the step size of every iteration.")
+registry.register("fixed", FixedOptions)

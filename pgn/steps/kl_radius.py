@@ -47,4 +47,7 @@ class KLRadius:
         return Step((2 * self.max_kl / curvature) ** 0.5, info={"kl_curvature": curvature})
 
 
-registry.register("kl_radius", lambda step, iterations: KLRadius(step.max_kl), needs=KLRadius.needs)
+KLRadiusOptions = registry.options_for(
+    KLRadius, "max_kl: the KL divergence (weighted as the Fisher weights states) a step moves by."
+)
+registry.register("kl_radius", KLRadiusOptions, needs=KLRadius.needs)

@@ -318,9 +318,7 @@ def _score(result: Evaluation, vector: torch.Tensor) -> tuple[float, float]:
     return (-result.score, math.nan if gradient is None else -(gradient @ vector).item())
 
 
-def _build(step, iterations: int) -> LineSearch:
-    return LineSearch(step.method, step.initialisation, step.initial, step.c1, step.c2,
-                      step.first_trial_max, step.max_step, step.max_evaluations)  # fmt: skip
-
-
-registry.register("line_search", _build)
+LineSearchOptions = registry.options_for(
+    LineSearch, "LineSearch's keys (the module's docstring: minFunc's options, supplement 6.7)."
+)
+registry.register("line_search", LineSearchOptions)

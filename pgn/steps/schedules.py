@@ -43,8 +43,22 @@ class LinearAnneal:
         return Step((1 - fraction) * self.alpha + fraction)
 
 
-registry.register("inverse_sqrt", lambda step, iterations: InverseSqrt(step.alpha))
+@dataclass
+class InverseSqrtOptions(registry.StepOptions):
+    alpha: float = 1.0
+
+    def build(self, iterations: int) -> InverseSqrt:
+        return InverseSqrt(self.alpha)
+
+
+@dataclass
+class LinearAnnealOptions(registry.StepOptions):
+    alpha: float = 1.0
+
+    def build(self, iterations: int) -> LinearAnneal:
+        return LinearAnneal(self.alpha, iterations)
+
+
+registry.register("inverse_sqrt", InverseSqrtOptions)
 # its schedule is a function of the run's length: a run may not be extended
-registry.register(
-    "linear_anneal", lambda step, iterations: LinearAnneal(step.alpha, iterations), extensible=False
-)
+registry.register("linear_anneal", LinearAnnealOptions, extensible=False)

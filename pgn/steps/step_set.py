@@ -17,7 +17,7 @@ error (`stderr`) and the unit step the best score alone would have taken (`argma
 """
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from pgn.steps import registry
 from pgn.steps.base import Step
@@ -69,6 +69,19 @@ class StepSet:
         )
 
 
-registry.register(
-    "step_set", lambda step, iterations: StepSet(tuple(step.candidates), step.tolerance)
-)
+@dataclass
+class StepSetOptions(registry.StepOptions):
+    """candidates: the step sizes scored on the unit direction with one seed (common random
+    numbers); tolerance > 0: the smallest candidate scoring within `tolerance` standard errors
+    of the best (z = 1: the one-standard-error rule)."""
+
+    ADDED = ("tolerance",)
+
+    candidates: list[float] = field(default_factory=lambda: [0.1, 0.5, 1.0, 2.0, 4.0])
+    tolerance: float = 0.0
+
+    def build(self, iterations: int) -> StepSet:
+        return StepSet(tuple(self.candidates), self.tolerance)
+
+
+registry.register("step_set", StepSetOptions)

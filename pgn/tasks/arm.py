@@ -24,6 +24,9 @@ from pgn.tasks.task import Task, TaskContext
 
 @dataclass
 class ArmEnvConfig:
+    """env=arm: the feedback-linearised N-link arm with exact Gaussian inference (supplement
+    6.7)."""
+
     name: str = "arm"
     links: int = 3  # N; the policy has N x 2N + N + 1 parameters (22 for N = 3)
     dt: float = 0.1  # time step of the zero-order-hold discretisation

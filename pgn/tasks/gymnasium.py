@@ -10,6 +10,7 @@ import torch
 
 from pgn.core.errors import ConfigError
 from pgn.core.seeds import generator
+from pgn.core.standard_error import mean_and_stderr
 from pgn.envs.gymnasium_env import GymnasiumVector
 from pgn.estimators.episodes import EpisodeSampling
 from pgn.policies.torch_policy import TorchPolicy
@@ -19,6 +20,10 @@ from pgn.tasks.task import Task, TaskContext
 
 @dataclass
 class GymnasiumEnvConfig:
+    """env=gymnasium: any registered Gymnasium environment on gymnasium.vector (env.id=Acrobot-v1),
+    with the network of the policy group; its objective is sampled, so its directions are the
+    Hessian-free ones and steepest ascent, and its steps take no line search."""
+
     name: str = "gymnasium"
     id: str = "CartPole-v1"  # a registered Gymnasium id: Box observations, Discrete or Box actions
     num_envs: int = 16  # episodes per direction estimate, one per sub-environment, side by side
@@ -142,11 +147,8 @@ def task(env: GymnasiumEnvConfig, context: TaskContext) -> Task:
         return sampled(values, samples)
 
     def final(params, seed):
-        values, _ = returns(params, seed, env.final_episodes)
-        return {
-            "objective": values.mean().item(),
-            "objective_stderr": (values.std() / len(values) ** 0.5).item(),
-        }
+        mean, stderr = mean_and_stderr(returns(params, seed, env.final_episodes)[0])
+        return {"objective": mean.item(), "objective_stderr": stderr.item()}
 
     return Task(
         initial=policy.initial(),

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import torch
 
 from pgn.core.seeds import generator
+from pgn.core.standard_error import mean_and_stderr
 from pgn.envs.nonlinear import NonlinearSystem
 from pgn.estimators.forward import ForwardSampling
 from pgn.policies.perturbation import PerturbationPolicy
@@ -17,6 +18,9 @@ from pgn.tasks.task import Task, TaskContext
 
 @dataclass
 class NonlinearEnvConfig:
+    """env=nonlinear: the 2-D nonlinear system with the perturbation policy, forward sampling
+    (supplement 6.8)."""
+
     name: str = "nonlinear"
     horizon: int = 80  # H
     n_trajectories: int = 50  # forward-sampled trajectories per direction estimate
@@ -74,11 +78,8 @@ def task(env: NonlinearEnvConfig, context: TaskContext) -> Task:
         return sampled(scorer.returns(params, generator(seed)), scorer.samples)
 
     def evaluate_final(params, seed):
-        returns = final.returns(params, generator(seed))
-        return {
-            "objective": returns.mean().item(),
-            "objective_stderr": (returns.std() / len(returns) ** 0.5).item(),
-        }
+        mean, stderr = mean_and_stderr(final.returns(params, generator(seed)))
+        return {"objective": mean.item(), "objective_stderr": stderr.item()}
 
     return Task(
         initial=initial,

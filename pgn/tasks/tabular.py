@@ -18,6 +18,9 @@ from pgn.tasks.task import Task, TaskContext
 
 @dataclass
 class TabularEnvConfig:
+    """env=tabular: a random sparse tabular MDP with a Gibbs policy
+    (pgn.envs.tabular.random_mdp)."""
+
     name: str = "tabular"
     n_states: int = 12  # S
     n_actions: int = 4  # A

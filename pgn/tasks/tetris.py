@@ -6,12 +6,13 @@ import math
 import os
 from dataclasses import dataclass, field
 from functools import partial
+from typing import ClassVar
 
-import numpy as np
 import torch
 from tqdm import tqdm
 
 from pgn.core.errors import ConfigError
+from pgn.core.standard_error import mean_and_stderr
 from pgn.envs.tetris.cluster import connect, play_on_ray
 from pgn.envs.tetris.games import Games, game_seeds, n_features, play
 from pgn.estimators.tetris_recurrent import games_statistics
@@ -22,6 +23,12 @@ from pgn.tasks.task import Task, TaskContext
 
 @dataclass
 class TetrisEnvConfig:
+    """env=tetris: Tetris W x H with a Gibbs policy over afterstate features (Bertsekas-Tsitsiklis
+    or Dellacherie)."""
+
+    # where and how the games are played changes no outcome (games are seeded per game; tested)
+    HARMLESS: ClassVar = ("threads", "backend", "ray_address", "ray_cpus", "chunk_games")
+
     name: str = "tetris"
     width: int = 10  # board columns
     height: int = 20  # board rows
@@ -92,21 +99,17 @@ def initial_weights(env) -> torch.Tensor:
     return weights
 
 
-def task(env: TetrisEnvConfig, context: TaskContext) -> Task:
-    """context.progress: a second bar over each batch of games, played in 20 chunks (games are
-    seeded one by one, so the chunks change no outcome)."""
-    progress = context.progress
+def _games(env: TetrisEnvConfig, progress: bool):
+    """(params, seed, n, mode) -> Games: n games of the policy, seeded from `seed`, in `mode`
+    (traces for the estimator, gibbs or greedy), here on env.threads numba threads or on Ray;
+    with `progress`, a bar over the games, played in 20 chunks (games are seeded one by one, so
+    the chunks change no outcome)."""
     rules = {
         "feature_set": env.features,
         "width": env.width,
         "height": env.height,
         "max_placements": env.max_placements,
     }
-    if env.backend == "ray":
-        try:
-            connect(env.ray_address, env.ray_cpus)
-        except ValueError as error:
-            raise ConfigError(f"config: {error}") from None
 
     def player(mode: str, threads: int):
         """(weights, seeds) -> Games: the estimator's traced games, or the kernel's."""
@@ -132,6 +135,18 @@ def task(env: TetrisEnvConfig, context: TaskContext) -> Task:
                 bar.update(len(part))
             return Games.joined(parts)
 
+    return games
+
+
+def task(env: TetrisEnvConfig, context: TaskContext) -> Task:
+    """The Tetris task; context.progress: a second bar over each batch of games."""
+    if env.backend == "ray":
+        try:
+            connect(env.ray_address, env.ray_cpus)
+        except ValueError as error:
+            raise ConfigError(f"config: {error}") from None
+    games = _games(env, context.progress)
+
     def estimate(params, seed):
         return games_statistics(games(params, seed, env.direction_games, "traces"))
 
@@ -143,9 +158,8 @@ def task(env: TetrisEnvConfig, context: TaskContext) -> Task:
         out = {}
         for mode in ("gibbs", "greedy"):
             played = games(params, seed, env.final_games, mode)
-            lines = played.lines.astype(np.float64)
-            out[f"{mode}_lines_per_game"] = float(lines.mean())
-            out[f"{mode}_lines_stderr"] = float(lines.std(ddof=1) / len(lines) ** 0.5)
+            mean, stderr = mean_and_stderr(played.lines)
+            out[f"{mode}_lines_per_game"], out[f"{mode}_lines_stderr"] = mean, stderr
         return {"objective": out["gibbs_lines_per_game"], **out}
 
     return Task(

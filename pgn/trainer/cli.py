@@ -26,14 +26,25 @@ from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
+from pgn.tasks.registry import ENVIRONMENTS
 from pgn.trainer import saved as saved_runs
-from pgn.trainer.config import Config, ConfigError, RunError, check_overrides
+from pgn.trainer.config import (
+    REGISTRIES,
+    Config,
+    ConfigError,
+    RunError,
+    check_overrides,
+    store_schemas,
+    unnamed_keys,
+)
 from pgn.trainer.loop import train
 
 CONFIG_DIR = str(Path(__file__).resolve().parents[1] / "conf")  # pgn/conf: linked, or shipped
 ConfigStore.instance().store(name="base_config", node=Config)
+store_schemas()
 # default run directories end in the process id, so two runs started in one second differ
 OmegaConf.register_new_resolver("pgn.pid", os.getpid, use_cache=True, replace=True)
+OmegaConf.register_new_resolver("pgn.unnamed_keys", unnamed_keys, replace=True)
 
 
 def compose(*overrides: str) -> DictConfig:
@@ -42,6 +53,7 @@ def compose(*overrides: str) -> DictConfig:
     from hydra import compose as compose_config
     from hydra import initialize_config_dir
 
+    store_schemas()  # components registered since import
     with initialize_config_dir(config_dir=CONFIG_DIR, version_base="1.3"):
         return compose_config("config", overrides=list(overrides))
 
@@ -164,13 +176,13 @@ def _writable_output(args: list[str]) -> str | None:
 
 
 def _groups() -> dict[str, list[str]]:
-    """conf/'s config groups and their options."""
+    """The config groups and their options: the registered components', and conf/'s."""
     root = Path(CONFIG_DIR)
-    return {
-        group.name: sorted(p.stem for p in group.glob("*.yaml"))
-        for group in sorted(root.iterdir())
-        if group.is_dir()
-    }
+    groups = {group: set(registry) for group, registry in REGISTRIES.items()}
+    groups.update(env=set(ENVIRONMENTS), policy={"mlp"}, seeds={"default"})
+    for group in (path for path in root.iterdir() if path.is_dir()):
+        groups.setdefault(group.name, set()).update(p.stem for p in group.glob("*.yaml"))
+    return {group: sorted(options) for group, options in sorted(groups.items())}
 
 
 def _unknown_option(args: list[str]) -> str | None:

@@ -1,10 +1,12 @@
 """Typed configuration: the structured configs Hydra validates, and their start-up checks.
 
-Groups (conf/): env/, optimiser/, step/, seeds/, policy/ (env=gymnasium's network),
-experiment/. `env` is typed per environment: its `name` selects the environment's module
-(pgn.tasks.registry), whose dataclass it is validated against, so a misspelt key or a wrong
-type fails at start-up with the key's name. `validate` then checks every value's range: the
-common keys here, env.* by the environment's own `check`.
+Groups: env, optimiser and step hold one option per registered component (pgn.tasks.registry,
+pgn.directions.registry, pgn.steps.registry), whose dataclass is the option's schema in Hydra's
+ConfigStore (store_schemas) and its only list of defaults; conf/ holds seeds/, policy/
+(env=gymnasium's network) and the experiment/ presets. A misspelt key or a wrong type fails at
+composition with the key's name (Hydra's error), or in `typed` for a config built otherwise.
+`validate` then checks every value's range: the common keys here, a direction's and a step
+rule's in their dataclass (pgn.core.options), env.* by the environment's own `check`.
 """
 
 from __future__ import annotations
@@ -12,7 +14,7 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass, field, fields
-from typing import Any
+from typing import Any, ClassVar
 
 from omegaconf import MISSING, DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
@@ -22,7 +24,6 @@ import pgn.steps  # noqa: F401  (likewise)
 from pgn.core.errors import ConfigError, RunError
 from pgn.core.statistics import CURVATURES
 from pgn.directions.registry import DIRECTIONS
-from pgn.steps.line_search import INITIALISATIONS, METHODS
 from pgn.steps.registry import STEPS
 from pgn.tasks.registry import ENVIRONMENTS, environment
 
@@ -34,34 +35,10 @@ SEED_MATRICES_GIB = 1  # the direction and step seed matrices, n_experiments x i
 
 
 @dataclass
-class OptimiserConfig:
-    name: str = "approximate_newton"  # a registered direction (pgn.directions.registry)
-    floor: float = 1e-8  # eigenvalue floor of the curvature safeguard, relative to the largest
-    cg_tolerance: float = 1e-10  # the CG optimisers stop at |residual| <= this x |grad U|
-    cg_iterations: int = 0  # the CG optimisers' most curvature products (0: d)
-    cg_damping: float = 0.0  # the CG optimisers' damping, relative (pgn.core.linalg)
-
-
-@dataclass
-class StepConfig:
-    name: str = "line_search"  # a registered step rule (pgn.steps.registry)
-    alpha: float = 1.0  # fixed / inverse_sqrt / linear_anneal
-    candidates: list[float] = field(default_factory=lambda: [0.1, 0.5, 1.0, 2.0, 4.0])  # step_set
-    tolerance: float = 0.0  # step_set: smallest candidate within this many s.e. of the best
-    method: str = "halving"  # line_search: halving | interpolation | cubic | bisection | wolfe
-    initialisation: str = "double"  # line_search: first trial = double | quadratic
-    initial: float = 1.0  # line_search: first trial step of the first iteration
-    c1: float = 1e-4  # line_search: Armijo constant
-    c2: float = 0.9  # line_search: curvature constant (bisection, wolfe)
-    first_trial_max: float | None = 1.0  # line_search: bound on the first trial (minFunc's 1)
-    max_step: float | None = None  # line_search: cap on every trial step (None: no cap)
-    max_evaluations: int = 60  # line_search: objective evaluations per search
-    max_kl: float = 0.01  # kl_radius: the mean KL divergence a step moves the policy by
-
-
-@dataclass
 class PolicyConfig:
-    """The network of env=gymnasium's pgn.TorchPolicy (the other environments have their own)."""
+    """The network of env=gymnasium's pgn.TorchPolicy (the other environments have their own): a
+    multilayer perceptron, with a categorical head for Discrete actions and a diagonal Gaussian
+    one for Box actions; hidden=[] is a linear policy."""
 
     name: str = "mlp"
     hidden: list[int] = field(default_factory=lambda: [64, 64])  # widths of the hidden layers
@@ -71,6 +48,9 @@ class PolicyConfig:
 
 @dataclass
 class SeedsConfig:
+    HARMLESS: ClassVar = ("n_experiments",)  # the seed plan's rows are prefix-stable
+    ADDED: ClassVar = ("lanes",)
+
     master: int = 0  # the one seed every random stream derives from
     n_experiments: int = 8  # rows of the seed matrices (repetitions)
     repetition: int = 0  # which row this run uses
@@ -82,9 +62,18 @@ class SeedsConfig:
 
 @dataclass
 class Config:
+    """The root. env, optimiser and step are typed by the option their group selects (its
+    component's dataclass, stored as that option in Hydra's ConfigStore by store_schemas)."""
+
+    RUN_ONLY: ClassVar = ("resume", "progress", "sweeps")  # not part of a run's identity
+    # change no number: may differ between a run and its resumption (`iterations` may grow too,
+    # except under a schedule of the run's length)
+    HARMLESS: ClassVar = ("tensorboard", "threads", "checkpoint_every", "history")
+    ADDED: ClassVar = ("patience", "patience_tolerance", "samples_budget", "policy")
+
     env: Any = MISSING
-    optimiser: OptimiserConfig = field(default_factory=OptimiserConfig)
-    step: StepConfig = field(default_factory=StepConfig)
+    optimiser: Any = MISSING
+    step: Any = MISSING
     seeds: SeedsConfig = field(default_factory=SeedsConfig)
     policy: PolicyConfig = field(default_factory=PolicyConfig)
     name: str = "single"  # experiment name: the run directory's parent under runs/
@@ -131,19 +120,83 @@ def _check(cfg, key: str, ok: bool, requirement: str):
         _fail(key, OmegaConf.select(cfg, key), requirement)
 
 
-def typed_env(cfg: DictConfig):
-    """cfg.env validated against the dataclass of the environment its `name` selects (its module
-    in pgn.tasks.registry)."""
-    name = OmegaConf.select(cfg, "env.name")
-    if name not in ENVIRONMENTS:
-        _fail("env.name", name, f"must be one of {sorted(ENVIRONMENTS)}")
+REGISTRIES = {"optimiser": DIRECTIONS, "step": STEPS}  # env: pgn.tasks.registry
+
+
+def schema(group: str, name: str) -> type:
+    """The dataclass of option `name` of config group `group` (env, optimiser or step)."""
+    if group == "env":
+        return environment(name).CONFIG
+    return REGISTRIES[group][name].options
+
+
+def _names(group: str) -> list[str]:
+    return sorted(ENVIRONMENTS if group == "env" else REGISTRIES[group])
+
+
+def typed(cfg: DictConfig, group: str):
+    """cfg[group] validated against the dataclass of the component its `name` selects, checked
+    (Options.check), as that dataclass's instance: a misspelt key or a wrong type fails with the
+    key's name."""
+    name = OmegaConf.select(cfg, f"{group}.name")
+    if name not in _names(group):
+        _fail(f"{group}.name", name, f"must be one of {_names(group)}")
+    known = {item.name for item in fields(schema(group, name))}
+    for key in cfg[group]:  # Hydra's `+env.key=...` appends to a typed node
+        if key not in known:
+            raise ConfigError(
+                f"config: {group}.{key} is invalid: Key {key!r} not in "
+                f"{schema(group, name).__name__!r} (its keys: {sorted(known)})"
+            )
     try:
-        merged = OmegaConf.merge(OmegaConf.structured(environment(name).CONFIG), cfg.env)
+        merged = OmegaConf.merge(OmegaConf.structured(schema(group, name)), cfg[group])
     except OmegaConfBaseException as error:
         reason = error.msg.splitlines()[0]
-        key = f"env.{error.full_key}" if error.full_key else "env"
+        key = f"{group}.{error.full_key}" if error.full_key else group
         raise ConfigError(f"config: {key} is invalid: {reason}") from None
     return OmegaConf.to_object(merged)
+
+
+def store_schemas() -> None:
+    """Every registered direction, step rule and environment as an option of its config group in
+    Hydra's ConfigStore (`optimiser=natural`), its dataclass as the schema: the defaults live in
+    the dataclass alone, and Hydra refuses a misspelt key or a wrong type by name. Call it again
+    after registering a component of your own, before composing."""
+    from hydra.core.config_store import ConfigStore
+
+    store = ConfigStore.instance()
+    store.store(group="policy", name="mlp", node=PolicyConfig)
+    store.store(group="seeds", name="default", node=SeedsConfig)
+    for group in ("env", *REGISTRIES):
+        for name in _names(group):
+            store.store(group=group, name=name, node=schema(group, name)(name=name))
+
+
+def unnamed_keys() -> list[str]:
+    """The keys a sweep's job directories leave out (hydra.job.config.override_dirname, through
+    the resolver pgn.unnamed_keys): the run-only keys and the harmless keys of the root and the
+    seeds, which may differ between a run and its resumption. An environment's harmless keys
+    still name a level (tetris_claim's env.threads=1), so directories stay as written."""
+    seeds = [f"seeds.{key}" for key in SeedsConfig.HARMLESS]
+    return [*Config.RUN_ONLY, *Config.HARMLESS, *seeds]
+
+
+def identity_rules(cfg: DictConfig) -> tuple[frozenset, dict]:
+    """(harmless, added) of the run's config: the dotted keys that change no number, and the
+    keys added after runs were written with the value that reproduces those runs (a group in
+    ADDED, like policy, stands for all its keys), as each dataclass declares them."""
+    nodes = {"": Config, "seeds.": SeedsConfig, "policy.": PolicyConfig}
+    nodes.update({f"{g}.": schema(g, cfg[g].name) for g in ("env", *REGISTRIES)})
+    harmless, added = set(), {}
+    for prefix, node in nodes.items():
+        harmless |= {prefix + key for key in getattr(node, "HARMLESS", ())}
+        defaults = flat_keys(
+            OmegaConf.to_container(OmegaConf.structured(node), throw_on_missing=False)
+        )
+        for key in getattr(node, "ADDED", ()):
+            added.update({prefix + k: v for k, v in defaults.items()
+                          if k == key or k.startswith(key + ".")})  # fmt: skip
+    return frozenset(harmless), added
 
 
 @dataclass(frozen=True)
@@ -172,16 +225,13 @@ class Checks:
         _check(self.cfg, "step.name", ok, f"the {objective} objective is sampled: use {remedy}")
 
 
-def _finite(cfg: DictConfig, env) -> None:
-    """Every real value, alone or in a list, is finite (inf and nan pass range checks like
-    `> 0`)."""
-    plain = {key: OmegaConf.to_container(cfg[key]) for key in ("optimiser", "step")}
-    nodes = {**plain, "env": vars(env)}
-    for prefix, values in nodes.items():
-        for key, value in values.items():
-            items = list(value) if isinstance(value, list | tuple) else [value]
-            if any(isinstance(v, float) and not math.isfinite(v) for v in items):
-                _fail(f"{prefix}.{key}", value, "must be finite")
+def _finite(env) -> None:
+    """Every real value of env, alone or in a list, is finite (inf and nan pass range checks
+    like `> 0`; the Options of directions and step rules check their own)."""
+    for key, value in vars(env).items():
+        items = list(value) if isinstance(value, list | tuple) else [value]
+        if any(isinstance(v, float) and not math.isfinite(v) for v in items):
+            _fail(f"env.{key}", value, "must be finite")
 
 
 def _known_keys(cfg: DictConfig) -> None:
@@ -221,44 +271,15 @@ def _seed_matrices(cfg: DictConfig) -> None:
               f"{gib:.3g} GiB (at most {SEED_MATRICES_GIB} GiB)")  # fmt: skip
 
 
-def _check_optimiser_and_step(cfg: DictConfig) -> None:
-    """The optimiser's and the step rule's ranges."""
-    _check(cfg, "optimiser.name", cfg.optimiser.name in DIRECTIONS, f"one of {sorted(DIRECTIONS)}")
-    _check(cfg, "optimiser.floor", 0 < cfg.optimiser.floor < 1, "must lie in (0, 1)")
-    _check(cfg, "optimiser.cg_tolerance", 0 < cfg.optimiser.cg_tolerance < 1, "must lie in (0, 1)")
-    _check(cfg, "optimiser.cg_iterations", cfg.optimiser.cg_iterations >= 0, "must be >= 0")
-    _check(cfg, "optimiser.cg_damping", cfg.optimiser.cg_damping >= 0, "must be >= 0")
-    _check(cfg, "step.name", cfg.step.name in STEPS, f"one of {sorted(STEPS)}")
-    _check(cfg, "step.alpha", cfg.step.alpha > 0, "must be > 0")
-    _check(cfg, "step.candidates", len(cfg.step.candidates) > 0, "must be non-empty")
-    if any(not c > 0 for c in cfg.step.candidates):
-        _fail("step.candidates", list(cfg.step.candidates), "every candidate must be > 0")
-    _check(cfg, "step.tolerance", 0 <= cfg.step.tolerance < math.inf, "must be finite and >= 0")
-    _check(cfg, "step.initial", cfg.step.initial > 0, "must be > 0")
-    _check(cfg, "step.method", cfg.step.method in METHODS, f"one of {METHODS}")
-    _check(
-        cfg,
-        "step.initialisation",
-        cfg.step.initialisation in INITIALISATIONS,
-        f"one of {INITIALISATIONS}",
-    )
-    _check(cfg, "step.c1", 0 < cfg.step.c1 < cfg.step.c2, "must lie in (0, step.c2)")
-    _check(cfg, "step.c2", cfg.step.c2 < 1, "must lie in (step.c1, 1)")
-    for key in ("first_trial_max", "max_step"):
-        value = cfg.step[key]
-        ok = value is None or (math.isfinite(value) and value > 0)
-        _check(cfg, f"step.{key}", ok, "must be null or a finite number > 0")
-    _check(cfg, "step.max_evaluations", cfg.step.max_evaluations >= 1, "must be >= 1")
-    _check(cfg, "step.max_kl", cfg.step.max_kl > 0, "must be > 0")
-
-
 def validate(cfg: DictConfig):
-    """Check every value's range; returns the typed env config."""
+    """Check every value's range; returns the typed env config. cfg's optimiser and step become
+    their typed nodes, complete with their defaults (what config.yaml and a checkpoint record)."""
     _known_keys(cfg)
-    env = typed_env(cfg)
-    _finite(cfg, env)
+    env = typed(cfg, "env")
+    _finite(env)
+    for group in REGISTRIES:
+        cfg[group] = OmegaConf.structured(typed(cfg, group))
     cores = os.cpu_count() or 1
-    _check_optimiser_and_step(cfg)
     _check(cfg, "seeds.master", cfg.seeds.master >= 0, "must be >= 0")
     _check(cfg, "seeds.n_experiments", cfg.seeds.n_experiments >= 1, "must be >= 1")
     _check(

@@ -20,12 +20,8 @@ summary.json, tb/.
 
 from __future__ import annotations
 
-import fcntl
 import json
-import math
-import signal
 import sys
-import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -47,168 +43,18 @@ from pgn.tasks.batch import Batch
 from pgn.tasks.task import Task, TaskContext
 from pgn.trainer.callbacks import Callback, TensorBoard, hparams
 from pgn.trainer.checkpoint import load_checkpoint, save_checkpoint
-from pgn.trainer.config import Config, ConfigError, RunError, flat_keys, validate
+from pgn.trainer.config import ConfigError, RunError, typed, validate
+from pgn.trainer.interrupt import Interrupt
 from pgn.trainer.provenance import provenance
+from pgn.trainer.row import COMPACT, is_finite, record
+from pgn.trainer.run_dir import check_resumable, history_rows, hold, identity, restore_history
 
-_RUN_ONLY_KEYS = ("resume", "progress", "sweeps")  # left out of a run's identity
-# may differ between a run and its resumption: they change no number (Tetris games are seeded per
-# game, so the numba thread count changes no outcome, tested); `iterations` may grow, except under
-# a schedule that depends on it
-# keys that change no number of a run (Tetris's backend: the same games, played elsewhere; the
-# seed plan's rows are prefix-stable, so a repetition's seeds do not depend on n_experiments)
-_HARMLESS = ("tensorboard", "threads", "env.threads", "checkpoint_every", "history",
-             "env.backend", "env.ray_address", "env.ray_cpus", "env.chunk_games",
-             "seeds.n_experiments")  # fmt: skip
-# keys added to the config after runs were first written, with the value that reproduces those
-# runs: a checkpoint that lacks one resumes when the run keeps that value, Config's default (a
-# group, like policy, stands for all its keys)
-_ADDED_KEYS = ("seeds.lanes", "optimiser.cg_tolerance", "optimiser.cg_iterations", "patience",
-               "patience_tolerance", "samples_budget", "policy", "optimiser.cg_damping",
-               "step.max_kl", "step.tolerance")  # fmt: skip
-_ADDED = {
-    key: value
-    for key, value in flat_keys(
-        OmegaConf.to_container(OmegaConf.structured(Config), throw_on_missing=False)
-    ).items()
-    if any(key == added or key.startswith(added + ".") for added in _ADDED_KEYS)
-}
-# a compact history row (history=compact) keeps only these
-_COMPACT = (
-    "iteration",
-    "objective/exact",
-    "objective/estimate",
-    "objective/after_step",
-    "step/size",
-    "step/evaluations",
-    "step/reason",
-    "time/iteration",
-    "samples/total",
-    "stopped",
-)
 # a deterministic search that stopped for one of these with alpha = 0 would repeat itself exactly
 _STALLED = ("no_progress", "best_found", "not_ascent", "not_finite_start")
 
 
-def _identity(cfg: DictConfig) -> str:
-    plain = OmegaConf.to_container(cfg, resolve=True)
-    for key in _RUN_ONLY_KEYS:
-        plain.pop(key, None)
-    return json.dumps(plain, sort_keys=True)
-
-
-def _check_resumable(saved: str, cfg: DictConfig, done: int, run_dir: Path) -> None:
-    """Refuse to resume a checkpoint under a config that would change its numbers, naming every
-    key that differs; harmless keys may differ, and `iterations` may grow past `done`."""
-    before, now = flat_keys(json.loads(saved)), flat_keys(json.loads(_identity(cfg)))
-    before.update({k: v for k, v in _ADDED.items() if k not in before})
-    keys = sorted(k for k in before.keys() | now.keys() if before.get(k) != now.get(k))
-    extensible = step_rules.STEPS[cfg.step.name].extensible  # not a schedule of the run's length
-    changed = [k for k in keys if k not in _HARMLESS and not (k == "iterations" and extensible)]
-    if changed:
-        shown = ", ".join(
-            f"{k} (checkpoint {before.get(k)!r}, now {now.get(k)!r})" for k in changed
-        )
-        raise ConfigError(
-            f"config: the checkpoint in {run_dir} was written with another configuration: "
-            f"{shown}; resume with the checkpoint's values (`pgn resume {run_dir}` reads them), "
-            "or choose another hydra.run.dir"
-        )
-    if cfg.iterations < done:
-        raise ConfigError(
-            f"config: iterations={cfg.iterations} is below the {done} the checkpoint in "
-            f"{run_dir} has already run; resume with iterations >= {done}"
-        )
-
-
-def _is_finite(value) -> bool:
-    return not isinstance(value, float) or math.isfinite(value)
-
-
-def _history(path: Path) -> list[dict]:
-    """history.jsonl's rows (a file _start has written or repaired)."""
-    return [json.loads(line) for line in path.read_text().splitlines()]
-
-
-def _checked_history(path: Path, iteration: int) -> list[dict]:
-    """The rows 0 .. iteration - 1 at least that a checkpoint at `iteration` resumes after, read
-    from history.jsonl; a last line cut short by a kill is dropped. Refuses, naming the file and
-    the rows, a history that is missing, has a damaged line before its last, or lacks rows
-    (they cannot be recomputed without running the whole run again)."""
-    way_out = (
-        "put back the file the run wrote, or start the run afresh in a new directory "
-        "(hydra.run.dir=...); nothing was changed"
-    )
-    if not path.exists():
-        raise RunError(
-            f"history: {path} is missing, so its rows 0-{iteration - 1} are lost; {way_out}"
-        )
-    lines = path.read_text().splitlines()
-    rows = []
-    for number, line in enumerate(lines, 1):
-        try:
-            row = json.loads(line)
-        except json.JSONDecodeError:
-            if number == len(lines):  # torn by a kill while it was appended
-                break
-            raise RunError(
-                f"history: line {number} of {path} is not JSON ({line[:40]!r}); {way_out}"
-            ) from None
-        if not isinstance(row, dict) or row.get("iteration") != len(rows):
-            raise RunError(
-                f"history: line {number} of {path} is not the row of iteration {len(rows)}; "
-                f"{way_out}"
-            )
-        rows.append(row)
-    if len(rows) < iteration:
-        lost = f"row {iteration - 1} is" if len(rows) == iteration - 1 else (
-            f"rows {len(rows)}-{iteration - 1} are")  # fmt: skip
-        raise RunError(
-            f"history: {path} ends at iteration {len(rows) - 1} but the checkpoint is at "
-            f"{iteration}: {lost} lost; {way_out}"
-        )
-    return rows[: iteration + 1]
-
-
-def _restore_history(path: Path, state: dict) -> None:
-    """Cut history.jsonl back to the checkpoint's iteration (a killed run may have appended a
-    line, or half a line, after its checkpoint), or complete it with the checkpoint's last row
-    (killed between the checkpoint and its line); refused as _checked_history says. Rewritten
-    atomically."""
-    rows = _checked_history(path, state["iteration"])
-    if len(rows) == state["iteration"]:
-        rows.append(state["last_row"])
-    temporary = path.with_name(path.name + ".tmp")
-    temporary.write_text("".join(json.dumps(r) + "\n" for r in rows))
-    temporary.replace(path)
-
-
 def _same(a: torch.Tensor | None, b: torch.Tensor | None) -> bool:
     return (a is None and b is None) or (a is not None and b is not None and torch.equal(a, b))
-
-
-def _record(stats, direction, step, exact_value, times, samples) -> dict:
-    diagnostics = {
-        f"direction/{k}": float(v)
-        for k, v in direction.diagnostics.items()
-        if isinstance(v, int | float | bool)
-    }
-    return {
-        "objective/estimate": stats.objective.item(),
-        "objective/estimate_stderr": stats.stderr.objective.item() if stats.stderr else None,
-        "objective/exact": exact_value,
-        "objective/after_step": step.objective,
-        "step/size": step.size,
-        "step/evaluations": step.evaluations,
-        "step/reason": step.reason,
-        **{f"step/{k}": float(v) for k, v in step.info.items()},
-        "direction/norm": direction.vector.norm().item(),
-        "direction/slope": direction.slope,
-        "gradient/norm": stats.gradient.norm().item(),
-        **diagnostics,
-        **{f"estimator/{k}": float(v) for k, v in stats.info.items()},
-        **{f"time/{k}": v for k, v in times.items()},
-        "samples/total": samples,
-    }
 
 
 def train(cfg: DictConfig, run_dir: Path, callbacks: Sequence[Callback] = ()) -> dict | list[dict]:
@@ -225,7 +71,7 @@ def train(cfg: DictConfig, run_dir: Path, callbacks: Sequence[Callback] = ()) ->
     try:
         for _, lane_dir in lanes:
             lane_dir.mkdir(parents=True, exist_ok=True)
-            locks.append(_hold(lane_dir))
+            locks.append(hold(lane_dir))
         summaries = _train(cfg, env, lanes, callbacks)
     finally:
         for lock in locks:
@@ -244,21 +90,6 @@ def _lanes(cfg: DictConfig, run_dir: Path) -> list[tuple[DictConfig, Path]]:
         lane.seeds.repetition, lane.seeds.lanes = rep, 1
         lanes.append((lane, run_dir / f"seeds.repetition={rep}"))
     return lanes
-
-
-def _hold(run_dir: Path):
-    """An exclusive lock on run_dir/.lock for this process's lifetime (flock: the kernel drops
-    it when the process dies, so a killed run leaves no stale lock)."""
-    handle = open(run_dir / ".lock", "a")
-    try:
-        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except BlockingIOError:
-        handle.close()
-        raise ConfigError(
-            f"config: another live pgn run holds {run_dir} (its lock file {run_dir / '.lock'}); "
-            "wait for it to finish, or choose another hydra.run.dir"
-        ) from None
-    return handle
 
 
 @dataclass(frozen=True)
@@ -323,8 +154,8 @@ def _bind(lanes: list[tuple[DictConfig, Path]], env) -> tuple[list[_Run], Batch]
                 direction_seeds[rep],
                 step_seeds[rep],
                 int(evaluation_seeds[rep]),
-                directions.build(lane.optimiser),
-                step_rules.build(lane.step, lane.iterations),
+                directions.build(typed(lane, "optimiser")),
+                step_rules.build(typed(lane, "step"), lane.iterations),
                 lane.iterations,
                 lane.history,
                 lane.checkpoint_every,
@@ -348,9 +179,9 @@ def _start(run: _Run) -> tuple[dict, bool]:
         )
     if resumed:
         state = load_checkpoint(run.checkpoint)
-        _check_resumable(state["identity"], cfg, state["iteration"], run.run_dir)
-        state["identity"] = _identity(cfg)  # an extended run resumes from its new length
-        _restore_history(run.history, state)
+        check_resumable(state["identity"], cfg, state["iteration"], run.run_dir)
+        state["identity"] = identity(cfg)  # an extended run resumes from its new length
+        restore_history(run.history, state)
         return state, True
     first_row = {
         "iteration": 0,
@@ -359,7 +190,7 @@ def _start(run: _Run) -> tuple[dict, bool]:
         "params": task.initial.tolist(),
     }
     state = {
-        "identity": _identity(cfg),
+        "identity": identity(cfg),
         "iteration": 0,
         "params": task.initial.clone(),
         "previous_step": None,  # {"size", "start"} of the last step taken
@@ -463,7 +294,7 @@ def _advance(run: _Run, state: dict, stats, direction, held, step, times: dict, 
         exact_value = step.objective  # U(w_k+1), evaluated bit for bit by the search
     else:
         exact_value = task.exact(params) if task.exact else None
-    if not torch.isfinite(params).all() or not _is_finite(exact_value):
+    if not torch.isfinite(params).all() or not is_finite(exact_value):
         raise RunError(
             f"the run diverged at iteration {k}: the parameters or the objective are not finite "
             f"after a step of {step.size:g} (step.name={run.cfg.step.name}); nothing of "
@@ -488,12 +319,12 @@ def _advance(run: _Run, state: dict, stats, direction, held, step, times: dict, 
         "seed/direction": int(run.direction_seeds[k - 1]),
         "seed/step": int(run.step_seeds[k - 1]),
         "params": params.tolist(),
-        **_record(stats, direction, step, exact_value, times, samples),
+        **record(stats, direction, step, exact_value, times, samples),
         **agreeing,
         **({"stopped": reason} if stopped else {}),
     }
     if run.history_kind == "compact":
-        row = {t: v for t, v in row.items() if t in _COMPACT}
+        row = {t: v for t, v in row.items() if t in COMPACT}
     return {
         **state,
         "iteration": k,
@@ -506,7 +337,7 @@ def _advance(run: _Run, state: dict, stats, direction, held, step, times: dict, 
         "stopped": {"iteration": k, "reason": reason} if stopped else None,
         "flat": flat,  # iterations since U last rose by more than patience_tolerance
         "anchor": anchor,  # U then
-        "last_row": {t: v if _is_finite(v) else None for t, v in row.items()},  # condition inf
+        "last_row": {t: v if is_finite(v) else None for t, v in row.items()},  # condition inf
     }
 
 
@@ -545,49 +376,6 @@ def _finish(run: _Run, state: dict) -> dict:
     return summary
 
 
-class Interrupted(KeyboardInterrupt):
-    """The run stopped on a signal after writing its last iteration; `signum` names it."""
-
-    def __init__(self, signum: int):
-        super().__init__(signal.Signals(signum).name)
-        self.signum = signum
-
-
-class _Interrupt:
-    """Ctrl-C (SIGINT) or a scheduler's SIGTERM, taken between iterations: the first asks the run
-    to stop once the current iteration is written (checkpoint, history, TensorBoard), so nothing
-    is left half-written and no library is interrupted mid-call; a second one stops at once (the
-    signal's default handler)."""
-
-    SIGNALS = (signal.SIGINT, signal.SIGTERM)
-
-    def __init__(self):
-        self.asked = None  # the signal number, once one came
-        self._previous = {}
-
-    def __enter__(self):
-        if threading.current_thread() is threading.main_thread():
-            self._previous = {s: signal.signal(s, self._ask) for s in self.SIGNALS}
-        return self
-
-    def _ask(self, signum, frame):
-        self.asked = signum
-        signal.signal(
-            signum, signal.default_int_handler if signum == signal.SIGINT else signal.SIG_DFL
-        )
-        name = "Ctrl-C" if signum == signal.SIGINT else signal.Signals(signum).name
-        print(f"pgn: stopping after this iteration ({name} again to stop now)", file=sys.stderr)
-
-    def check(self) -> None:
-        if self.asked is not None:
-            raise Interrupted(self.asked)
-
-    def __exit__(self, *exc):
-        for signum, previous in self._previous.items():
-            signal.signal(signum, previous)
-        return False
-
-
 def _ended(state: dict, iterations: int) -> bool:
     """Has the run taken its last iteration, or stopped early?"""
     return state["iteration"] >= iterations or bool(state.get("stopped"))
@@ -603,6 +391,18 @@ def _train(cfg: DictConfig, env, lanes: list[tuple[DictConfig, Path]], callbacks
                 run.task.close()
 
 
+def _started_hooks(cfg: DictConfig, env, runs: list[_Run], callbacks) -> list[list[Callback]]:
+    """Each lane's callbacks, its own TensorBoard and the caller's, told the run has started."""
+    hooks = []
+    for run in runs:
+        lane = ([TensorBoard(hparams(run.cfg, env))] if cfg.tensorboard else []) + list(callbacks)
+        record = json.loads((run.run_dir / "provenance.json").read_text())
+        for hook in lane:
+            hook.start(run.run_dir, history_rows(run.history), record)
+        hooks.append(lane)
+    return hooks
+
+
 def _run(cfg: DictConfig, env, runs: list[_Run], batch: Batch, callbacks) -> list[dict]:
     """The lanes' iterations from where their checkpoints left them, logged, then summarised."""
     started = [_start(run) for run in runs]
@@ -611,13 +411,7 @@ def _run(cfg: DictConfig, env, runs: list[_Run], batch: Batch, callbacks) -> lis
     done = all(resumed and finished(st) for st, resumed in started)
     if done and all(run.summary.exists() for run in runs):  # nothing to run, nothing to log again
         return [json.loads(run.summary.read_text()) for run in runs]
-    hooks = []  # each lane's callbacks: its own TensorBoard, and the caller's
-    for run in runs:
-        lane = ([TensorBoard(hparams(run.cfg, env))] if cfg.tensorboard else []) + list(callbacks)
-        record = json.loads((run.run_dir / "provenance.json").read_text())
-        for hook in lane:
-            hook.start(run.run_dir, _history(run.history), record)
-        hooks.append(lane)
+    hooks = _started_hooks(cfg, env, runs, callbacks)
     # lanes that stopped early stay behind; a killed job's lanes may have checkpointed at
     # different iterations: the loop starts at the earliest lane still to run
     first = min((st["iteration"] for st in states if not finished(st)), default=cfg.iterations)
@@ -630,7 +424,7 @@ def _run(cfg: DictConfig, env, runs: list[_Run], batch: Batch, callbacks) -> lis
         disable=not cfg.progress or not sys.stderr.isatty(),  # no carriage returns in a pipe
     )
     summaries = None
-    with _Interrupt() as interrupt:
+    with Interrupt() as interrupt:
         try:
             for k in bar:
                 if all(finished(state) for state in states):

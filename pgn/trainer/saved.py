@@ -33,6 +33,7 @@ from pgn.tasks.registry import environment
 from pgn.trainer.arguments import at_least, output_file, seed
 from pgn.trainer.checkpoint import load_checkpoint
 from pgn.trainer.config import RunError, flat_keys, validate
+from pgn.trainer.run_dir import history_rows
 
 # the config keys that tell runs apart in a table (where the run's config has them)
 IDENTITY = ("env.name", "env.estimator", "env.noise", "optimiser.name", "step.name", "step.method",
@@ -147,20 +148,6 @@ def export(root: Path, destination: Path) -> int:
         writer.writeheader()
         writer.writerows(rows)
     return len(rows)
-
-
-def history_rows(path: Path) -> list[dict]:
-    """Every row of a history.jsonl, or a RunError naming the line that is not one."""
-    rows = []
-    for number, line in enumerate(path.read_text().splitlines(), 1):
-        try:
-            row = json.loads(line)
-        except json.JSONDecodeError:
-            row = None
-        if not isinstance(row, dict):
-            raise RunError(f"line {number} of {path} is not a history row ({line[:40]!r})")
-        rows.append(row)
-    return rows
 
 
 def _untimed(value):

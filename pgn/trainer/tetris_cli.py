@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from pgn.core.standard_error import mean_and_stderr
 from pgn.envs.tetris import game_seeds, play, replay
 from pgn.envs.tetris.policy_file import PolicyFileError, read
 from pgn.trainer.arguments import at_least, non_negative, output_file, seed
@@ -109,8 +110,8 @@ def play_file(path: Path, games: int, width: int, height: int, seed: int, thread
         "width": width,
         "height": height,
         "seed": seed,
-        "mean_lines": float(lines.mean()),
-        "stderr": float(lines.std(ddof=1) / np.sqrt(games)),
+        "mean_lines": mean_and_stderr(lines)[0],
+        "stderr": mean_and_stderr(lines)[1],
         "min_lines": int(lines.min()),
         "max_lines": int(lines.max()),
         "placements": placements,

@@ -1,2 +1,0 @@
-name: approximate_newton
-floor: 1.0e-8

@@ -1,2 +1,0 @@
-name: diagonal_newton
-floor: 1.0e-8

@@ -1,2 +1,0 @@
-name: em
-floor: 1.0e-8

@@ -1,2 +1,0 @@
-name: gauss_newton
-floor: 1.0e-8

@@ -1,2 +1,0 @@
-name: natural
-floor: 1.0e-8

@@ -1,2 +1,0 @@
-name: newton
-floor: 1.0e-8

@@ -1,2 +1,0 @@
-name: steepest
-floor: 1.0e-8

@@ -1,5 +1,0 @@
-master: 0
-n_experiments: 8
-repetition: 0
-lanes: 1
-tuning: 0

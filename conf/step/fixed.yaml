@@ -1,2 +1,0 @@
-name: fixed
-alpha: 1.0

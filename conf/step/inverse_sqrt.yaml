@@ -1,2 +1,0 @@
-name: inverse_sqrt
-alpha: 1.0

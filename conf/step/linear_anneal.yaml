@@ -1,2 +1,0 @@
-name: linear_anneal
-alpha: 1.0
