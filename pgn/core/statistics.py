@@ -51,6 +51,10 @@ class Statistics:
     # v -> H2 v and v -> G v where the estimator gives products and not the matrices (d large)
     h2_product: Callable | None = field(default=None, repr=False)
     fisher_product: Callable | None = field(default=None, repr=False)
+    # w' (d,) -> (gain, kl) on the estimate's own samples, none drawn: the surrogate's change
+    # L(w') - L(w) = sum_t c_t (pi(a_t|s_t; w') / pi(a_t|s_t; w) - 1), c the gradient's weights,
+    # and the mean over its states of KL(pi_w || pi_w'), TRPO's measure (step=trust_region)
+    surrogate: Callable | None = field(default=None, repr=False)
 
     def operator(self, name: str, who: str) -> Callable:
         """v -> M v for M = h2 or fisher: the estimator's product, or the dense matrix's."""
@@ -94,6 +98,7 @@ class Statistics:
             info=self.info,
             h2_product=restrict(self.h2_product),
             fisher_product=restrict(self.fisher_product),
+            surrogate=self.surrogate,  # of the full w', as a step rule moves every parameter
         )
 
     def require(self, who: str, *fields: str) -> None:

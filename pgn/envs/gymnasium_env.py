@@ -60,6 +60,14 @@ class GymnasiumVector:
         return torch.as_tensor(np.asarray(observation, dtype=np.float64))
 
     def step(self, actions: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        observation, reward, terminated, truncated = self.transition(actions)
+        return observation, reward, terminated | truncated
+
+    def transition(self, actions: torch.Tensor) -> tuple[torch.Tensor, ...]:
+        """(observations, rewards, terminated, truncated), the last two (N,) bool apart: a
+        truncated step's observation is the state the time limit cut the episode at (a value
+        function bootstraps from it), a terminated one's is terminal. The step after either is
+        the sub-environment's reset (reward 0, its action ignored)."""
         sent = actions.numpy()
         if not self.discrete:
             sent = np.clip(sent, self._low, self._high).astype(self._low.dtype)
@@ -67,7 +75,8 @@ class GymnasiumVector:
         return (
             torch.as_tensor(np.asarray(observation, dtype=np.float64)),
             torch.as_tensor(np.asarray(reward, dtype=np.float64)),
-            torch.as_tensor(np.asarray(terminated | truncated)),
+            torch.as_tensor(np.asarray(terminated)),
+            torch.as_tensor(np.asarray(truncated)),
         )
 
     def close(self) -> None:

@@ -127,7 +127,12 @@ class EpisodeSampling:
         obs = episodes.obs.reshape(-1, *episodes.obs.shape[2:])[running]
         actions = episodes.actions.reshape(-1, *episodes.actions.shape[2:])[running]
         c, f = c.reshape(-1)[running], f.reshape(-1)[running]
-        policy = self.policy
+        policy, old = self.policy, self.policy.log_probs(params, obs, actions).detach()
+
+        def surrogate(other):  # Statistics.surrogate: on these episodes' steps, none drawn
+            ratio = torch.exp(policy.log_probs(other, obs, actions) - old)
+            return (c * (ratio - 1)).sum().item(), policy.kl(params, other, obs).mean().item()
+
         return Statistics(
             objective=objective,
             gradient=gradient,
@@ -139,4 +144,5 @@ class EpisodeSampling:
             },
             h2_product=lambda v: policy.likelihood_hvp(params, obs, actions, c, v),
             fisher_product=lambda v: policy.fisher_vector_product(params, obs, f, v),
+            surrogate=surrogate,
         )

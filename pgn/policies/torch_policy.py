@@ -132,6 +132,24 @@ class TorchPolicy(Policy):
         logs = vmap(self._log_likelihood)(self._outputs(params, obs), actions)
         return (weights * logs).sum()
 
+    def log_probs(self, params, obs, actions) -> torch.Tensor:
+        """log pi(a_n|s_n; w) for obs (N, ...), actions (N, ...): (N,)."""
+        return vmap(self._log_likelihood)(self._outputs(params, obs), actions)
+
+    def kl(self, params, other, obs) -> torch.Tensor:
+        """KL(pi_params(.|s_n) || pi_other(.|s_n)) in closed form for obs (N, ...): (N,).
+        Categorical: sum_a p (log p - log q); Gaussian: sum_i log(s'_i / s_i) + (s_i^2 + (m_i -
+        m'_i)^2) / (2 s'_i^2) - 1/2."""
+        out, new = self._outputs(params, obs), self._outputs(other, obs)
+        if self.head == "categorical":
+            log_p, log_q = torch.log_softmax(out, -1), torch.log_softmax(new, -1)
+            return (log_p.exp() * (log_p - log_q)).sum(-1)
+        k = self.n_actions
+        mean, log_std, mean_q, log_std_q = out[:, :k], out[:, k:], new[:, :k], new[:, k:]
+        ratio = torch.exp(2 * (log_std - log_std_q))
+        shift = (mean - mean_q) ** 2 * torch.exp(-2 * log_std_q)
+        return (log_std_q - log_std + 0.5 * (ratio + shift) - 0.5).sum(-1)
+
     def likelihood_hvp(self, params, obs, actions, weights, vector) -> torch.Tensor:
         """H2 v: the Hessian of Q(w) (weighted_log_likelihood) at params times v, by forward over
         reverse (jvp of grad), without forming H2: (d,)."""

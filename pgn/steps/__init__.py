@@ -7,6 +7,7 @@ from pgn.steps.kl_radius import KLRadius
 from pgn.steps.line_search import LineSearch
 from pgn.steps.schedules import InverseSqrt, LinearAnneal
 from pgn.steps.step_set import StepSet
+from pgn.steps.trust_region import TrustRegion
 
 __all__ = [
     "Evaluation",
@@ -17,4 +18,5 @@ __all__ = [
     "LinearAnneal",
     "Step",
     "StepSet",
+    "TrustRegion",
 ]

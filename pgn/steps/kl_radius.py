@@ -36,6 +36,7 @@ class KLRadius:
         seed=None,
         start=None,
         metric=None,
+        stats=None,
     ):
         """metric: v (d,) -> G v (d,), the Fisher of this iteration's estimate."""
         if metric is None:

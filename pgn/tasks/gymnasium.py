@@ -4,15 +4,20 @@ episodes on gymnasium.vector, and the episodic estimator's matrix-free H2 and Fi
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import ClassVar
 
+import numpy as np
 import torch
 
 from pgn.core.errors import ConfigError
 from pgn.core.seeds import generator
 from pgn.core.standard_error import mean_and_stderr
 from pgn.envs.gymnasium_env import GymnasiumVector
+from pgn.estimators.critic import Critic
 from pgn.estimators.episodes import EpisodeSampling
+from pgn.estimators.step_batches import H2_WEIGHTS, STATE_WEIGHTINGS, StepSampling
+from pgn.policies.mlp import mlp
 from pgn.policies.torch_policy import TorchPolicy
 from pgn.steps.base import sampled
 from pgn.tasks.task import Task, TaskContext
@@ -34,6 +39,24 @@ class GymnasiumEnvConfig:
     reward_offset: float = 0.0  # added to every reward (non-negative weights; see the estimator)
     evaluation_episodes: int = 16  # per evaluate() call (step sets)
     final_episodes: int = 64  # fresh episodes that evaluate the final policy
+    # the direction's estimator: episodes (pgn.estimators.episodes: reward-to-go weights, one
+    # whole episode per sub-environment) | steps (pgn.estimators.step_batches: n_steps steps per
+    # sub-environment, GAE advantages, a critic if asked, the curvature weights h2_weights)
+    rollout: str = "episodes"
+    n_steps: int = 512  # rollout=steps: steps of each sub-environment a direction
+    state_weighting: str = "uniform"  # rollout=steps: uniform (TRPO, PPO) | discounted (eq. 4)
+    critic: str = "none"  # rollout=steps: none (V = 0) | mlp (pgn.estimators.critic)
+    critic_hidden: list[int] = field(default_factory=lambda: [64, 64])
+    critic_lr: float = 1e-3  # Adam's learning rate
+    critic_epochs: int = 10  # passes over each batch
+    critic_minibatch: int = 64
+    gae_lambda: float = 0.95  # rollout=steps: GAE's lambda (1: Monte Carlo with bootstrap)
+    normalize_advantage: bool = True  # rollout=steps: the gradient's advantages, per batch
+    h2_weights: str = "q_shift"  # rollout=steps: q | q_shift | advantage | reward_to_go
+
+    ADDED: ClassVar = ("rollout", "n_steps", "state_weighting", "critic", "critic_hidden",
+                       "critic_lr", "critic_epochs", "critic_minibatch", "gae_lambda",
+                       "normalize_advantage", "h2_weights")  # fmt: skip
 
 
 CONFIG = GymnasiumEnvConfig
@@ -41,7 +64,7 @@ FINAL_SAMPLES = "final_episodes"  # the key `pgn evaluate --episodes` sets
 READS_POLICY = True  # its network is the `policy` group's (policy=mlp)
 # a network policy forms no d x d matrix: H2 and the Fisher as products only
 PROVIDES = frozenset()
-PRODUCTS = frozenset({"h2", "fisher"})
+PRODUCTS = frozenset({"h2", "fisher", "surrogate"})
 
 
 def check(env: GymnasiumEnvConfig, cfg, checks) -> None:
@@ -63,7 +86,24 @@ def check(env: GymnasiumEnvConfig, cfg, checks) -> None:
         cfg.policy.log_std in ("state_independent", "learned"),
         "state_independent or learned",
     )
-    checks.sampled("Gymnasium", "a schedule or step=step_set")
+    checks.sampled("Gymnasium", "a schedule, step=step_set, kl_radius or trust_region")
+    checks.require("env.rollout", env.rollout in ("episodes", "steps"), "episodes or steps")
+    checks.require("env.n_steps", env.n_steps >= 2, "must be >= 2")
+    checks.require("env.state_weighting", env.state_weighting in STATE_WEIGHTINGS,
+                   f"one of {STATE_WEIGHTINGS}")  # fmt: skip
+    checks.require("env.critic", env.critic in ("none", "mlp"), "none or mlp")
+    checks.require("env.critic_hidden", all(h >= 1 for h in env.critic_hidden), "widths >= 1")
+    checks.require("env.critic_lr", env.critic_lr > 0, "must be > 0")
+    checks.require("env.critic_epochs", env.critic_epochs >= 1, "must be >= 1")
+    checks.require("env.critic_minibatch", env.critic_minibatch >= 1, "must be >= 1")
+    checks.require("env.gae_lambda", 0 <= env.gae_lambda <= 1, "must lie in [0, 1]")
+    checks.require("env.h2_weights", env.h2_weights in H2_WEIGHTS, f"one of {H2_WEIGHTS}")
+    steps_only = ("state_weighting", "critic", "gae_lambda", "normalize_advantage", "h2_weights")
+    if env.rollout == "episodes":
+        for key in steps_only:  # the episodic estimator reads none of them
+            default = getattr(GymnasiumEnvConfig, key)
+            checks.require(f"env.{key}", getattr(env, key) == default,
+                           "rollout=steps only (env.rollout=episodes)")  # fmt: skip
     bound = MAX_REWARD_OFFSET
     ok = abs(env.reward_offset) <= bound
     checks.require("env.reward_offset", ok, f"must lie in [-{bound:g}, {bound:g}] (curvature "
@@ -92,26 +132,6 @@ def unknown_id(env_id: str) -> str | None:
     return None
 
 
-ACTIVATIONS = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}
-
-
-def mlp(sizes: list[int], activation: str, init_seed: int) -> torch.nn.Sequential:
-    """Linear layers through `sizes` (input, hidden..., output), `activation` between them, in
-    float64; weights and biases ~ U[-1/sqrt(fan_in), 1/sqrt(fan_in)] as torch.nn.Linear's
-    default, but drawn from a generator seeded with init_seed (no global RNG)."""
-    g, layers = generator(init_seed), []
-    for fan_in, fan_out in zip(sizes[:-1], sizes[1:], strict=True):
-        if layers:
-            layers.append(ACTIVATIONS[activation]())
-        layer = torch.nn.Linear(fan_in, fan_out, dtype=torch.float64)
-        with torch.no_grad():
-            for parameter in (layer.weight, layer.bias):
-                uniform = torch.rand(parameter.shape, generator=g, dtype=torch.float64)
-                parameter.copy_((2 * uniform - 1) / math.sqrt(fan_in))
-        layers.append(layer)
-    return torch.nn.Sequential(*layers)
-
-
 def network_policy(vector: GymnasiumVector, policy_config, init_seed: int) -> TorchPolicy:
     """policy=mlp on the environment's spaces: a categorical head for Discrete actions, a
     diagonal Gaussian one for a Box."""
@@ -134,6 +154,16 @@ def task(env: GymnasiumEnvConfig, context: TaskContext) -> Task:
     sampling = EpisodeSampling(
         vector, policy, env.max_steps, env.gamma, env.baseline, env.reward_offset
     )
+    estimate, critic = lambda params, seed: sampling(params, seed), None  # noqa: E731
+    if env.rollout == "steps":
+        if env.critic == "mlp":
+            seed = int(np.random.SeedSequence([context.init_seed, 1]).generate_state(1)[0])
+            critic = Critic(vector.obs_shape, list(env.critic_hidden), env.critic_lr,
+                            env.critic_epochs, env.critic_minibatch, seed)  # fmt: skip
+        estimate = StepSampling(
+            vector, policy, critic, env.n_steps, env.gamma, env.gae_lambda,
+            env.state_weighting, env.h2_weights, env.normalize_advantage,
+        )  # fmt: skip
 
     def returns(params, seed, episodes):  # `episodes` fresh ones, num_envs at a time
         rounds = -(-episodes // env.num_envs)
@@ -152,9 +182,11 @@ def task(env: GymnasiumEnvConfig, context: TaskContext) -> Task:
 
     return Task(
         initial=policy.initial(),
-        estimate=lambda params, seed: sampling(params, seed),
+        estimate=estimate,
         evaluate=evaluate,
         exact=None,
         final=final,
         close=vector.close,
+        state=critic.state if critic else None,
+        restore=critic.restore if critic else None,
     )

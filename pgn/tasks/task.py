@@ -14,6 +14,9 @@ diagnose   log how the directions agree on each iteration's statistics
 instance   the problem instance, for tasks whose lanes batch (pgn.tasks.batch), else None
 close      () -> None: release what the task holds (env=gymnasium's vector environment and,
            async, its processes); the trainer calls it when the run ends, however it ends
+state      () -> dict of tensors and plain values: what the task learns as it runs (the step
+           estimator's critic and its optimiser), written into every checkpoint, or None
+restore    (dict) -> None: put back a state that `state` gave, when a run resumes
 """
 
 from __future__ import annotations
@@ -40,6 +43,8 @@ class Task:
     diagnose: bool = False
     instance: object | None = None
     close: Callable[[], None] | None = None
+    state: Callable[[], dict] | None = None
+    restore: Callable[[dict], None] | None = None
 
 
 @dataclass(frozen=True)

@@ -20,6 +20,7 @@ summary.json, tb/.
 
 from __future__ import annotations
 
+import copy
 import json
 import sys
 import time
@@ -181,6 +182,8 @@ def _start(run: _Run) -> tuple[dict, bool]:
         state = load_checkpoint(run.checkpoint)
         check_resumable(state["identity"], cfg, state["iteration"], run.run_dir)
         state["identity"] = identity(cfg)  # an extended run resumes from its new length
+        if task.restore is not None and state.get("task") is not None:
+            task.restore(state["task"])
         restore_history(run.history, state)
         return state, True
     first_row = {
@@ -249,12 +252,14 @@ def _steps(runs, batch, lanes, params, all_stats, chosen, states, k):
         return [], []
     if not isinstance(rule, LineSearch):
         steps, times = [], []
-        reads = step_rules.STEPS[runs[0].cfg.step.name].needs
+        rule_name = runs[0].cfg.step.name
+        reads = step_rules.STEPS[rule_name].needs
         for j, direction, _, _ in chosen:
             begun = time.perf_counter()
             metric = {}
-            if reads:  # kl_radius: the Fisher of this lane's estimate
-                metric["metric"] = all_stats[j].operator("fisher", "step=kl_radius")
+            if reads:  # kl_radius, trust_region: this lane's estimate, its Fisher
+                metric["metric"] = all_stats[j].operator("fisher", f"step={rule_name}")
+                metric["stats"] = all_stats[j]
             steps.append(
                 rule(
                     params[j],
@@ -337,6 +342,7 @@ def _advance(run: _Run, state: dict, stats, direction, held, step, times: dict, 
         "stopped": {"iteration": k, "reason": reason} if stopped else None,
         "flat": flat,  # iterations since U last rose by more than patience_tolerance
         "anchor": anchor,  # U then
+        "task": copy.deepcopy(task.state()) if task.state else None,  # what the task learnt
         "last_row": {t: v if is_finite(v) else None for t, v in row.items()},  # condition inf
     }
 

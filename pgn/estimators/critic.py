@@ -1,0 +1,69 @@
+"""A learned state-value function V(s) for the step estimator (pgn.estimators.step_batches).
+
+An MLP s -> V(s) (tanh hidden layers, float64, initial weights from its own seed), fitted each
+iteration to the batch's TD(lambda) returns R_t (pgn.estimators.advantages) by Adam on the mean
+squared error: `epochs` passes over the batch in shuffled minibatches, the shuffles drawn from a
+torch.Generator seeded by the iteration's seed. The critic's weights and Adam's moments are its
+`state`, written into the run's checkpoint, so a resumed run fits the same critic as an
+uninterrupted one, bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+
+from pgn.core.seeds import generator
+from pgn.policies.mlp import mlp
+
+
+class Critic:
+    def __init__(
+        self,
+        obs_shape: tuple[int, ...],
+        hidden: list[int],
+        lr: float,
+        epochs: int,
+        minibatch: int,
+        init_seed: int,
+    ):
+        if not (lr > 0 and epochs >= 1 and minibatch >= 1):
+            raise ValueError(
+                f"Critic: need lr > 0, epochs >= 1, minibatch >= 1; got {lr}, {epochs}, {minibatch}"
+            )
+        self.obs_shape, self.epochs, self.minibatch = tuple(obs_shape), epochs, minibatch
+        network = mlp([math.prod(obs_shape), *hidden, 1], "tanh", init_seed)
+        self.module = torch.nn.Sequential(torch.nn.Flatten(), network)
+        self.optimiser = torch.optim.Adam(self.module.parameters(), lr=lr)
+
+    def values(self, obs: torch.Tensor) -> torch.Tensor:
+        """V(s) for observations (..., *obs_shape): (...)."""
+        lead = obs.shape[: obs.dim() - len(self.obs_shape)]
+        with torch.no_grad():
+            flat = self.module(obs.reshape(-1, *self.obs_shape))
+        return flat.reshape(lead)
+
+    def fit(self, obs: torch.Tensor, targets: torch.Tensor, seed: int) -> dict[str, float]:
+        """Adam on mean (V(s) - target)^2 over obs (M, *obs_shape), targets (M,); returns the
+        loss before and after."""
+        before = torch.mean((self.values(obs) - targets) ** 2).item()
+        shuffle = generator(seed)
+        for _ in range(self.epochs):
+            order = torch.randperm(len(targets), generator=shuffle)
+            for first in range(0, len(targets), self.minibatch):
+                rows = order[first : first + self.minibatch]
+                predicted = self.module(obs[rows]).reshape(-1)
+                loss = torch.mean((predicted - targets[rows]) ** 2)
+                self.optimiser.zero_grad()
+                loss.backward()
+                self.optimiser.step()
+        after = torch.mean((self.values(obs) - targets) ** 2).item()
+        return {"critic_loss_before": before, "critic_loss_after": after}
+
+    def state(self) -> dict:
+        return {"module": self.module.state_dict(), "optimiser": self.optimiser.state_dict()}
+
+    def restore(self, state: dict) -> None:
+        self.module.load_state_dict(state["module"])
+        self.optimiser.load_state_dict(state["optimiser"])

@@ -1,0 +1,204 @@
+"""An actor-critic estimator on batches of steps (issue 23): one estimate feeds every direction,
+so directions differ only in curvature.
+
+Each direction estimate resets N sub-environments (its seeds from the iteration's) and takes
+n_steps steps in each, episodes ending and restarting inside the batch (Gymnasium's next-step
+autoreset; the reset steps are no transitions and are masked out). Episodes do not continue
+across iterations: a resumed run then needs no simulator state, which Gymnasium cannot save,
+to stay bitwise equal to an uninterrupted one; the cost is that every batch starts its
+sub-environments afresh, so states late in long episodes are sampled less than on-policy.
+
+From the batch's M valid steps, with advantages A_t and TD(lambda) returns R_t = V(s_t) + A_t
+(pgn.estimators.advantages; V = 0 without a critic), state weights rho_t = 1 (`uniform`, what
+TRPO and PPO optimise) or gamma^(age_t) (`discounted`, eq. (4): age_t the steps since the
+episode's start), and A'_t the advantages normalised over the batch (optional):
+    gradient   (1/M) sum_t rho_t A'_t grad log pi(a_t|s_t)                       eq. (4)
+    H2 v       (1/M) sum_t rho_t W_t grad grad^T log pi(a_t|s_t) v               eq. (9)
+    G v        (1/M) sum_t rho_t F(s_t) v,  the Fisher of the mean per-state KL when uniform
+    surrogate  w' -> ((1/M) sum_t rho_t A'_t (pi_w'/pi_w - 1), mean_t KL(pi_w || pi_w'))
+where the curvature weights W_t (`h2_weights`) are
+    q          R_t = Q-hat(s_t, a_t): -H2 is positive semidefinite for a log-concave head where
+               Q-hat >= 0, but Q-hat has the rewards' sign
+    q_shift    R_t - min_t R_t >= 0: H2[Q - b] = H2[Q] - b G for the constant b = min R, a shift
+               towards natural gradient; -H2 is positive semidefinite for a log-concave head
+    advantage  A'_t: for a categorical head E_a[grad^2_z log pi] = -F_z does not depend on a, so
+               the head's curvature cancels in expectation and leaves the network's term
+    reward_to_go  the batch's discounted reward-to-go (lambda = 1, V = 0), the paper's sampled Q
+Rescaling the rewards by c > 0 scales the gradient and H2 alike (and the critic learns c V),
+so no approximate Newton direction changes; with normalised advantages the gradient is
+rescaling-free itself. The critic is fitted after the estimate, to the returns R_t computed with
+the V it had (so this iteration's gradient does not see the critic fitted on its own samples).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch.func import grad, vmap
+
+from pgn.core.seeds import generator
+from pgn.core.standard_error import mean_and_stderr
+from pgn.core.statistics import Statistics
+from pgn.estimators.advantages import gae
+from pgn.estimators.critic import Critic
+from pgn.policies.torch_policy import TorchPolicy
+
+H2_WEIGHTS = ("q", "q_shift", "advantage", "reward_to_go")
+STATE_WEIGHTINGS = ("uniform", "discounted")
+
+
+@dataclass(frozen=True)
+class StepBatch:
+    """N sub-environments' T steps: obs and next_obs (N, T, *obs_shape), actions (N, T, ...),
+    rewards (N, T) float64, terminated, truncated and valid (N, T) bool, age (N, T) long (steps
+    since the episode's first)."""
+
+    obs: torch.Tensor
+    actions: torch.Tensor
+    rewards: torch.Tensor
+    next_obs: torch.Tensor
+    terminated: torch.Tensor
+    truncated: torch.Tensor
+    valid: torch.Tensor
+    age: torch.Tensor
+
+    def returns(self) -> torch.Tensor:
+        """The undiscounted returns of the episodes that ended inside the batch (every episode
+        starts inside it, the batch beginning with a reset): (E,)."""
+        ends = (self.terminated | self.truncated) & self.valid
+        running = torch.cumsum(self.rewards, 1)
+        totals = []
+        for n, t in ends.nonzero().tolist():
+            start = t - int(self.age[n, t])
+            totals.append(running[n, t] - (running[n, start - 1] if start > 0 else 0.0))
+        return torch.stack(totals) if totals else torch.zeros(0, dtype=torch.float64)
+
+
+def collect(env, policy: TorchPolicy, params: torch.Tensor, seed: int, n_steps: int) -> StepBatch:
+    """n_steps steps of each sub-environment of env (pgn.envs.gymnasium_env.GymnasiumVector),
+    reset first with seeds spawned from `seed` (numpy SeedSequence), the actions sampled from a
+    torch.Generator spawned from it too."""
+    resets, actions_seed = np.random.SeedSequence(int(seed)).spawn(2)
+    sampler = generator(int(actions_seed.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1)))
+    observation = env.reset(resets.generate_state(env.num_envs).tolist())
+    valid = torch.ones(env.num_envs, dtype=torch.bool)
+    age = torch.zeros(env.num_envs, dtype=torch.long)
+    rows = {k: [] for k in ("obs", "actions", "rewards", "next_obs", "terminated", "truncated")}
+    rows.update(valid=[], age=[])
+    for _ in range(n_steps):
+        action = policy.sample(params, observation, sampler)
+        following, reward, terminated, truncated = env.transition(action)
+        for key, value in (
+            ("obs", observation),
+            ("actions", action),
+            ("rewards", reward),
+            ("next_obs", following),
+            ("terminated", terminated & valid),
+            ("truncated", truncated & valid),
+            ("valid", valid),
+            ("age", age),
+        ):
+            rows[key].append(value)  # fmt: skip
+        ended = (terminated | truncated) & valid
+        age = torch.where(ended | ~valid, 0, age + 1)
+        valid = ~ended  # the step after an end is the reset
+        observation = following
+    stacked = {key: torch.stack(value, 1) for key, value in rows.items()}
+    stacked["rewards"] = torch.where(stacked["valid"], stacked["rewards"], 0.0)
+    return StepBatch(**stacked)
+
+
+@dataclass(frozen=True)
+class StepSampling:
+    """Statistics from `collect`'s batches (module docstring), with a critic or without."""
+
+    env: object
+    policy: TorchPolicy
+    critic: Critic | None
+    n_steps: int
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    state_weighting: str = "uniform"
+    h2_weights: str = "q_shift"
+    normalize_advantage: bool = True
+
+    def __post_init__(self):
+        if self.state_weighting not in STATE_WEIGHTINGS:
+            raise ValueError(f"StepSampling: state_weighting must be one of {STATE_WEIGHTINGS}")
+        if self.h2_weights not in H2_WEIGHTS:
+            raise ValueError(f"StepSampling: h2_weights must be one of {H2_WEIGHTS}")
+        if self.n_steps < 1:
+            raise ValueError(f"StepSampling: n_steps must be >= 1, got {self.n_steps}")
+
+    def weights(self, batch: StepBatch) -> dict[str, torch.Tensor]:
+        """The (N, T) weights of the module docstring, 0 off the valid steps: `gradient`
+        (rho A' / M), `h2` (rho W / M), `fisher` (rho / M), and `returns` R (the critic's
+        targets)."""
+        values = self._values(batch.obs)
+        following = self._values(batch.next_obs)
+        A, R = gae(batch.rewards, values, following, batch.terminated, batch.truncated,
+                   batch.valid, self.gamma, self.gae_lambda)  # fmt: skip
+        mask = batch.valid.to(torch.float64)
+        M = mask.sum()
+        rho = mask if self.state_weighting == "uniform" else mask * self.gamma**batch.age
+        normalised = A
+        if self.normalize_advantage:
+            mean = (A * mask).sum() / M
+            spread = (((A - mean) * mask) ** 2).sum() / (M - 1).clamp(min=1)
+            normalised = mask * (A - mean) / (spread.sqrt() + 1e-8)
+        if self.h2_weights == "q":
+            curvature = R
+        elif self.h2_weights == "q_shift":
+            curvature = mask * (R - R[batch.valid].min())
+        elif self.h2_weights == "advantage":
+            curvature = normalised
+        else:
+            zeros = torch.zeros_like(values)
+            curvature = gae(batch.rewards, zeros, zeros, batch.terminated, batch.truncated,
+                            batch.valid, self.gamma, 1.0)[0]  # fmt: skip
+        return {"gradient": rho * normalised / M, "h2": rho * curvature / M, "fisher": rho / M,
+                "returns": R}  # fmt: skip
+
+    def _values(self, obs: torch.Tensor) -> torch.Tensor:
+        if self.critic is None:
+            return torch.zeros(obs.shape[:2], dtype=torch.float64)
+        return self.critic.values(obs)
+
+    def __call__(self, params: torch.Tensor, seed: int) -> Statistics:
+        self.policy.check_params(params)
+        batch_seed, critic_seed = np.random.SeedSequence(int(seed)).generate_state(2).tolist()
+        batch = collect(self.env, self.policy, params, batch_seed, self.n_steps)
+        w = self.weights(batch)
+        N = batch.rewards.shape[0]
+        per_env = vmap(grad(self.policy.weighted_log_likelihood), in_dims=(None, 0, 0, 0))(
+            params, batch.obs, batch.actions, w["gradient"] * N
+        )  # (N, d): each sub-environment's share, as if it were the only one
+        gradient, gradient_error = mean_and_stderr(per_env)
+        flat = lambda x: x.reshape(-1, *x.shape[2:])[batch.valid.reshape(-1)]  # noqa: E731
+        obs, actions = flat(batch.obs), flat(batch.actions)
+        c, h, f = flat(w["gradient"]), flat(w["h2"]), flat(w["fisher"])
+        policy, old = self.policy, self.policy.log_probs(params, obs, actions).detach()
+
+        def surrogate(other):
+            ratio = torch.exp(policy.log_probs(other, obs, actions) - old)
+            return (c * (ratio - 1)).sum().item(), policy.kl(params, other, obs).mean().item()
+
+        returns = batch.returns()
+        info = {"episodes": float(len(returns)), "steps": float(len(obs))}
+        if len(returns):
+            info["return"] = returns.mean().item()
+        if self.critic is not None:
+            info.update(self.critic.fit(obs, flat(w["returns"]), critic_seed))
+        objective = returns.mean() if len(returns) else batch.rewards.sum(1).mean()
+        return Statistics(
+            objective=objective,
+            gradient=gradient,
+            stderr=Statistics(objective=torch.tensor(float("nan")), gradient=gradient_error),
+            samples=int(batch.valid.sum()),  # transitions; a reset step is none
+            info=info,
+            h2_product=lambda v: policy.likelihood_hvp(params, obs, actions, h, v),
+            fisher_product=lambda v: policy.fisher_vector_product(params, obs, f, v),
+            surrogate=surrogate,
+        )

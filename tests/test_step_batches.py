@@ -1,0 +1,206 @@
+"""The actor-critic estimator (issue 23): GAE against hand computations and episodes.py's
+reward-to-go, truncation against termination, the batch's masks, the surrogate and the KL,
+TRPO's step, rescaling, and a bitwise resume with the critic."""
+
+import json
+
+import pytest
+import torch
+
+from pgn.estimators.advantages import gae
+from pgn.estimators.episodes import Episodes, EpisodeSampling
+from pgn.estimators.step_batches import StepBatch, StepSampling, collect
+from pgn.steps.trust_region import TrustRegion
+from pgn.trainer.config import ConfigError
+from pgn.trainer.loop import train
+from tests.test_gymnasium import NETWORK, small_policy
+from tests.test_train import config
+
+f64 = torch.float64
+
+
+def flags(*rows):
+    return torch.tensor(rows, dtype=torch.bool)
+
+
+def test_gae_with_lambda_one_and_no_critic_is_the_reward_to_go_of_episodes():
+    """gamma^age A_t = G_t, episodes.py's discounted reward-to-go, on two episodes of different
+    lengths (the second padded: its padding is the batch's invalid steps)."""
+    gamma = 0.9
+    rewards = torch.tensor([[1.0, 2.0, 3.0, 4.0], [5.0, 6.0, 0.0, 0.0]], dtype=f64)
+    mask = flags([True, True, True, True], [True, True, False, False])
+    ended = flags([False, False, False, True], [False, True, False, False])
+    zeros = torch.zeros_like(rewards)
+    A, _ = gae(rewards, zeros, zeros, ended, flags([False] * 4, [False] * 4), mask, gamma, 1.0)
+    episodes = Episodes(torch.zeros(2, 4, 1), torch.zeros(2, 4), rewards, mask)
+    sampling = EpisodeSampling(None, None, 4, gamma)
+    _, c, _ = sampling.weights(episodes)
+    to_go = c * 2  # c = mask G / N
+    ages = torch.arange(4, dtype=f64)
+    assert torch.allclose(gamma**ages * A, to_go, atol=1e-14, rtol=0)
+    assert A[0, 0].item() == pytest.approx(1 + 0.9 * 2 + 0.81 * 3 + 0.729 * 4, abs=1e-14)
+
+
+def test_truncation_bootstraps_and_termination_does_not():
+    """One 3-step episode, V(s_t) = 0.5, V(s'_2) = 2, gamma 0.9, lambda 0.5, by hand."""
+    r = torch.ones(1, 3, dtype=f64)
+    v = torch.full((1, 3), 0.5, dtype=f64)
+    nv = torch.tensor([[0.5, 0.5, 2.0]], dtype=f64)
+    valid, last, none = flags([True] * 3), flags([False, False, True]), flags([False] * 3)
+    ended, _ = gae(r, v, nv, last, none, valid, 0.9, 0.5)  # terminated at t = 2
+    cut, returns = gae(r, v, nv, none, last, valid, 0.9, 0.5)  # truncated at t = 2
+    delta = [1 + 0.45 - 0.5, 1 + 0.45 - 0.5]
+    assert ended[0, 2].item() == pytest.approx(0.5)  # 1 - 0.5: nothing after a terminal state
+    assert cut[0, 2].item() == pytest.approx(1 + 0.9 * 2 - 0.5)  # 2.3: the future is V(s'_2)
+    assert ended[0, 1].item() == pytest.approx(delta[1] + 0.45 * 0.5)
+    assert cut[0, 0].item() == pytest.approx(delta[0] + 0.45 * (delta[1] + 0.45 * 2.3))
+    assert torch.allclose(returns, cut + v)
+
+
+def test_an_episode_boundary_and_a_reset_step_stop_the_recursion():
+    """Episode 1 ends (terminated) at t = 1, t = 2 is the reset (invalid), episode 2 runs from
+    t = 3: its advantages do not reach back, and the reset step has none."""
+    r = torch.tensor([[1.0, 1.0, 0.0, 1.0, 1.0]], dtype=f64)
+    v = torch.zeros_like(r)
+    term = flags([False, True, False, False, False])
+    valid = flags([True, True, False, True, True])
+    A, _ = gae(r, v, v, term, flags([False] * 5), valid, 0.5, 1.0)
+    assert A.tolist() == [[1.5, 1.0, 0.0, 1.5, 1.0]]
+
+
+def cartpole(num_envs=3):
+    from pgn.envs.gymnasium_env import GymnasiumVector
+
+    return GymnasiumVector("CartPole-v1", num_envs, "sync")
+
+
+def test_a_batch_masks_its_reset_steps_and_counts_its_episodes():
+    env = cartpole()
+    policy = small_policy(0, n_obs=4)
+    batch = collect(env, policy, policy.initial(), 7, 80)
+    ended = (batch.terminated | batch.truncated) & batch.valid
+    assert ended.any()
+    after = torch.zeros_like(ended)
+    after[:, 1:] = ended[:, :-1]
+    assert torch.equal(~batch.valid, after)  # invalid exactly after an end
+    assert (batch.rewards[~batch.valid] == 0).all()
+    first = torch.zeros_like(ended)
+    first[:, 0], first[:, 1:] = True, ~batch.valid[:, :-1]
+    assert (batch.age[first & batch.valid] == 0).all()
+    returns = batch.returns()
+    assert len(returns) == int(ended.sum())
+    assert (returns == returns.round()).all() and (returns >= 1).all()  # CartPole: 1 a step
+    env.close()
+
+
+@pytest.mark.parametrize("discrete", [True, False])
+def test_the_kl_is_torch_distributions_kl(discrete):
+    policy = small_policy(3, n_obs=4, discrete=discrete)
+    w = policy.initial()
+    other = w + 0.3 * torch.randn(len(w), generator=torch.Generator().manual_seed(1), dtype=f64)
+    obs = torch.randn(6, 4, generator=torch.Generator().manual_seed(2), dtype=f64)
+    out, new = policy._outputs(w, obs), policy._outputs(other, obs)
+    if discrete:
+        p, q = (torch.distributions.Categorical(logits=o) for o in (out, new))
+    else:
+        k = policy.n_actions
+        normal = lambda o: torch.distributions.Normal(o[:, :k], o[:, k:].exp())  # noqa: E731
+        p, q = (torch.distributions.Independent(normal(o), 1) for o in (out, new))
+    expected = torch.distributions.kl_divergence(p, q)
+    assert torch.allclose(policy.kl(w, other, obs), expected, atol=1e-12, rtol=0)
+    assert policy.kl(w, w, obs).abs().max() < 1e-14
+
+
+def estimate(**options):
+    env = cartpole()
+    policy = small_policy(0, n_obs=4)
+    sampling = StepSampling(env, policy, None, 64, **options)
+    return policy, sampling(policy.initial(), 11), env
+
+
+def test_the_surrogate_is_flat_at_w_and_its_slope_is_the_gradient():
+    policy, stats, env = estimate()
+    w = policy.initial()
+    assert stats.surrogate(w) == (0.0, 0.0)
+    v = stats.gradient / stats.gradient.norm()
+    eps = 1e-6
+    slope = (stats.surrogate(w + eps * v)[0] - stats.surrogate(w - eps * v)[0]) / (2 * eps)
+    assert slope == pytest.approx((stats.gradient @ v).item(), rel=1e-5)
+    env.close()
+
+
+def test_rescaling_the_rewards_rescales_gradient_and_h2_alike():
+    """Without normalisation and critic, c x rewards gives c x the gradient's and H2's weights
+    (so no approximate Newton direction changes); with normalisation the gradient is unchanged."""
+    g = torch.Generator().manual_seed(4)
+    shape = (2, 6)
+    batch = StepBatch(torch.zeros(*shape, 4, dtype=f64), torch.zeros(shape, dtype=torch.long),
+                      torch.rand(shape, generator=g, dtype=f64), torch.zeros(*shape, 4, dtype=f64),
+                      flags([False] * 5 + [True], [False] * 6), flags([False] * 6, [False] * 6),
+                      flags([True] * 6, [True] * 6), torch.arange(6).expand(2, 6))  # fmt: skip
+    scaled = StepBatch(**{**vars(batch), "rewards": 3.0 * batch.rewards})
+    for weights in ("q", "q_shift", "reward_to_go"):
+        plain = StepSampling(None, None, None, 6, normalize_advantage=False, h2_weights=weights)
+        a, b = plain.weights(batch), plain.weights(scaled)
+        assert torch.allclose(3 * a["gradient"], b["gradient"], atol=1e-14, rtol=1e-12)
+        assert torch.allclose(3 * a["h2"], b["h2"], atol=1e-14, rtol=1e-12)
+    normalised = StepSampling(None, None, None, 6)
+    a, b = normalised.weights(batch), normalised.weights(scaled)
+    assert torch.allclose(a["gradient"], b["gradient"], atol=1e-12)
+
+
+def test_q_shift_weights_are_non_negative_and_q_is_v_plus_a():
+    batch = collect(cartpole(), small_policy(0, n_obs=4), small_policy(0, n_obs=4).initial(), 3, 40)
+    shifted = StepSampling(None, None, None, 40).weights(batch)
+    assert (shifted["h2"] >= 0).all() and (shifted["h2"][batch.valid] == 0).any()
+    q = StepSampling(None, None, None, 40, h2_weights="q").weights(batch)
+    M = batch.valid.sum()
+    assert torch.allclose(q["h2"] * M, q["returns"] * batch.valid, atol=1e-12)
+
+
+class Direction:
+    def __init__(self, vector):
+        self.vector = vector
+
+
+def test_a_trust_region_step_keeps_its_kl_and_improves_the_surrogate():
+    policy, stats, env = estimate()
+    w, rule = policy.initial(), TrustRegion(max_kl=0.005)
+    metric = stats.operator("fisher", "test")
+    step = rule(w, Direction(stats.gradient), None, iteration=1, metric=metric, stats=stats)
+    assert step.reason == "accepted" and step.size > 0
+    gain, kl = stats.surrogate(w + step.size * stats.gradient)
+    assert kl <= 0.005 and gain > 0
+    assert step.info["kl"] == kl and step.info["surrogate_gain"] == gain
+    backwards = rule(w, Direction(-stats.gradient), None, iteration=1, metric=metric, stats=stats)
+    assert (backwards.size, backwards.reason) == (0.0, "no_improvement")  # no ascent: no step
+    assert backwards.info["backtracks"] == rule.max_backtracks
+    env.close()
+
+
+STEPS = [*NETWORK, "env.rollout=steps", "env.n_steps=32", "env.critic=mlp", "env.critic_hidden=[8]",
+         "step=trust_region", "optimiser.cg_iterations=5", "optimiser.cg_damping=0.1"]  # fmt: skip
+
+
+def rows(run_dir):
+    lines = (run_dir / "history.jsonl").read_text().splitlines()
+    return [
+        {k: v for k, v in json.loads(line).items() if not k.startswith("time/")} for line in lines
+    ]
+
+
+def test_a_run_with_a_critic_resumes_bitwise(tmp_path):
+    train(config(*STEPS, "iterations=4"), tmp_path / "whole")
+    train(config(*STEPS, "iterations=2"), tmp_path / "cut")
+    train(config(*STEPS, "iterations=4", "resume=true"), tmp_path / "cut")
+    whole = rows(tmp_path / "whole")
+    assert whole == rows(tmp_path / "cut")
+    losses = [r["estimator/critic_loss_before"] for r in whole[1:]]
+    assert len(set(losses)) == 4  # the critic learns, and its state came back on resume
+
+
+def test_step_options_are_refused_for_the_episodic_estimator(tmp_path):
+    with pytest.raises(ConfigError, match="env.critic='mlp' is invalid: rollout=steps only"):
+        train(config(*NETWORK, "step=fixed", "env.critic=mlp"), tmp_path)
+    with pytest.raises(ConfigError, match="env.h2_weights='signed' is invalid"):
+        train(config(*STEPS, "env.h2_weights=signed"), tmp_path)
