@@ -43,7 +43,7 @@ def main(argv: list[str] | None = None) -> list[float]:
     direction_seeds, step_seeds = seeds.matrix("direction")[0], seeds.matrix("step_search")[0]
 
     def evaluate(params, seed):
-        returns, samples = sampling.returns(params, seed)
+        returns, _, samples = sampling.returns(params, seed)
         return pgn.Evaluation(returns.mean().item(), samples)
 
     w, history = policy.initial(), []

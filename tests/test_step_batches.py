@@ -204,3 +204,15 @@ def test_step_options_are_refused_for_the_episodic_estimator(tmp_path):
         train(config(*NETWORK, "step=fixed", "env.critic=mlp"), tmp_path)
     with pytest.raises(ConfigError, match="env.h2_weights='signed' is invalid"):
         train(config(*STEPS, "env.h2_weights=signed"), tmp_path)
+
+
+def test_evaluation_returns_the_undiscounted_return_libraries_report():
+    """CartPole pays 1 a step: an episode's undiscounted return U is its length, and its
+    discounted one (1 - gamma^U) / (1 - gamma)."""
+    env = cartpole(4)
+    policy = small_policy(0, n_obs=4)
+    sampling = EpisodeSampling(env, policy, 500, 0.99)
+    discounted, undiscounted, samples = sampling.returns(policy.initial(), 5)
+    assert samples == int(undiscounted.sum())
+    assert torch.allclose(discounted, (1 - 0.99**undiscounted) / 0.01, atol=1e-9, rtol=0)
+    env.close()

@@ -44,6 +44,7 @@ class Statistics:
     fisher: torch.Tensor | None = None
     hessian: torch.Tensor | None = None
     h1: torch.Tensor | None = None
+    h2_gn: torch.Tensor | None = None
     stderr: Statistics | None = None
     samples: int = 0
     likelihood: Any = field(default=None, repr=False)  # pgn.estimators.likelihood's, or None
@@ -51,13 +52,17 @@ class Statistics:
     # v -> H2 v and v -> G v where the estimator gives products and not the matrices (d large)
     h2_product: Callable | None = field(default=None, repr=False)
     fisher_product: Callable | None = field(default=None, repr=False)
+    # v -> H2_GN v, the Gauss-Newton part of H2 for a network policy (its head's curvature
+    # pulled back through the network's Jacobian; pgn.TorchPolicy.likelihood_gn_product)
+    h2_gn_product: Callable | None = field(default=None, repr=False)
     # w' (d,) -> (gain, kl) on the estimate's own samples, none drawn: the surrogate's change
     # L(w') - L(w) = sum_t c_t (pi(a_t|s_t; w') / pi(a_t|s_t; w) - 1), c the gradient's weights,
     # and the mean over its states of KL(pi_w || pi_w'), TRPO's measure (step=trust_region)
     surrogate: Callable | None = field(default=None, repr=False)
 
     def operator(self, name: str, who: str) -> Callable:
-        """v -> M v for M = h2 or fisher: the estimator's product, or the dense matrix's."""
+        """v -> M v for M = h2, h2_gn or fisher: the estimator's product, or the dense
+        matrix's."""
         product = getattr(self, f"{name}_product")
         if product is not None:
             return product
@@ -98,6 +103,7 @@ class Statistics:
             info=self.info,
             h2_product=restrict(self.h2_product),
             fisher_product=restrict(self.fisher_product),
+            h2_gn_product=restrict(self.h2_gn_product),
             surrogate=self.surrogate,  # of the full w', as a step rule moves every parameter
         )
 

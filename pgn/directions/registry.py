@@ -27,6 +27,11 @@ class DirectionOptions(Options):
 
     GROUP = "optimiser"
 
+    def reads(self, needs: frozenset) -> frozenset:
+        """The Statistics fields the direction reads under these options: by default the
+        `needs` its function declares."""
+        return needs
+
 
 @dataclass
 class Floor(DirectionOptions):
@@ -100,6 +105,11 @@ def register(
             "pgn.core.statistics.needs(...)"
         )
     DIRECTIONS[name] = Entry(function, options, reads_params, step)
+
+
+def needs(optimiser: DirectionOptions) -> frozenset:
+    """The Statistics fields the direction of these options reads."""
+    return optimiser.reads(DIRECTIONS[optimiser.name].needs)
 
 
 def build(

@@ -106,11 +106,13 @@ class EpisodeSampling:
             to_go = to_go - (to_go * mask).sum(0) / running
         return r, mask * to_go / N, mask * discount / N
 
-    def returns(self, params: torch.Tensor, seed: int) -> tuple[torch.Tensor, int]:
-        """Each of N fresh episodes' discounted return (rewards shifted by offset), (N,), and
-        the state-action samples drawn."""
+    def returns(self, params: torch.Tensor, seed: int) -> tuple[torch.Tensor, torch.Tensor, int]:
+        """N fresh episodes' discounted returns (rewards shifted by offset) and undiscounted
+        returns (the rewards as the environment gives them, what libraries report), (N,) each,
+        and the state-action samples drawn."""
         episodes = play(self.env, self.policy, params, seed, self.max_steps)
-        return self.weights(episodes)[0].sum(1), int(episodes.mask.sum())
+        undiscounted = episodes.rewards.sum(1)
+        return self.weights(episodes)[0].sum(1), undiscounted, int(episodes.mask.sum())
 
     def __call__(self, params: torch.Tensor, seed: int) -> Statistics:
         self.policy.check_params(params)
@@ -144,5 +146,6 @@ class EpisodeSampling:
             },
             h2_product=lambda v: policy.likelihood_hvp(params, obs, actions, c, v),
             fisher_product=lambda v: policy.fisher_vector_product(params, obs, f, v),
+            h2_gn_product=lambda v: policy.likelihood_gn_product(params, obs, actions, c, v),
             surrogate=surrogate,
         )

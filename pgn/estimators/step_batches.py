@@ -200,5 +200,6 @@ class StepSampling:
             info=info,
             h2_product=lambda v: policy.likelihood_hvp(params, obs, actions, h, v),
             fisher_product=lambda v: policy.fisher_vector_product(params, obs, f, v),
+            h2_gn_product=lambda v: policy.likelihood_gn_product(params, obs, actions, h, v),
             surrogate=surrogate,
         )

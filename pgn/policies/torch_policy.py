@@ -150,6 +150,21 @@ class TorchPolicy(Policy):
         shift = (mean - mean_q) ** 2 * torch.exp(-2 * log_std_q)
         return (log_std_q - log_std + 0.5 * (ratio + shift) - 0.5).sum(-1)
 
+    def likelihood_gn_product(self, params, obs, actions, weights, vector) -> torch.Tensor:
+        """H2_GN v = sum_n weights_n J_n^T (grad^2_z log pi(a_n | z_n)) J_n v, the Gauss-Newton
+        part of H2 (z the head's inputs, J_n = dz_n/dw): a jvp, the head's Hessian per sample,
+        a vjp; no d x d matrix. -H2_GN is positive semidefinite for weights >= 0 (both heads are
+        log-concave in z), whatever the network; H2 - H2_GN is the network's term, sum_n
+        weights_n sum_k (d log pi / dz_k) grad^2 z_k, which vanishes for a policy linear in w.
+        For the categorical head grad^2_z log pi = -(diag p - p p^T), so H2_GN is minus the
+        weights' Fisher product. (d,)."""
+        outputs = lambda w: self._outputs(w, obs)  # noqa: E731
+        out, tangent = jvp(outputs, (params,), (vector,))  # J v: (N, n_out)
+        heads = vmap(torch.func.hessian(self._log_likelihood))(out.detach(), actions)
+        weighted = weights[:, None] * (heads @ tangent[:, :, None])[:, :, 0]
+        _, pull = vjp(outputs, params)
+        return pull(weighted)[0]
+
     def likelihood_hvp(self, params, obs, actions, weights, vector) -> torch.Tensor:
         """H2 v: the Hessian of Q(w) (weighted_log_likelihood) at params times v, by forward over
         reverse (jvp of grad), without forming H2: (d,)."""

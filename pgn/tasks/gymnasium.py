@@ -64,7 +64,7 @@ FINAL_SAMPLES = "final_episodes"  # the key `pgn evaluate --episodes` sets
 READS_POLICY = True  # its network is the `policy` group's (policy=mlp)
 # a network policy forms no d x d matrix: H2 and the Fisher as products only
 PROVIDES = frozenset()
-PRODUCTS = frozenset({"h2", "fisher", "surrogate"})
+PRODUCTS = frozenset({"h2", "h2_gn", "fisher", "surrogate"})
 
 
 def check(env: GymnasiumEnvConfig, cfg, checks) -> None:
@@ -166,19 +166,24 @@ def task(env: GymnasiumEnvConfig, context: TaskContext) -> Task:
         )  # fmt: skip
 
     def returns(params, seed, episodes):  # `episodes` fresh ones, num_envs at a time
+        """(discounted, undiscounted) returns (episodes,) each, and the samples drawn."""
         rounds = -(-episodes // env.num_envs)
         seeds = torch.randint(0, 2**62, (rounds,), generator=generator(seed), dtype=torch.int64)
         played = [sampling.returns(params, s) for s in seeds.tolist()]
-        values = torch.cat([v for v, _ in played])[:episodes]
-        return values, sum(n for _, n in played)
+        discounted = torch.cat([v for v, _, _ in played])[:episodes]
+        undiscounted = torch.cat([u for _, u, _ in played])[:episodes]
+        return discounted, undiscounted, sum(n for _, _, n in played)
 
     def evaluate(params, seed):
-        values, samples = returns(params, seed, env.evaluation_episodes)
+        values, _, samples = returns(params, seed, env.evaluation_episodes)
         return sampled(values, samples)
 
     def final(params, seed):
-        mean, stderr = mean_and_stderr(returns(params, seed, env.final_episodes)[0])
-        return {"objective": mean.item(), "objective_stderr": stderr.item()}
+        discounted, undiscounted, _ = returns(params, seed, env.final_episodes)
+        (mean, stderr), (plain, plain_stderr) = map(mean_and_stderr, (discounted, undiscounted))
+        return {"objective": mean.item(), "objective_stderr": stderr.item(),
+                "undiscounted_return": plain.item(),
+                "undiscounted_return_stderr": plain_stderr.item()}  # fmt: skip
 
     return Task(
         initial=policy.initial(),

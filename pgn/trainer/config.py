@@ -330,7 +330,8 @@ def _provided(cfg: DictConfig, env_name: str, module) -> None:
     dense = frozenset(getattr(module, "PROVIDES", CURVATURES))
     products = frozenset(getattr(module, "PRODUCTS", ()))
     direction, rule = DIRECTIONS[cfg.optimiser.name], STEPS[cfg.step.name]
-    for key, needs, by_products in (("optimiser.name", direction.needs, direction.products),
+    reads = typed(cfg, "optimiser").reads(direction.needs)
+    for key, needs, by_products in (("optimiser.name", reads, direction.products),
                                     ("step.name", rule.needs, True)):  # fmt: skip
         available = dense | products if by_products else dense
         missing = sorted(needs - available)

@@ -129,7 +129,7 @@ def _bind(lanes: list[tuple[DictConfig, Path]], env) -> tuple[list[_Run], Batch]
     cfg = lanes[0][0]
     plan = SeedPlan(cfg.seeds.master, cfg.seeds.n_experiments, cfg.iterations)
     # what the direction reads, and what the step rule reads (kl_radius: the Fisher)
-    needs = directions.DIRECTIONS[cfg.optimiser.name].needs | step_rules.STEPS[cfg.step.name].needs
+    needs = directions.needs(typed(cfg, "optimiser")) | step_rules.STEPS[cfg.step.name].needs
     direction_seeds, step_seeds = plan.matrix("direction"), plan.matrix("step_search")
     problem_seeds, init_seeds = plan.per_experiment("problem"), plan.per_experiment("init")
     evaluation_seeds = plan.per_experiment("evaluation")

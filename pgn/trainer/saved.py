@@ -122,9 +122,13 @@ def _line(result: dict) -> str:
     where = f"pgn: {result['run']} ({result['parameters']}, iteration {result['iteration']})"
     if "seed" in result:
         error = next((v for k, v in result.items() if k.endswith("stderr")), math.nan)
+        plain = ""
+        if "undiscounted_return" in result:  # what libraries compare: the return as given
+            plain = (f"; undiscounted return {result['undiscounted_return']:.6g} ± "
+                     f"{result['undiscounted_return_stderr']:.3g}")  # fmt: skip
         return (
             f"{where}: objective {result['objective']:.6g} ± {error:.3g} (s.e., "
-            f"{result['episodes']} episodes, seed {result['seed']})"
+            f"{result['episodes']} episodes, seed {result['seed']}){plain}"
         )
     return f"{where}: exact objective {result['exact_objective']:.6g}"
 
