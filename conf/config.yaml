@@ -1,9 +1,11 @@
 # pgn's primary config. Every key is typed and documented in pgn/trainer/config.py (Config).
 defaults:
   - base_config
-  - env: tabular
+  # optimiser and step before env, so that an environment's preset may choose them
+  # (conf/env/gymnasium.yaml); the command line still overrides it
   - optimiser: approximate_newton
   - step: line_search
+  - env: tabular
   - seeds: default
   - policy: mlp
   - _self_

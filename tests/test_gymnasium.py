@@ -139,7 +139,9 @@ def history(run_dir):
     return [{k: v for k, v in r.items() if not k.startswith("time/")} for r in rows]
 
 
-NETWORK = ["env=gymnasium", "env.num_envs=4", "env.max_steps=60", "policy.hidden=[8]",
+# the episodic estimator (env=gymnasium's preset is the step estimator: tests/test_step_batches.py)
+NETWORK = ["env=gymnasium", "env.rollout=episodes", "env.critic=none", "env.num_envs=4",
+           "env.max_steps=60", "policy.hidden=[8]",
            "env.evaluation_episodes=4", "env.final_episodes=4", "optimiser=approximate_newton_cg",
            "iterations=3", "tensorboard=false"]  # fmt: skip
 GYM = [*NETWORK, "step=fixed", "step.alpha=0.1"]

@@ -216,3 +216,16 @@ def test_evaluation_returns_the_undiscounted_return_libraries_report():
     assert samples == int(undiscounted.sum())
     assert torch.allclose(discounted, (1 - 0.99**undiscounted) / 0.01, atol=1e-9, rtol=0)
     env.close()
+
+
+def test_env_gymnasium_defaults_to_the_competitive_configuration(tmp_path):
+    """The actor-critic estimator, approximate Newton by CG and TRPO's step; the command that
+    failed before (optimiser=approximate_newton_cg took a line search) runs."""
+    cfg = config("env=gymnasium")
+    assert (cfg.env.rollout, cfg.env.critic, cfg.step.name) == ("steps", "mlp", "trust_region")
+    assert (cfg.optimiser.name, cfg.optimiser.cg_iterations) == ("approximate_newton_cg", 10)
+    small = ["env.n_steps=16", "policy.hidden=[4]", "env.critic_hidden=[4]", "iterations=2",
+             "env.evaluation_episodes=4", "env.final_episodes=4", "env.max_steps=40",
+             "tensorboard=false"]  # fmt: skip
+    summary = train(config("env=gymnasium", "optimiser=approximate_newton_cg", *small), tmp_path)
+    assert summary["iterations"] == 2 and "undiscounted_return" in summary["evaluation"]

@@ -74,7 +74,8 @@ PGN = {
     "steepest": ["optimiser=steepest"],
 }  # fmt: skip
 SHIFTED = "approximate_newton_cg, rewards >= 0"  # its offset is the environment's FLOORS entry
-COMMON = ["env=gymnasium", "step=kl_radius", f"step.max_kl={MAX_KL}", "env.num_envs=16",
+COMMON = ["env=gymnasium", "env.rollout=episodes", "env.critic=none", "step=kl_radius",
+          f"step.max_kl={MAX_KL}", "env.num_envs=16",
           "iterations=100000", "tensorboard=false", "progress=false", "threads=1"]  # fmt: skip
 PEERS = ("TRPO", "PPO")
 REFERENCE = "approximate_newton_cg"

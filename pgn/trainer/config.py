@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 import os
+from pathlib import Path
 from dataclasses import dataclass, field, fields
 from typing import Any, ClassVar
 
@@ -121,6 +122,7 @@ def _check(cfg, key: str, ok: bool, requirement: str):
 
 
 REGISTRIES = {"optimiser": DIRECTIONS, "step": STEPS}  # env: pgn.tasks.registry
+PRESETS = Path(__file__).resolve().parents[1] / "conf"  # pgn/conf: the presets' yaml
 
 
 def schema(group: str, name: str) -> type:
@@ -169,7 +171,11 @@ def store_schemas() -> None:
     store.store(group="seeds", name="default", node=SeedsConfig)
     for group in ("env", *REGISTRIES):
         for name in _names(group):
-            store.store(group=group, name=name, node=schema(group, name)(name=name))
+            # a preset conf/<group>/<name>.yaml takes the option's place and reaches its
+            # dataclass as `/schema/<group>@<group>: <name>` (conf/env/gymnasium.yaml)
+            preset = (PRESETS / group / f"{name}.yaml").exists()
+            where = f"schema/{group}" if preset else group
+            store.store(group=where, name=name, node=schema(group, name)(name=name))
 
 
 def unnamed_keys() -> list[str]:
