@@ -64,18 +64,25 @@ MAX_KL = 0.01
 # * 2^2) at the largest angle, speed and torque (CartPole's rewards are >= 0 already)
 FLOORS = {"Acrobot-v1": 1.0, "Pendulum-v1": math.pi**2 + 0.1 * 8**2 + 0.001 * 2**2}
 SOLVER = ["optimiser.cg_iterations=15", "optimiser.cg_damping=0.1"]
+# the episodic estimator (whole episodes, reward-to-go weights) under a KL radius: issue 10's
+EPISODIC = ["env.rollout=episodes", "env.critic=none", "step=kl_radius", f"step.max_kl={MAX_KL}",
+            "env.num_envs=16"]  # fmt: skip
 PGN = {
-    "approximate_newton_cg": ["optimiser=approximate_newton_cg", *SOLVER],
+    "approximate_newton_cg": [*EPISODIC, "optimiser=approximate_newton_cg", *SOLVER],
     "approximate_newton_cg, mean baseline": [
-        "optimiser=approximate_newton_cg", *SOLVER, "env.baseline=mean"
+        *EPISODIC, "optimiser=approximate_newton_cg", *SOLVER, "env.baseline=mean"
     ],
-    "approximate_newton_cg, rewards >= 0": ["optimiser=approximate_newton_cg", *SOLVER],
-    "natural_cg": ["optimiser=natural_cg", *SOLVER],
-    "steepest": ["optimiser=steepest"],
+    "approximate_newton_cg, rewards >= 0": [*EPISODIC, "optimiser=approximate_newton_cg", *SOLVER],
+    "natural_cg": [*EPISODIC, "optimiser=natural_cg", *SOLVER],
+    "steepest": [*EPISODIC, "optimiser=steepest"],
+    # env=gymnasium's own configuration (conf/env/gymnasium.yaml: the actor-critic estimator on
+    # batches of steps, TRPO's step), the directions differing only in curvature (issue 23)
+    "approximate_newton, actor-critic": ["optimiser=approximate_newton_network"],
+    "natural, actor-critic": ["optimiser=natural_network"],
+    "steepest, actor-critic": ["optimiser=steepest"],
 }  # fmt: skip
 SHIFTED = "approximate_newton_cg, rewards >= 0"  # its offset is the environment's FLOORS entry
-COMMON = ["env=gymnasium", "env.rollout=episodes", "env.critic=none", "step=kl_radius",
-          f"step.max_kl={MAX_KL}", "env.num_envs=16",
+COMMON = ["env=gymnasium",
           "iterations=100000", "tensorboard=false", "progress=false", "threads=1"]  # fmt: skip
 PEERS = ("TRPO", "PPO")
 REFERENCE = "approximate_newton_cg"
@@ -254,20 +261,20 @@ def run(envs, seeds: int, budget: int, methods, episodes: int, out: Path, jobs: 
     return [done[key] for key in sorted(done)]
 
 
-def _pairs(by: dict, methods: list[str]) -> list[tuple]:
+def _pairs(by: dict, methods: list[str], reference: str) -> list[tuple]:
     """(method, the reference's returns, the method's) on the seeds both ran, for each method."""
     pairs = []
     for method in methods:
-        if method == REFERENCE or REFERENCE not in by:
+        if method == reference or reference not in by:
             continue
-        shared = sorted(set(by[REFERENCE]) & set(by[method]))
+        shared = sorted(set(by[reference]) & set(by[method]))
         if shared:
-            ours = np.array([by[REFERENCE][s]["return"] for s in shared])
+            ours = np.array([by[reference][s]["return"] for s in shared])
             pairs.append((method, ours, np.array([by[method][s]["return"] for s in shared])))
     return pairs
 
 
-def report(results: list[dict], budget: int) -> str:
+def report(results: list[dict], budget: int, reference: str = REFERENCE) -> str:
     """Per environment: each method's final return (mean ± s.e. over seeds, its range), steps
     and seconds per 100k steps; and approximate Newton (CG) against each other method, paired on
     seeds."""
@@ -283,7 +290,7 @@ def report(results: list[dict], budget: int) -> str:
     comparisons = []
     for env_id in sorted({r["env"] for r in results}):
         rows = [r for r in results if r["env"] == env_id]
-        methods = sorted({r["method"] for r in rows}, key=lambda m: (m != REFERENCE, m))
+        methods = sorted({r["method"] for r in rows}, key=lambda m: (m != reference, m))
         by = {m: {r["seed"]: r for r in rows if r["method"] == m} for m in methods}
         for method in methods:
             values = [r["return"] for r in by[method].values()]
@@ -294,12 +301,12 @@ def report(results: list[dict], budget: int) -> str:
                 f"| {env_id} | {method} | {len(values)} | {mean:.1f} ± {spread:.1f} "
                 f"| {min(values):.1f} .. {max(values):.1f} | {steps:,.0f} | {rate:,.0f} |"
             )
-        for c in family(_pairs(by, methods)):
+        for c in family(_pairs(by, methods, reference)):
             d, interval = c.differences, c.interval
             t = paired_t(d) if len(d) > 1 else None
             mean = f"{t.mean:+.1f} [{t.low:+.1f}, {t.high:+.1f}] | {t.p:.3g}" if t else "- | -"
             comparisons.append(
-                f"| {env_id} | {REFERENCE} - {c.name} | {len(d)} "
+                f"| {env_id} | {reference} - {c.name} | {len(d)} "
                 f"| {interval.median:+.1f} [{interval.low:+.1f}, {interval.high:+.1f}] "
                 f"| {mean} | {c.sign.wins}-{c.sign.losses} | {c.sign.p:.3g} | {c.wilcoxon_p:.3g} "
                 f"| {c.holm_p:.3g} | {c.verdict} |"
@@ -310,10 +317,9 @@ def report(results: list[dict], budget: int) -> str:
             "Paired on seeds: the median difference of final return with its distribution-free "
             "95% interval (infinite below 6 seeds), the mean difference with its t interval and "
             "paired t p (a reading, not the verdict), wins-losses, the sign test, Wilcoxon, Holm "
-            "across the methods of an environment; verdict on 'approximate Newton (CG) returns "
-            "more' (pgn.experiments.paired's rule, on the Holm-adjusted sign test: it cannot "
-            "reject below 6 "
-            "seeds, nor below 8 across 6 methods).",
+            f"across the methods of an environment; verdict on '{reference} returns more' "
+            "(pgn.experiments.paired's rule, on the Holm-adjusted sign test: it cannot reject "
+            "below 6 seeds, nor below 8 across 6 methods).",
             "",
             "| environment | paired difference | seeds | median [95% interval] "
             "| mean [95% t interval] | t p | wins-losses | sign test p | Wilcoxon p "
@@ -395,6 +401,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--out", type=Path, default=Path("runs/compare"))
     parser.add_argument("--publish", type=Path, help="also copy gymnasium.md and .png here")
+    parser.add_argument("--reference", default=REFERENCE, help="the method paired with the others")
     args = parser.parse_args(argv)
     unknown = [m for m in args.methods if m not in PGN and m not in PEERS]
     if unknown:
@@ -416,7 +423,8 @@ def main(argv: list[str] | None = None) -> None:
         f"`python -m pgn.experiments.compare --scale {args.scale} --seeds {seeds} --budget "
         f"{budget} --jobs {args.jobs}`: {wall / 60:,.0f} minutes of wall time on this "
         f"machine, summed over the invocations that ran it (a killed comparison resumes). "
-        "Return against steps: [gymnasium.png](gymnasium.png).\n\n" + report(results, budget)
+        "Return against steps: [gymnasium.png](gymnasium.png).\n\n"
+        + report(results, budget, args.reference)
     )
     (args.out / "gymnasium.md").write_text(text)
     copy_out([args.out / "gymnasium.md", args.out / "gymnasium.png"], args.publish)
