@@ -99,3 +99,27 @@ def test_bad_shapes_are_named(mdp_and_features, params):
         exact.tabular(mdp, features, torch.zeros(5, dtype=f64))
     with pytest.raises(ValueError, match=r"recurrent state must lie in \[0, 7\), got 9"):
         exact.cycle(mdp, features, params, 9)
+
+
+def test_a_state_baseline_shifts_h2_by_its_weighted_fisher_and_leaves_the_gradient(
+    mdp_and_features, params
+):
+    """For any b(s): H2[Q - b] = H2[Q] + sum_s d(s) b(s) F_s, and grad U[Q - b] = grad U (issue
+    23): with per-pair torch.func Hessians of log pi, against the oracle's H2 and Fisher."""
+    mdp, features = mdp_and_features
+    stats = exact.tabular(mdp, features, params)
+    policy = GibbsPolicy(4)
+    obs = gibbs_observer(features, mdp.legal)(torch.arange(mdp.n_states))
+    pi = policy.probabilities(params, obs)
+    _, _, Q, d = solve_chain(mdp.P, mdp.R, mdp.p1, mdp.gamma, pi)
+    b = torch.linspace(-2.0, 3.0, mdp.n_states, dtype=f64)  # any function of the state
+    h2, gradient = torch.zeros(4, 4, dtype=f64), torch.zeros(4, dtype=f64)
+    for a in range(mdp.n_actions):
+        actions = torch.full((mdp.n_states,), a)
+        weight = d * pi[:, a] * (Q[:, a] - b)
+        h2 += torch.einsum("s,sij->ij", weight, hessians(policy.log_prob, params, obs, actions))
+        gradient += weight @ policy.scores(params, obs, actions)
+    fisher_b = torch.einsum("s,sij->ij", d * b, policy.fisher(params, obs))
+    torch.testing.assert_close(h2, stats.h2 + fisher_b, rtol=0, atol=1e-10)
+    torch.testing.assert_close(gradient, stats.gradient, rtol=0, atol=1e-10)
+    assert (fisher_b.abs() > 1e-3).any()  # the shift is there to see

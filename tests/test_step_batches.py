@@ -229,3 +229,35 @@ def test_env_gymnasium_defaults_to_the_competitive_configuration(tmp_path):
              "tensorboard=false"]  # fmt: skip
     summary = train(config("env=gymnasium", "optimiser=approximate_newton_cg", *small), tmp_path)
     assert summary["iterations"] == 2 and "undiscounted_return" in summary["evaluation"]
+
+
+def test_the_fisher_is_the_mean_per_state_kls_curvature():
+    """Uniform weighting: (alpha^2 / 2) p^T G p is the exact mean per-state KL to second order,
+    so TRPO's quadratic step is the rule's first trial."""
+    policy, stats, env = estimate()
+    w, p = policy.initial(), stats.gradient / stats.gradient.norm()
+    model = 0.5 * (p @ stats.fisher_product(p)).item()
+    for alpha in (1e-2, 1e-3):
+        assert stats.surrogate(w + alpha * p)[1] / (alpha**2 * model) == pytest.approx(1, abs=0.02)
+    env.close()
+
+
+class Quadratic:
+    """A surrogate whose exact KL is 1.5 x its quadratic model and whose gain is positive."""
+
+    def __init__(self, curvature):
+        self.curvature = curvature
+
+    def surrogate(self, params):
+        alpha = params.norm().item()
+        return alpha, 1.5 * 0.5 * alpha**2 * self.curvature
+
+
+def test_the_trust_region_backtracks_until_the_exact_kl_fits():
+    rule, p = TrustRegion(max_kl=0.01, shrink=0.9), torch.tensor([1.0, 0.0], dtype=f64)
+    stats = Quadratic(4.0)
+    step = rule(torch.zeros(2, dtype=f64), Direction(p), None, iteration=1,
+                metric=lambda v: 4.0 * v, stats=stats)  # fmt: skip
+    full = (2 * 0.01 / 4.0) ** 0.5
+    assert step.info["backtracks"] == 2.0  # KL ~ alpha^2: 1.5 x 0.9^4 = 0.98 <= 1 < 1.5 x 0.81
+    assert step.size == pytest.approx(full * 0.9**2, rel=1e-12) and step.info["kl"] <= 0.01

@@ -19,7 +19,7 @@ episode's start), and A'_t the advantages normalised over the batch (optional):
 where the curvature weights W_t (`h2_weights`) are
     q          R_t = Q-hat(s_t, a_t): -H2 is positive semidefinite for a log-concave head where
                Q-hat >= 0, but Q-hat has the rewards' sign
-    q_shift    R_t - min_t R_t >= 0: H2[Q - b] = H2[Q] - b G for the constant b = min R, a shift
+    q_shift    R_t - min_t R_t >= 0: H2[Q - b] = H2[Q] + b G for the constant b = min R, a shift
                towards natural gradient; -H2 is positive semidefinite for a log-concave head
     advantage  A'_t: for a categorical head E_a[grad^2_z log pi] = -F_z does not depend on a, so
                the head's curvature cancels in expectation and leaves the network's term
