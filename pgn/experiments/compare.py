@@ -42,6 +42,7 @@ import json
 import math
 import multiprocessing
 import re
+import shlex
 import subprocess
 import sys
 import time
@@ -402,6 +403,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--out", type=Path, default=Path("runs/compare"))
     parser.add_argument("--publish", type=Path, help="also copy gymnasium.md and .png here")
     parser.add_argument("--reference", default=REFERENCE, help="the method paired with the others")
+    parser.add_argument("--title", default="pgn against TRPO and PPO on Gymnasium")
+    parser.add_argument("--name", default="gymnasium", help="the report's file name, NAME.md")
     args = parser.parse_args(argv)
     unknown = [m for m in args.methods if m not in PGN and m not in PEERS]
     if unknown:
@@ -412,22 +415,22 @@ def main(argv: list[str] | None = None) -> None:
     budget = args.budget or SCALES[args.scale]["budget"]
     begun = time.perf_counter()
     results = run(args.envs, seeds, budget, args.methods, args.episodes, args.out, args.jobs)
-    figure(results, args.out, budget, args.out / "gymnasium.png")
+    figure(results, args.out, budget, args.out / f"{args.name}.png")
     # the wall time of every invocation that worked on this directory, resumed ones included
     clock = args.out / "wall_seconds.json"
     wall = json.loads(clock.read_text()) if clock.exists() else 0.0
     wall += time.perf_counter() - begun
     clock.write_text(json.dumps(wall))
+    command = " ".join(shlex.quote(a) for a in (sys.argv[1:] if argv is None else argv))
     text = (
-        "# pgn against TRPO and PPO on Gymnasium\n\n"
-        f"`python -m pgn.experiments.compare --scale {args.scale} --seeds {seeds} --budget "
-        f"{budget} --jobs {args.jobs}`: {wall / 60:,.0f} minutes of wall time on this "
-        f"machine, summed over the invocations that ran it (a killed comparison resumes). "
-        "Return against steps: [gymnasium.png](gymnasium.png).\n\n"
+        f"# {args.title}\n\n"
+        f"`python -m pgn.experiments.compare {command}`: {wall / 60:,.0f} minutes of wall time "
+        f"on this machine, summed over the invocations that ran it (a killed comparison "
+        f"resumes). Return against steps: [{args.name}.png]({args.name}.png).\n\n"
         + report(results, budget, args.reference)
     )
-    (args.out / "gymnasium.md").write_text(text)
-    copy_out([args.out / "gymnasium.md", args.out / "gymnasium.png"], args.publish)
+    (args.out / f"{args.name}.md").write_text(text)
+    copy_out([args.out / f"{args.name}.md", args.out / f"{args.name}.png"], args.publish)
     print(text)
 
 

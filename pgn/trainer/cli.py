@@ -201,7 +201,8 @@ def _unknown_option(args: list[str]) -> str | None:
 def _help() -> str:
     listed = "\n".join(f"  {g}: {', '.join(o)}" for g, o in _groups().items())
     return (
-        f"{__doc__.strip()}\n\nconfig groups (conf/):\n{listed}\n\n`pgn resume --help`, "
+        f"{__doc__.strip()}\n\nconfig groups (the registered components, conf/'s presets):\n"
+        f"{listed}\n\n`pgn resume --help`, "
         "`pgn evaluate --help`, `pgn export --help`, `pgn compare --help`; Hydra's own help: "
         "pgn --hydra-help"
     )
