@@ -24,7 +24,7 @@ _EXPORTS = {
     "pgn.trainer.loop": ("train",),
     "pgn.trainer.cli": ("compose",),
     "pgn.steps": ("Evaluation", "Fixed", "InverseSqrt", "KLRadius", "LinearAnneal", "LineSearch",
-                  "Step", "StepSet"),
+                  "Step", "StepSet", "TrustRegion"),
 }  # fmt: skip
 _WHERE = {name: module for module, names in _EXPORTS.items() for name in names}
 
