@@ -47,23 +47,37 @@ def test_hessian_matches_finite_differences_of_the_gradient(mdp_and_features, pa
     torch.testing.assert_close(stats.hessian, stats.hessian.T)
 
 
-def test_h2_and_fisher_follow_their_definitions(mdp_and_features, params):
-    """h2 = sum d pi Q hess, fisher = sum d pi score score^T, with per-pair torch.func Hessians."""
-    mdp, features = mdp_and_features
-    stats = exact.tabular(mdp, features, params)
-    policy = GibbsPolicy(4)
+def oracle(mdp, features, params):
+    """(the exact statistics, the Gibbs policy, its observations, pi (S, A), Q (S, A), d (S,))."""
+    policy = GibbsPolicy(features.shape[2])
     obs = gibbs_observer(features, mdp.legal)(torch.arange(mdp.n_states))
     pi = policy.probabilities(params, obs)
     _, _, Q, d = solve_chain(mdp.P, mdp.R, mdp.p1, mdp.gamma, pi)
-    h2 = torch.zeros(4, 4, dtype=f64)
-    fisher = torch.zeros(4, 4, dtype=f64)
-    for a in range(mdp.n_actions):
-        actions = torch.full((mdp.n_states,), a)
-        hess = hessians(policy.log_prob, params, obs, actions)
+    return exact.tabular(mdp, features, params), policy, obs, pi, Q, d
+
+
+def by_pairs(policy, params, obs, weights, outer=False):
+    """Over every (s, a) with weights (S, A), by per-pair torch.func derivatives: (sum w hess
+    log pi, sum w grad log pi), or with outer=True sum w grad log pi grad^T log pi."""
+    S, A = weights.shape
+    d = params.shape[0]
+    h2, gradient, fisher = torch.zeros(d, d, dtype=f64), torch.zeros(d, dtype=f64), 0
+    for a in range(A):
+        actions = torch.full((S,), a)
         score = policy.scores(params, obs, actions)
-        weight = d * pi[:, a]
-        h2 += torch.einsum("s,sij->ij", weight * Q[:, a], hess)
-        fisher += torch.einsum("s,si,sj->ij", weight, score, score)
+        h2 = h2 + torch.einsum("s,sij->ij", weights[:, a],
+                               hessians(policy.log_prob, params, obs, actions))  # fmt: skip
+        gradient = gradient + weights[:, a] @ score
+        fisher = fisher + torch.einsum("s,si,sj->ij", weights[:, a], score, score)
+    return fisher if outer else (h2, gradient)
+
+
+def test_h2_and_fisher_follow_their_definitions(mdp_and_features, params):
+    """h2 = sum d pi Q hess, fisher = sum d pi score score^T, with per-pair torch.func Hessians."""
+    mdp, features = mdp_and_features
+    stats, policy, obs, pi, Q, d = oracle(mdp, features, params)
+    h2, _ = by_pairs(policy, params, obs, d[:, None] * pi * Q)
+    fisher = by_pairs(policy, params, obs, d[:, None] * pi, outer=True)
     torch.testing.assert_close(stats.h2, h2, rtol=1e-10, atol=1e-12)
     torch.testing.assert_close(stats.fisher, fisher, rtol=1e-10, atol=1e-12)
     torch.testing.assert_close(stats.d2, torch.diagonal(h2))
@@ -107,18 +121,9 @@ def test_a_state_baseline_shifts_h2_by_its_weighted_fisher_and_leaves_the_gradie
     """For any b(s): H2[Q - b] = H2[Q] + sum_s d(s) b(s) F_s, and grad U[Q - b] = grad U (issue
     23): with per-pair torch.func Hessians of log pi, against the oracle's H2 and Fisher."""
     mdp, features = mdp_and_features
-    stats = exact.tabular(mdp, features, params)
-    policy = GibbsPolicy(4)
-    obs = gibbs_observer(features, mdp.legal)(torch.arange(mdp.n_states))
-    pi = policy.probabilities(params, obs)
-    _, _, Q, d = solve_chain(mdp.P, mdp.R, mdp.p1, mdp.gamma, pi)
+    stats, policy, obs, pi, Q, d = oracle(mdp, features, params)
     b = torch.linspace(-2.0, 3.0, mdp.n_states, dtype=f64)  # any function of the state
-    h2, gradient = torch.zeros(4, 4, dtype=f64), torch.zeros(4, dtype=f64)
-    for a in range(mdp.n_actions):
-        actions = torch.full((mdp.n_states,), a)
-        weight = d * pi[:, a] * (Q[:, a] - b)
-        h2 += torch.einsum("s,sij->ij", weight, hessians(policy.log_prob, params, obs, actions))
-        gradient += weight @ policy.scores(params, obs, actions)
+    h2, gradient = by_pairs(policy, params, obs, d[:, None] * pi * (Q - b[:, None]))
     fisher_b = torch.einsum("s,sij->ij", d * b, policy.fisher(params, obs))
     torch.testing.assert_close(h2, stats.h2 + fisher_b, rtol=0, atol=1e-10)
     torch.testing.assert_close(gradient, stats.gradient, rtol=0, atol=1e-10)

@@ -13,53 +13,39 @@ where they point.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 from pgn.steps import registry
 from pgn.steps.base import Step
+from pgn.steps.kl_radius import KLRadius
 
 
 @dataclass(frozen=True)
-class TrustRegion:
-    max_kl: float = 0.01
+class TrustRegion(KLRadius):
+    """KLRadius's step alpha_0, then TRPO's backtracking (the module docstring)."""
+
     shrink: float = 0.8
     max_backtracks: int = 10
     needs = frozenset({"fisher", "surrogate"})
 
     def __post_init__(self):
-        if not self.max_kl > 0:
-            raise ValueError(f"TrustRegion: max_kl must be > 0, got {self.max_kl}")
+        super().__post_init__()
         if not 0 < self.shrink < 1:
             raise ValueError(f"TrustRegion: shrink must lie in (0, 1), got {self.shrink}")
         if self.max_backtracks < 0:
             raise ValueError(f"TrustRegion: max_backtracks must be >= 0, got {self.max_backtracks}")
 
-    def __call__(
-        self,
-        params,
-        direction,
-        evaluate,
-        *,
-        iteration,
-        previous=None,
-        seed=None,
-        start=None,
-        metric=None,
-        stats=None,
-    ):
-        """metric: v (d,) -> G v (d,); stats: the iteration's Statistics (its surrogate)."""
-        if metric is None or stats is None or stats.surrogate is None:
-            raise ValueError("TrustRegion: needs the estimate's Fisher product and surrogate")
-        p = direction.vector
-        curvature = (p @ metric(p)).item()
-        if not curvature > 0:
-            return Step(0.0, info={"kl_curvature": curvature}, reason="flat_metric")
-        full = math.sqrt(2 * self.max_kl / curvature)
+    def __call__(self, params, direction, evaluate, *, stats=None, **context):
+        """stats: the iteration's Statistics (its surrogate); context as KLRadius's."""
+        if stats is None or stats.surrogate is None:
+            raise ValueError("TrustRegion: needs the estimate's surrogate (Statistics.surrogate)")
+        first = super().__call__(params, direction, evaluate, **context)
+        if first.size == 0:  # p in G's null space
+            return first
         for backtracks in range(self.max_backtracks + 1):
-            alpha = full * self.shrink**backtracks
-            gain, kl = stats.surrogate(params + alpha * p)
-            info = {"kl_curvature": curvature, "kl": kl, "surrogate_gain": gain,
+            alpha = first.size * self.shrink**backtracks
+            gain, kl = stats.surrogate(params + alpha * direction.vector)
+            info = {**first.info, "kl": kl, "surrogate_gain": gain,
                     "backtracks": float(backtracks)}  # fmt: skip
             if kl <= self.max_kl and gain > 0:
                 return Step(alpha, info=info, reason="accepted")
