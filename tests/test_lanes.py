@@ -7,6 +7,7 @@ import signal
 
 import pytest
 import torch
+from omegaconf import OmegaConf
 
 import pgn.trainer.loop
 from pgn.trainer.cli import resume
@@ -146,8 +147,11 @@ def test_a_checkpoint_of_the_shared_optimiser_and_step_config_still_resumes(tmp_
     run = tmp_path / "old"
     train(config(f"optimiser={optimiser}", "iterations=2"), run)
     rewrite(run, step={"alpha": 3.0, "max_kl": 5.0})  # keys line_search never read
-    resumed = train(config(f"optimiser={optimiser}", "iterations=3", "resume=true"), run)
-    assert resumed["iterations"] == 3
+    saved = OmegaConf.load(run / "config.yaml")  # and its config.yaml as such a run wrote it
+    saved.optimiser = {**saved.optimiser, **SHARED_OPTIMISER}
+    saved.step = {**SHARED_STEP, **saved.step, "alpha": 3.0}
+    (run / "config.yaml").write_text(OmegaConf.to_yaml(saved))
+    assert resume([str(run), "iterations=3", "progress=false"]) == 0
     rewrite(run, step={"method": "wolfe"})  # a key it does read
     with pytest.raises(ConfigError, match=r"step.method \(checkpoint 'wolfe', now 'halving'\)"):
         train(config(f"optimiser={optimiser}", "iterations=4", "resume=true"), run)

@@ -159,6 +159,19 @@ def typed(cfg: DictConfig, group: str):
     return OmegaConf.to_object(merged)
 
 
+def without_other_components_keys(cfg: DictConfig) -> DictConfig:
+    """cfg with the optimiser's and the step's keys that their components' dataclasses do not
+    have left out: a run saved when every direction and step rule shared one config dataclass
+    recorded all their keys, and its own component never read the others'."""
+    for group in REGISTRIES:
+        name = OmegaConf.select(cfg, f"{group}.name")
+        if name in REGISTRIES[group]:
+            known = {item.name for item in fields(schema(group, name))}
+            for key in [k for k in cfg[group] if k not in known]:
+                cfg[group].pop(key)
+    return cfg
+
+
 def store_schemas() -> None:
     """Every registered direction, step rule and environment as an option of its config group in
     Hydra's ConfigStore (`optimiser=natural`), its dataclass as the schema: the defaults live in

@@ -32,7 +32,7 @@ from pgn.tasks import TaskContext, build_task
 from pgn.tasks.registry import environment
 from pgn.trainer.arguments import at_least, output_file, seed
 from pgn.trainer.checkpoint import load_checkpoint
-from pgn.trainer.config import RunError, flat_keys, validate
+from pgn.trainer.config import RunError, flat_keys, validate, without_other_components_keys
 from pgn.trainer.run_dir import history_rows
 
 # the config keys that tell runs apart in a table (where the run's config has them)
@@ -49,7 +49,7 @@ def saved_config(run_dir: Path):
     if not saved.exists():
         raise RunError(f"{run_dir} holds no config.yaml: not a pgn run directory")
     try:
-        return OmegaConf.load(saved)
+        return without_other_components_keys(OmegaConf.load(saved))
     except (YAMLError, OmegaConfBaseException) as error:
         reason = str(error).strip().splitlines()[0]
         raise RunError(f"{saved} is damaged: it does not parse as a config ({reason})") from None
