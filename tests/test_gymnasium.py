@@ -204,3 +204,22 @@ def test_a_runs_vector_environment_is_closed_however_the_run_ends(tmp_path, monk
     with pytest.raises(RuntimeError, match="estimate failed"):
         train(config(*GYM), tmp_path / "fails")
     assert len(closed) == 2
+
+
+def test_orthogonal_initialisation_has_its_gains_and_its_seed():
+    from pgn.policies.mlp import mlp
+
+    net = mlp([4, 8, 8, 2], "tanh", 5, "orthogonal", head_gain=0.01)
+    first, second, head = net[0].weight, net[2].weight, net[4].weight
+    eye = lambda n: torch.eye(n, dtype=torch.float64)  # noqa: E731
+    assert torch.allclose(first.T @ first, 2 * eye(4), atol=1e-12)  # gain sqrt(2)
+    assert torch.allclose(second @ second.T, 2 * eye(8), atol=1e-12)
+    assert torch.allclose(head @ head.T, 1e-4 * eye(2), atol=1e-14)  # the policy head's 0.01
+    assert all((layer.bias == 0).all() for layer in (net[0], net[2], net[4]))
+    again = mlp([4, 8, 8, 2], "tanh", 5, "orthogonal", head_gain=0.01)
+    assert all(torch.equal(a, b) for a, b in zip(net.parameters(), again.parameters(), strict=True))
+
+
+def test_a_bad_initialisation_is_named(tmp_path):
+    with pytest.raises(ConfigError, match="policy.init='xavier' is invalid"):
+        train(config(*GYM, "policy.init=xavier"), tmp_path)

@@ -17,7 +17,7 @@ from pgn.envs.gymnasium_env import GymnasiumVector
 from pgn.estimators.critic import Critic
 from pgn.estimators.episodes import EpisodeSampling
 from pgn.estimators.step_batches import H2_WEIGHTS, STATE_WEIGHTINGS, StepSampling
-from pgn.policies.mlp import mlp
+from pgn.policies.mlp import INITS, mlp
 from pgn.policies.torch_policy import TorchPolicy
 from pgn.steps.base import sampled
 from pgn.tasks.task import Task, TaskContext
@@ -81,6 +81,7 @@ def check(env: GymnasiumEnvConfig, cfg, checks) -> None:
     checks.require("policy.name", cfg.policy.name == "mlp", "mlp")
     checks.require("policy.hidden", all(h >= 1 for h in cfg.policy.hidden), "widths >= 1")
     checks.require("policy.activation", cfg.policy.activation in ("tanh", "relu"), "tanh or relu")
+    checks.require("policy.init", cfg.policy.init in INITS, f"one of {INITS}")
     checks.require(
         "policy.log_std",
         cfg.policy.log_std in ("state_independent", "learned"),
@@ -139,7 +140,7 @@ def network_policy(vector: GymnasiumVector, policy_config, init_seed: int) -> To
     learned = head == "gaussian" and policy_config.log_std == "learned"
     outputs = vector.n_actions * (2 if learned else 1)
     sizes = [math.prod(vector.obs_shape), *policy_config.hidden, outputs]
-    module = mlp(sizes, policy_config.activation, init_seed)
+    module = mlp(sizes, policy_config.activation, init_seed, policy_config.init, head_gain=0.01)
     if len(vector.obs_shape) > 1:
         module = torch.nn.Sequential(torch.nn.Flatten(), module)
     return TorchPolicy(module, head, vector.n_actions, policy_config.log_std)

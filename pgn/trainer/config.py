@@ -45,6 +45,7 @@ class PolicyConfig:
     hidden: list[int] = field(default_factory=lambda: [64, 64])  # widths of the hidden layers
     activation: str = "tanh"  # tanh | relu
     log_std: str = "state_independent"  # Gaussian head (Box actions): state_independent | learned
+    init: str = "uniform"  # uniform (torch.nn.Linear's) | orthogonal (SB3's; pgn.policies.mlp)
 
 
 @dataclass
