@@ -123,3 +123,28 @@ def test_the_figure_reads_each_methods_curves_from_its_run_directory(tmp_path):
         (run_dir / "curve.json").write_text(json.dumps([[100, -500.0], [900, -300.0]]))
     compare.figure(results, tmp_path, 1000, tmp_path / "curves.png")
     assert (tmp_path / "curves.png").stat().st_size > 0
+
+
+def test_a_runs_step_diagnostics_and_their_table(tmp_path):
+    from pgn.experiments.compare import _diagnostics_table, diagnostics
+
+    def row(k, size, backtracks, slope, norm, gradient, negative):
+        return {"iteration": k, "step/size": size, "step/backtracks": backtracks,
+                "direction/slope": slope, "direction/norm": norm, "gradient/norm": gradient,
+                "direction/negative_curvature": negative}  # fmt: skip
+
+    rows = [
+        {"iteration": 0},
+        row(1, 0.5, 2.0, 3.0, 2.0, 3.0, 0.0),
+        row(2, 0.0, 10.0, 1.0, 1.0, 2.0, 1.0),
+    ]
+    (tmp_path / "history.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    found = diagnostics(tmp_path)
+    assert found == {
+        "zero_steps": 0.5,
+        "backtracks": 6.0,
+        "negative_curvature": 0.5,
+        "cosine_to_gradient": 0.5,
+    }  # fmt: skip  (3 / 6 and 1 / 2)
+    table = _diagnostics_table([{"env": "E", "method": "m", "diagnostics": found}])
+    assert table[-1] == "| E | m | 0.500 | 6.000 | 0.500 | 0.500 |"
