@@ -97,7 +97,7 @@ MUTANTS = (
            ("tests/test_exact_gaussian.py",)),
     Mutant("approximate Newton by CG on Fisher products, not H2's",
            "pgn/directions/approximate_newton_cg.py",
-           'h2 = stats.operator("h2", "approximate_newton_cg")',
+           'h2 = stats.operator(CURVATURE[curvature], "approximate_newton_cg")',
            'h2 = (lambda g: lambda v: -g(v))(stats.operator("fisher", "approximate_newton_cg"))',
            ("tests/test_conjugate_gradient.py",)),
     Mutant("episodes: undiscounted Fisher weights", "pgn/estimators/episodes.py",

@@ -148,3 +148,16 @@ def test_a_runs_step_diagnostics_and_their_table(tmp_path):
     }  # fmt: skip  (3 / 6 and 1 / 2)
     table = _diagnostics_table([{"env": "E", "method": "m", "diagnostics": found}])
     assert table[-1] == "| E | m | 0.500 | 6.000 | 0.500 | 0.500 |"
+
+
+def test_holm_across_environments_is_one_family():
+    """Each environment alone: Holm p = the sign test's p; one family over both: adjusted."""
+    rows = [{"env": env, "method": method, "seed": s, "steps": 100, "seconds": 1.0,
+             "return": float(s) + (1.0 if method == "a" and (s < 9 or env == "E1") else 0.0)}
+            for env in ("E1", "E2") for method in ("a", "b") for s in range(10)]  # fmt: skip
+    alone = compare.report(rows, 100, reference="a", holm="methods")
+    family = compare.report(rows, 100, reference="a", holm="environments")
+    cells = lambda text: [line.split(" | ")[-2] for line in text.splitlines()  # noqa: E731
+                          if line.startswith("| E") and " - b " in line]  # fmt: skip
+    assert cells(alone) == ["0.00195", "0.00391"]  # 10-0 and 9-0 (one tie): 2 / 2^10, 2 / 2^9
+    assert cells(family) == ["0.00391", "0.00391"]  # Holm over both: 2 x 2 / 2^10, then 2 / 2^9

@@ -337,10 +337,17 @@ def _diagnostics_table(results: list[dict]) -> list[str]:
     return lines
 
 
-def report(results: list[dict], budget: int, reference: str = REFERENCE) -> str:
+FAMILIES = {"methods": "across the methods of an environment",
+            "environments": "across every environment's pairs (one family)"}  # fmt: skip
+
+
+def report(
+    results: list[dict], budget: int, reference: str = REFERENCE, holm: str = "methods"
+) -> str:
     """Per environment: each method's final return (mean ± s.e. over seeds, its range), steps
-    and seconds per 100k steps; and approximate Newton (CG) against each other method, paired on
-    seeds."""
+    and seconds per 100k steps; and `reference` against each other method, paired on seeds,
+    Holm across the methods of an environment (holm="methods") or across every environment's
+    pairs at once (holm="environments", one family)."""
     lines = [
         f"Budget {budget:,} environment steps a run; final return = mean undiscounted return of "
         "fresh episodes of the stochastic policy, shared resets; seconds = training wall time "
@@ -350,7 +357,7 @@ def report(results: list[dict], budget: int, reference: str = REFERENCE) -> str:
         "| steps used (mean) | s / 100k steps |",
         "|---|---|---|---|---|---|---|",
     ]
-    comparisons = []
+    comparisons, pairs = [], []
     for env_id in sorted({r["env"] for r in results}):
         rows = [r for r in results if r["env"] == env_id]
         methods = sorted({r["method"] for r in rows}, key=lambda m: (m != reference, m))
@@ -364,7 +371,11 @@ def report(results: list[dict], budget: int, reference: str = REFERENCE) -> str:
                 f"| {env_id} | {method} | {len(values)} | {mean:.1f} ± {spread:.1f} "
                 f"| {min(values):.1f} .. {max(values):.1f} | {steps:,.0f} | {rate:,.0f} |"
             )
-        for c in family(_pairs(by, methods, reference)):
+        pairs.append([(env_id, *pair) for pair in _pairs(by, methods, reference)])
+    families = [[p for group in pairs for p in group]] if holm == "environments" else pairs
+    for group in families:
+        found = family([(name, a, b) for _, name, a, b in group])
+        for (env_id, *_), c in zip(group, found, strict=True):
             d, interval = c.differences, c.interval
             t = paired_t(d) if len(d) > 1 else None
             mean = f"{t.mean:+.1f} [{t.low:+.1f}, {t.high:+.1f}] | {t.p:.3g}" if t else "- | -"
@@ -381,7 +392,8 @@ def report(results: list[dict], budget: int, reference: str = REFERENCE) -> str:
             "Paired on seeds: the median difference of final return with its distribution-free "
             "95% interval (infinite below 6 seeds), the mean difference with its t interval and "
             "paired t p (a reading, not the verdict), wins-losses, the sign test, Wilcoxon, Holm "
-            f"across the methods of an environment; verdict on '{reference} returns more' "
+            f"{FAMILIES[holm]}; "
+            f"verdict on '{reference} returns more' "
             "(pgn.experiments.paired's rule, on the Holm-adjusted sign test: it cannot reject "
             "below 6 seeds, nor below 8 across 6 methods).",
             "",
@@ -467,6 +479,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--publish", type=Path, help="also copy gymnasium.md and .png here")
     parser.add_argument("--reference", default=REFERENCE, help="the method paired with the others")
     parser.add_argument("--title", default="pgn against TRPO and PPO on Gymnasium")
+    parser.add_argument("--holm", choices=("methods", "environments"), default="methods",
+                        help="the family of the Holm correction")  # fmt: skip
     parser.add_argument("--name", default="gymnasium", help="the report's file name, NAME.md")
     args = parser.parse_args(argv)
     unknown = [m for m in args.methods if m not in PGN and m not in PEERS]
@@ -490,7 +504,7 @@ def main(argv: list[str] | None = None) -> None:
         f"`python -m pgn.experiments.compare {command}`: {wall / 60:,.0f} minutes of wall time "
         f"on this machine, summed over the invocations that ran it (a killed comparison "
         f"resumes). Return against steps: [{args.name}.png]({args.name}.png).\n\n"
-        + report(results, budget, args.reference)
+        + report(results, budget, args.reference, args.holm)
     )
     (args.out / f"{args.name}.md").write_text(text)
     copy_out([args.out / f"{args.name}.md", args.out / f"{args.name}.png"], args.publish)
