@@ -60,3 +60,17 @@ def test_a_stale_include_is_named_and_refreshed(tmp_path):
     assert includes.refresh([doc]) == [doc]
     assert "| 1 | 2 |" in doc.read_text() and "| 1 | 3 |" not in doc.read_text()
     assert includes.stale(doc) == [] and includes.refresh([doc]) == []
+
+
+def test_the_actor_critic_report_regenerates_from_its_committed_rows():
+    """docs/results/gymnasium_actor_critic.md's tables and verdicts, from the per-run rows in
+    docs/results/data/ alone (the learning curves need the runs)."""
+    import json
+
+    from pgn.experiments import compare
+
+    data = RESULTS / "data" / "gymnasium_actor_critic.jsonl"
+    rows = [json.loads(line) for line in data.read_text().splitlines()]
+    assert len(rows) == 40
+    text = compare.report(rows, 100_000, "approximate_newton, actor-critic", "environments")
+    assert (RESULTS / "gymnasium_actor_critic.md").read_text().endswith(text)
