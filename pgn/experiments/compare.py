@@ -79,6 +79,9 @@ PGN = {
     # env=gymnasium's own configuration (conf/env/gymnasium.yaml: the actor-critic estimator on
     # batches of steps, TRPO's step), the directions differing only in curvature (issue 23)
     "approximate_newton, actor-critic": ["optimiser=approximate_newton_network"],
+    "approximate_newton, actor-critic, Gauss-Newton": [
+        "optimiser=approximate_newton_network", "optimiser.curvature=gauss_newton"
+    ],
     "natural, actor-critic": ["optimiser=natural_network"],
     "steepest, actor-critic": ["optimiser=steepest"],
 }  # fmt: skip
