@@ -62,15 +62,20 @@ def test_a_stale_include_is_named_and_refreshed(tmp_path):
     assert includes.stale(doc) == [] and includes.refresh([doc]) == []
 
 
-def test_the_actor_critic_report_regenerates_from_its_committed_rows():
-    """docs/results/gymnasium_actor_critic.md's tables and verdicts, from the per-run rows in
-    docs/results/data/ alone (the learning curves need the runs)."""
+@pytest.mark.parametrize(
+    ("name", "runs", "reference", "holm"),
+    [("gymnasium_actor_critic", 40, "approximate_newton, actor-critic", "environments"),
+     ("gymnasium_gauss_newton", 15, "approximate_newton, actor-critic, Gauss-Newton", "methods")],
+)  # fmt: skip
+def test_an_actor_critic_report_regenerates_from_its_committed_rows(name, runs, reference, holm):
+    """The report's tables and verdicts from the per-run rows in docs/results/data/ alone (the
+    learning curves need the runs)."""
     import json
 
     from pgn.experiments import compare
 
-    data = RESULTS / "data" / "gymnasium_actor_critic.jsonl"
+    data = RESULTS / "data" / f"{name}.jsonl"
     rows = [json.loads(line) for line in data.read_text().splitlines()]
-    assert len(rows) == 40
-    text = compare.report(rows, 100_000, "approximate_newton, actor-critic", "environments")
-    assert (RESULTS / "gymnasium_actor_critic.md").read_text().endswith(text)
+    assert len(rows) == runs
+    text = compare.report(rows, 100_000, reference, holm)
+    assert (RESULTS / f"{name}.md").read_text().endswith(text)

@@ -78,7 +78,9 @@ PGN = {
     "steepest": [*EPISODIC, "optimiser=steepest"],
     # env=gymnasium's own configuration (conf/env/gymnasium.yaml: the actor-critic estimator on
     # batches of steps, TRPO's step), the directions differing only in curvature (issue 23)
-    "approximate_newton, actor-critic": ["optimiser=approximate_newton_network"],
+    "approximate_newton, actor-critic": [
+        "optimiser=approximate_newton_network", "optimiser.curvature=full"
+    ],
     "approximate_newton, actor-critic, Gauss-Newton": [
         "optimiser=approximate_newton_network", "optimiser.curvature=gauss_newton"
     ],
@@ -250,7 +252,8 @@ def run_one(env_id: str, method: str, seed: int, budget: int, episodes: int, out
 
 def run(envs, seeds: int, budget: int, methods, episodes: int, out: Path, jobs: int = 1):
     """Every (environment, method, seed), evaluated, `jobs` at a time (processes of one thread
-    each); results.jsonl keeps each row as it comes, and a row there is never run again."""
+    each); results.jsonl keeps each row as it comes, and a row there is never run again. Returns
+    the rows asked for (results.jsonl may hold others)."""
     out.mkdir(parents=True, exist_ok=True)
     results_file = out / "results.jsonl"
     done = {}
@@ -258,9 +261,9 @@ def run(envs, seeds: int, budget: int, methods, episodes: int, out: Path, jobs: 
         for line in results_file.read_text().splitlines():
             row = json.loads(line)
             done[(row["env"], row["method"], row["seed"])] = row
-    pending = [(env_id, method, seed) for env_id in envs for seed in range(seeds)
-               for method in methods_for(env_id, methods)
-               if (env_id, method, seed) not in done]  # fmt: skip
+    asked = [(env_id, method, seed) for env_id in envs for seed in range(seeds)
+             for method in methods_for(env_id, methods)]  # fmt: skip
+    pending = [key for key in asked if key not in done]
 
     def keep(row):
         with results_file.open("a") as handle:
@@ -286,7 +289,7 @@ def run(envs, seeds: int, budget: int, methods, episodes: int, out: Path, jobs: 
     if failed:
         raise SystemExit(f"compare: {len(failed)} runs failed: " + "; ".join(failed))
     _backfill(done, out, results_file)
-    return [done[key] for key in sorted(done)]
+    return [done[key] for key in sorted(asked)]  # what was asked: a report of just those
 
 
 def _backfill(done: dict, out: Path, results_file: Path) -> None:
