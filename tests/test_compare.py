@@ -126,7 +126,7 @@ def test_the_figure_reads_each_methods_curves_from_its_run_directory(tmp_path):
 
 
 def test_a_runs_step_diagnostics_and_their_table(tmp_path):
-    from pgn.experiments.compare import _diagnostics_table, diagnostics
+    from pgn.experiments.run_diagnostics import diagnostics, diagnostics_table
 
     def row(k, size, backtracks, slope, norm, gradient, negative):
         return {"iteration": k, "step/size": size, "step/backtracks": backtracks,
@@ -146,7 +146,7 @@ def test_a_runs_step_diagnostics_and_their_table(tmp_path):
         "negative_curvature": 0.5,
         "cosine_to_gradient": 0.5,
     }  # fmt: skip  (3 / 6 and 1 / 2)
-    table = _diagnostics_table([{"env": "E", "method": "m", "diagnostics": found}])
+    table = diagnostics_table([{"env": "E", "method": "m", "diagnostics": found}])
     assert table[-1] == "| E | m | 0.500 | 6.000 | 0.500 | 0.500 |"
 
 

@@ -56,6 +56,7 @@ from pgn.core.seeds import SeedPlan, generator
 from pgn.core.standard_error import mean_and_stderr
 from pgn.envs.gymnasium_env import GymnasiumVector
 from pgn.experiments.paired import family, paired_t
+from pgn.experiments.run_diagnostics import backfill, diagnostics, diagnostics_table
 from pgn.experiments.runs import copy_out
 
 ENVS = ("CartPole-v1", "Acrobot-v1", "Pendulum-v1")
@@ -134,26 +135,6 @@ def pgn_run(env_id: str, method: str, seed: int, budget: int, run_dir: Path) -> 
     rows = [json.loads(line) for line in (run_dir / "history.jsonl").read_text().splitlines()]
     curve = [(r["samples/total"], r["estimator/return"]) for r in rows if "estimator/return" in r]
     return {"steps": summary["samples"], "seconds": summary["seconds"], "curve": curve}
-
-
-def diagnostics(run_dir: Path) -> dict[str, float]:
-    """How a pgn run's steps went, over its iterations: the share whose trust-region step found
-    no improvement (a zero step), the mean backtracks, the share whose CG met negative
-    curvature, and the mean cosine between the direction and the gradient (1: steepest ascent),
-    slope / (|p| |grad U|). Keys absent from the run's rows are left out."""
-    rows = [json.loads(line) for line in (run_dir / "history.jsonl").read_text().splitlines()]
-    rows = rows[1:]
-    out = {"zero_steps": float(np.mean([r.get("step/size", 0.0) == 0 for r in rows]))}
-    for key, name in (("step/backtracks", "backtracks"),
-                      ("direction/negative_curvature", "negative_curvature")):  # fmt: skip
-        values = [r[key] for r in rows if r.get(key) is not None]
-        if values:
-            out[name] = float(np.mean(values))
-    cosines = [r["direction/slope"] / (r["direction/norm"] * r["gradient/norm"]) for r in rows
-               if r.get("direction/norm") and r.get("gradient/norm")]  # fmt: skip
-    if cosines:
-        out["cosine_to_gradient"] = float(np.mean(cosines))
-    return out
 
 
 def pgn_actor(run_dir: Path, seed: int):
@@ -288,23 +269,8 @@ def run(envs, seeds: int, budget: int, methods, episodes: int, out: Path, jobs: 
                     failed.append(f"{futures[future]}: {error}")
     if failed:
         raise SystemExit(f"compare: {len(failed)} runs failed: " + "; ".join(failed))
-    _backfill(done, out, results_file)
+    backfill(done, out, results_file, PGN, directory_name)
     return [done[key] for key in sorted(asked)]  # what was asked: a report of just those
-
-
-def _backfill(done: dict, out: Path, results_file: Path) -> None:
-    """Rows of pgn runs written before rows held their diagnostics get them from their run
-    directories, where those are still there; results.jsonl is rewritten atomically."""
-    missing = [row for row in done.values() if row["method"] in PGN and "diagnostics" not in row]
-    found = 0
-    for row in missing:
-        history = out / row["env"] / directory_name(row["method"]) / str(row["seed"])
-        if (history / "history.jsonl").exists():
-            row["diagnostics"], found = diagnostics(history), found + 1
-    if found:
-        temporary = results_file.with_name(results_file.name + ".tmp")
-        temporary.write_text("".join(json.dumps(done[key]) + "\n" for key in sorted(done)))
-        temporary.replace(results_file)
 
 
 def _pairs(by: dict, methods: list[str], reference: str) -> list[tuple]:
@@ -320,27 +286,17 @@ def _pairs(by: dict, methods: list[str], reference: str) -> list[tuple]:
     return pairs
 
 
-def _diagnostics_table(results: list[dict]) -> list[str]:
-    """The pgn runs' step diagnostics (diagnostics()), means over seeds, where rows hold them."""
-    keys = ("zero_steps", "backtracks", "negative_curvature", "cosine_to_gradient")
-    groups = {}
-    for r in results:
-        if "diagnostics" in r:
-            groups.setdefault((r["env"], r["method"]), []).append(r["diagnostics"])
-    if not groups:
-        return []
-    lines = ["", "How pgn's steps went (means over seeds of each run's mean over iterations): the "
-             "share of zero steps, trust-region backtracks, the share of directions whose CG met "
-             "negative curvature, and the cosine between direction and gradient.", "",
-             "| environment | method | zero steps | backtracks | negative curvature "
-             "| cosine to the gradient |", "|---|---|---|---|---|---|"]  # fmt: skip
-    for (env_id, method), found in sorted(groups.items()):
-        cells = []
-        for key in keys:
-            values = [d[key] for d in found if key in d]
-            cells.append(f"{np.mean(values):.3f}" if values else "-")
-        lines.append(f"| {env_id} | {method} | {' | '.join(cells)} |")
-    return lines
+def _comparison_row(env_id: str, reference: str, c) -> str:
+    """One paired comparison (pgn.experiments.paired.Comparison) as a row of the report."""
+    d, interval = c.differences, c.interval
+    t = paired_t(d) if len(d) > 1 else None
+    mean = f"{t.mean:+.1f} [{t.low:+.1f}, {t.high:+.1f}] | {t.p:.3g}" if t else "- | -"
+    return (
+        f"| {env_id} | {reference} - {c.name} | {len(d)} "
+        f"| {interval.median:+.1f} [{interval.low:+.1f}, {interval.high:+.1f}] "
+        f"| {mean} | {c.sign.wins}-{c.sign.losses} | {c.sign.p:.3g} | {c.wilcoxon_p:.3g} "
+        f"| {c.holm_p:.3g} | {c.verdict} |"
+    )
 
 
 FAMILIES = {"methods": "across the methods of an environment",
@@ -382,16 +338,8 @@ def report(
     for group in families:
         found = family([(name, a, b) for _, name, a, b in group])
         for (env_id, *_), c in zip(group, found, strict=True):
-            d, interval = c.differences, c.interval
-            t = paired_t(d) if len(d) > 1 else None
-            mean = f"{t.mean:+.1f} [{t.low:+.1f}, {t.high:+.1f}] | {t.p:.3g}" if t else "- | -"
-            comparisons.append(
-                f"| {env_id} | {reference} - {c.name} | {len(d)} "
-                f"| {interval.median:+.1f} [{interval.low:+.1f}, {interval.high:+.1f}] "
-                f"| {mean} | {c.sign.wins}-{c.sign.losses} | {c.sign.p:.3g} | {c.wilcoxon_p:.3g} "
-                f"| {c.holm_p:.3g} | {c.verdict} |"
-            )
-    lines += _diagnostics_table(results)
+            comparisons.append(_comparison_row(env_id, reference, c))
+    lines += diagnostics_table(results)
     if comparisons:
         lines += [
             "",
