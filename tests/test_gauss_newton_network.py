@@ -47,15 +47,28 @@ def test_for_a_policy_linear_in_w_it_is_h2(discrete):
     assert torch.allclose(gn, pi.likelihood_hvp(w, obs, actions, c, v), atol=1e-12, rtol=0)
 
 
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=25, deadline=None, derandomize=True)
 @given(seed=st.integers(0, 10_000), discrete=st.booleans())
-def test_minus_the_gauss_newton_part_is_positive_semidefinite_for_non_negative_weights(
+def test_minus_the_gauss_newton_part_is_positive_semidefinite_where_the_head_is_log_concave(
     seed, discrete
 ):
-    pi = policy(discrete, [5], log_std="learned", seed=seed % 7)
+    """Non-negative weights: a categorical head in any direction, a Gaussian head in directions
+    that leave its (state-independent) log-stds alone."""
+    pi = policy(discrete, [5], seed=seed % 7)
     w, obs, actions, c = batch(pi, seed)
     v = torch.randn(pi.n_params, generator=torch.Generator().manual_seed(seed + 1), dtype=f64)
+    if not discrete:
+        v[-pi.n_actions :] = 0.0  # the log-stds, the last n_actions parameters
     assert -(v @ pi.likelihood_gn_product(w, obs, actions, c, v)).item() >= -1e-12
+
+
+def test_a_gaussian_heads_gauss_newton_part_can_be_indefinite_along_its_log_stds():
+    """log N(a; m, s) is not concave in (m, log s): with the log-std free there is a direction
+    of positive curvature (found at hypothesis' seed 1064)."""
+    pi = policy(False, [5], log_std="learned", seed=1064 % 7)
+    w, obs, actions, c = batch(pi, 1064)
+    v = torch.randn(pi.n_params, generator=torch.Generator().manual_seed(1065), dtype=f64)
+    assert (v @ pi.likelihood_gn_product(w, obs, actions, c, v)).item() > 1.0
 
 
 @pytest.mark.parametrize("discrete", [True, False])

@@ -5,7 +5,8 @@ is that of a few vectors plus the product's.
 
 optimiser.curvature=gauss_newton solves with H2's Gauss-Newton part instead (Statistics.h2_gn:
 the head's curvature through the network's Jacobian), which is negative semidefinite for
-non-negative weights whatever the network, so CG meets no negative curvature there."""
+non-negative weights whatever the network where the head is log-concave (a categorical head; a
+Gaussian one in its means, not its log-stds: pgn.TorchPolicy.likelihood_gn_product)."""
 
 from dataclasses import dataclass
 

@@ -17,10 +17,12 @@ episode's start), and A'_t the advantages normalised over the batch (optional):
     G v        (1/M) sum_t rho_t F(s_t) v,  the Fisher of the mean per-state KL when uniform
     surrogate  w' -> ((1/M) sum_t rho_t A'_t (pi_w'/pi_w - 1), mean_t KL(pi_w || pi_w'))
 where the curvature weights W_t (`h2_weights`) are
-    q          R_t = Q-hat(s_t, a_t): -H2 is positive semidefinite for a log-concave head where
-               Q-hat >= 0, but Q-hat has the rewards' sign
+    q          R_t = Q-hat(s_t, a_t): where Q-hat >= 0, -H2's Gauss-Newton part is positive
+               semidefinite for a log-concave head (and -H2 for a policy linear in w), but
+               Q-hat has the rewards' sign
     q_shift    R_t - min_t R_t >= 0: H2[Q - b] = H2[Q] + b G for the constant b = min R, a shift
-               towards natural gradient; -H2 is positive semidefinite for a log-concave head
+               towards natural gradient; -H2's Gauss-Newton part is positive semidefinite for a
+               log-concave head, and -H2 itself for a policy linear in w
     advantage  A'_t: for a categorical head E_a[grad^2_z log pi] = -F_z does not depend on a, so
                the head's curvature cancels in expectation and leaves the network's term
     reward_to_go  the batch's discounted reward-to-go (lambda = 1, V = 0), the paper's sampled Q

@@ -153,11 +153,14 @@ class TorchPolicy(Policy):
     def likelihood_gn_product(self, params, obs, actions, weights, vector) -> torch.Tensor:
         """H2_GN v = sum_n weights_n J_n^T (grad^2_z log pi(a_n | z_n)) J_n v, the Gauss-Newton
         part of H2 (z the head's inputs, J_n = dz_n/dw): a jvp, the head's Hessian per sample,
-        a vjp; no d x d matrix. -H2_GN is positive semidefinite for weights >= 0 (both heads are
-        log-concave in z), whatever the network; H2 - H2_GN is the network's term, sum_n
-        weights_n sum_k (d log pi / dz_k) grad^2 z_k, which vanishes for a policy linear in w.
-        For the categorical head grad^2_z log pi = -(diag p - p p^T), so H2_GN is minus the
-        weights' Fisher product. (d,)."""
+        a vjp; no d x d matrix. H2 - H2_GN is the network's term, sum_n weights_n sum_k
+        (d log pi / dz_k) grad^2 z_k, which vanishes for a policy linear in w. For weights >= 0,
+        -H2_GN is positive semidefinite whatever the network where the head is log-concave in
+        z: the categorical head (grad^2_z log pi = -(diag p - p p^T), so H2_GN is minus the
+        weights' Fisher product), and the Gaussian head in its means. A Gaussian's log pi is not
+        concave in (mean, log std) jointly (their 2 x 2 block has determinant -2 r^2 / s^4, r =
+        a - mean), so along the log-stds -H2_GN can be indefinite, and CG stops there as it does
+        for the full H2. (d,)."""
         outputs = lambda w: self._outputs(w, obs)  # noqa: E731
         out, tangent = jvp(outputs, (params,), (vector,))  # J v: (N, n_out)
         heads = vmap(torch.func.hessian(self._log_likelihood))(out.detach(), actions)
