@@ -49,6 +49,8 @@ class KLRadius:
 
 
 KLRadiusOptions = registry.options_for(
-    KLRadius, "max_kl: the KL divergence (weighted as the Fisher weights states) a step moves by."
+    KLRadius,
+    "max_kl: the KL divergence (weighted as the Fisher weights states) a step moves by.",
+    added=("max_kl",),  # its checkpoints once lacked it (the shared step config's last key)
 )
 registry.register("kl_radius", KLRadiusOptions, needs=KLRadius.needs)

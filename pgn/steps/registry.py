@@ -35,9 +35,10 @@ class StepOptions(Options):
             raise ConfigError(f"config: step={self.name} is invalid: {error}") from None
 
 
-def options_for(rule: type, doc: str) -> type[StepOptions]:
+def options_for(rule: type, doc: str, added: tuple[str, ...] = ()) -> type[StepOptions]:
     """The StepOptions of a rule that is a dataclass with a default for every field: its fields
-    are the options' keys (one list of keys and defaults), and `build` is rule(**keys)."""
+    are the options' keys (one list of keys and defaults), and `build` is rule(**keys); `added`
+    its ADDED keys (pgn.core.options)."""
     hints = typing.get_type_hints(rule)
     keys = []
     for item in fields(rule):
@@ -48,7 +49,7 @@ def options_for(rule: type, doc: str) -> type[StepOptions]:
     options = make_dataclass(
         f"{rule.__name__}Options", keys, bases=(StepOptions,), namespace={"build": build}
     )
-    options.__doc__, options.__module__ = doc, rule.__module__
+    options.__doc__, options.__module__, options.ADDED = doc, rule.__module__, added
     return options
 
 

@@ -2,9 +2,10 @@
 
 Groups: env, optimiser and step hold one option per registered component (pgn.tasks.registry,
 pgn.directions.registry, pgn.steps.registry), whose dataclass is the option's schema in Hydra's
-ConfigStore (store_schemas) and its only list of defaults; conf/ holds seeds/, policy/
-(env=gymnasium's network) and the experiment/ presets. A misspelt key or a wrong type fails at
-composition with the key's name (Hydra's error), or in `typed` for a config built otherwise.
+ConfigStore (store_schemas) and its only list of defaults; seeds and policy (env=gymnasium's
+network) likewise; conf/ holds presets only (step/, optimiser/, env/gymnasium, experiment/).
+A misspelt key or a wrong type fails at composition with the key's name (Hydra's error), or in
+`typed` for a config built otherwise.
 `validate` then checks every value's range: the common keys here, a direction's and a step
 rule's in their dataclass (pgn.core.options), env.* by the environment's own `check`.
 """
