@@ -16,6 +16,8 @@ episode's start), and A'_t the advantages normalised over the batch (optional):
     H2 v       (1/M) sum_t rho_t W_t grad grad^T log pi(a_t|s_t) v               eq. (9)
     G v        (1/M) sum_t rho_t F(s_t) v,  the Fisher of the mean per-state KL when uniform
     surrogate  w' -> ((1/M) sum_t rho_t A'_t (pi_w'/pi_w - 1), mean_t KL(pi_w || pi_w'))
+    objective  the mean undiscounted return of the episodes that ended in the batch (the return
+               libraries report), or the mean of the sub-environments' reward sums if none did
 where the curvature weights W_t (`h2_weights`) are
     q          R_t = Q-hat(s_t, a_t): where Q-hat >= 0, -H2's Gauss-Newton part is positive
                semidefinite for a log-concave head (and -H2 for a policy linear in w), but
