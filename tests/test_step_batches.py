@@ -261,3 +261,20 @@ def test_the_trust_region_backtracks_until_the_exact_kl_fits():
     full = (2 * 0.01 / 4.0) ** 0.5
     assert step.info["backtracks"] == 2.0  # KL ~ alpha^2: 1.5 x 0.9^4 = 0.98 <= 1 < 1.5 x 0.81
     assert step.size == pytest.approx(full * 0.9**2, rel=1e-12) and step.info["kl"] <= 0.01
+
+
+def test_each_curvature_weight_is_its_own_quantity():
+    """No critic (V = 0), lambda 0.5: reward_to_go is the discounted reward-to-go by hand, q
+    the lambda-return (another number), advantage the gradient's own weights."""
+    rewards = torch.tensor([[1.0, 2.0, 4.0]], dtype=f64)
+    batch = StepBatch(torch.zeros(1, 3, 4, dtype=f64), torch.zeros(1, 3, dtype=torch.long),
+                      rewards, torch.zeros(1, 3, 4, dtype=f64), flags([False, False, True]),
+                      flags([False] * 3), flags([True] * 3), torch.arange(3)[None])  # fmt: skip
+    weights = lambda kind: StepSampling(None, None, None, 3, gamma=0.5, gae_lambda=0.5,  # noqa: E731
+                                        h2_weights=kind).weights(batch)["h2"] * 3  # fmt: skip
+    to_go = [1 + 0.5 * 2 + 0.25 * 4, 2 + 0.5 * 4, 4.0]
+    assert weights("reward_to_go").tolist() == [to_go]
+    q = weights("q").tolist()[0]  # lambda 0.5: 1 + 0.25 (2 + 0.25 x 4) = 1.75, 2 + 0.25 x 4 = 3
+    assert q == pytest.approx([1.75, 3.0, 4.0])
+    advantage = StepSampling(None, None, None, 3, h2_weights="advantage").weights(batch)
+    assert torch.equal(advantage["h2"], advantage["gradient"])
