@@ -129,11 +129,7 @@ class EpisodeSampling:
         obs = episodes.obs.reshape(-1, *episodes.obs.shape[2:])[running]
         actions = episodes.actions.reshape(-1, *episodes.actions.shape[2:])[running]
         c, f = c.reshape(-1)[running], f.reshape(-1)[running]
-        policy, old = self.policy, self.policy.log_probs(params, obs, actions).detach()
-
-        def surrogate(other):  # Statistics.surrogate: on these episodes' steps, none drawn
-            ratio = torch.exp(policy.log_probs(other, obs, actions) - old)
-            return (c * (ratio - 1)).sum().item(), policy.kl(params, other, obs).mean().item()
+        policy = self.policy
 
         return Statistics(
             objective=objective,
@@ -147,5 +143,5 @@ class EpisodeSampling:
             h2_product=lambda v: policy.likelihood_hvp(params, obs, actions, c, v),
             fisher_product=lambda v: policy.fisher_vector_product(params, obs, f, v),
             h2_gn_product=lambda v: policy.likelihood_gn_product(params, obs, actions, c, v),
-            surrogate=surrogate,
+            surrogate=policy.surrogate(params, obs, actions, c),  # on these steps, none drawn
         )

@@ -183,11 +183,7 @@ class StepSampling:
         flat = lambda x: x.reshape(-1, *x.shape[2:])[batch.valid.reshape(-1)]  # noqa: E731
         obs, actions = flat(batch.obs), flat(batch.actions)
         c, h, f = flat(w["gradient"]), flat(w["h2"]), flat(w["fisher"])
-        policy, old = self.policy, self.policy.log_probs(params, obs, actions).detach()
-
-        def surrogate(other):
-            ratio = torch.exp(policy.log_probs(other, obs, actions) - old)
-            return (c * (ratio - 1)).sum().item(), policy.kl(params, other, obs).mean().item()
+        policy = self.policy
 
         returns = batch.returns()
         info = {"episodes": float(len(returns)), "steps": float(len(obs))}
@@ -205,5 +201,5 @@ class StepSampling:
             h2_product=lambda v: policy.likelihood_hvp(params, obs, actions, h, v),
             fisher_product=lambda v: policy.fisher_vector_product(params, obs, f, v),
             h2_gn_product=lambda v: policy.likelihood_gn_product(params, obs, actions, h, v),
-            surrogate=surrogate,
+            surrogate=policy.surrogate(params, obs, actions, c),
         )

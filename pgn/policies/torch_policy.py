@@ -150,6 +150,18 @@ class TorchPolicy(Policy):
         shift = (mean - mean_q) ** 2 * torch.exp(-2 * log_std_q)
         return (log_std_q - log_std + 0.5 * (ratio + shift) - 0.5).sum(-1)
 
+    def surrogate(self, params, obs, actions, weights):
+        """w' -> (sum_n weights_n (pi(a_n|s_n; w') / pi(a_n|s_n; w) - 1), mean_n KL(pi_w(.|s_n) ||
+        pi_w'(.|s_n))): the importance-weighted surrogate's change from w and TRPO's mean
+        per-state KL, on these samples (Statistics.surrogate), as floats."""
+        old = self.log_probs(params, obs, actions).detach()
+
+        def at(other):
+            ratio = torch.exp(self.log_probs(other, obs, actions) - old)
+            return (weights * (ratio - 1)).sum().item(), self.kl(params, other, obs).mean().item()
+
+        return at
+
     def likelihood_gn_product(self, params, obs, actions, weights, vector) -> torch.Tensor:
         """H2_GN v = sum_n weights_n J_n^T (grad^2_z log pi(a_n | z_n)) J_n v, the Gauss-Newton
         part of H2 (z the head's inputs, J_n = dz_n/dw): a jvp, the head's Hessian per sample,
