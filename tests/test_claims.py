@@ -88,6 +88,43 @@ def test_the_nonlinear_grids_come_from_the_preset_and_tune_on_its_tuning_rows(tm
     assert evaluated[-1][1:3] == ["optimiser=em", "step=fixed"]
 
 
+def test_a_grid_grows_past_the_edge_its_best_lies_on_every_optimiser_alike():
+    from pgn.experiments.sweeps import extended
+
+    grid = [1.0, 6.0, 24.0]
+    assert extended(grid, 24.0, grid) == [48.0] and extended(grid, 1.0, grid) == [0.5]
+    assert extended(grid, 6.0, grid) == []
+    assert extended([1.0, 6.0, 192.0], 192.0, grid) == []  # grown EXTENSIONS (3) times: stop
+    assert extended([0.125, 6.0, 24.0], 0.125, grid) == []
+
+
+def test_tuning_runs_the_grown_scales_until_the_best_lies_inside(tmp_path, monkeypatch):
+    """Final U peaks at alpha = 60 for approximate Newton (grid 1..24: grows to 48 then 96, best
+    48) and at the grid's lowest scale for steepest ascent (grows down three times, then stops)."""
+    from pgn.experiments import reproduce
+
+    swept = []
+
+    def runs(_):
+        return [
+            _run(name, alpha, 5, -abs(math.log(alpha / 60)) if name == "approximate_newton"
+                 else -alpha)
+            for name, alpha in swept
+        ]  # fmt: skip
+
+    def run_sweep(overrides):
+        name = overrides[1].split("=")[1]
+        swept.extend((name, float(a)) for a in overrides[3].split("=")[1].split(","))
+
+    monkeypatch.setattr(reproduce, "run_sweep", run_sweep)
+    monkeypatch.setattr(reproduce, "load_runs", runs)
+    best = reproduce.tune_nonlinear(reproduce.SCALES["small"], tmp_path)
+    assert best["approximate_newton"] == 48.0 and best["steepest"] == 0.0001 / 8
+    grown = [a for name, a in swept if name == "approximate_newton"]
+    assert grown == [1, 6, 12, 18, 24, 48, 96]
+    assert len(swept) == len(set(swept))  # no scale is run twice
+
+
 def test_the_tetris_claim_rows_carry_the_paired_t_verdicts(monkeypatch):
     from pgn.experiments import tetris_claim
     from tests.test_tetris_claim import values

@@ -18,6 +18,8 @@ iterations: 40
 seeds:
   n_experiments: 60
   tuning: 10  # rows 50..59 choose each optimiser's scale; rows 0..49 compare
+# A best scale on a grid's edge grows that grid past it (x2 above, /2 below, at most 3 times a
+# side, every optimiser alike: pgn.experiments.sweeps.extended), until the best lies inside.
 sweeps:  # supplement 6.8's grids: each optimiser's step rule and scales (pgn.experiments.reproduce)
   approximate_newton: {step: linear_anneal, alpha: [1, 6, 12, 18, 24]}
   gauss_newton: {step: linear_anneal, alpha: [1, 6, 12, 18, 24]}

@@ -70,12 +70,20 @@ def _mean_se(final) -> str:
     return f"{mean:.2f} ± {se:.2f}"
 
 
+def _preset_grid(run, name: str) -> list[float]:
+    """The scales the run's experiment preset lists for `name` (its config's `sweeps`)."""
+    grid = run["config"].get("sweeps", {}).get(name, {})
+    return [float(a) for a in grid.get("alpha", [scale(run)])]
+
+
 def table(runs) -> str:
     tuning, evaluated = split(runs)
     best = best_scales(runs)
     own = " (the same repetitions: biased)" if tuning is evaluated else ""
     lines = [
-        f"Tuning{own}: every scale on {len({r['repetition'] for r in tuning})} repetitions.",
+        f"Tuning{own}: every scale on {len({r['repetition'] for r in tuning})} repetitions; "
+        "a scale marked (added) lies past the preset's grid, grown there because the best scale "
+        "lay on the grid's edge (pgn.experiments.sweeps.extended).",
         "",
         "| optimiser | step rule | alpha | repetitions | final U (mean ± s.e., fresh runs) |",
         "|---|---|---|---|---|",
@@ -83,6 +91,7 @@ def table(runs) -> str:
     for name, scales in by_scale(tuning).items():
         for alpha in sorted(scales):
             mark = " **best**" if alpha == best[name] else ""
+            mark += "" if alpha in _preset_grid(scales[alpha][0], name) else " (added)"
             lines.append(
                 f"| {name} | {scales[alpha][0]['step']} | {alpha:g}{mark} | "
                 f"{len(scales[alpha])} | {_mean_se(_final(scales[alpha]))} |"

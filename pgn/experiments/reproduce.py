@@ -26,6 +26,8 @@ from pgn.experiments.sweeps import (
     SCALES,
     arm_sweeps,
     arm_tuning_sweep,
+    extended,
+    nonlinear_grids,
     nonlinear_sweeps,
     nonlinear_tuning_sweeps,
     tabular_parts,
@@ -62,11 +64,25 @@ def reproduce_arm(scale: dict, sweeps: Path, out: Path) -> None:
     print(report_arm.report(sweeps / "arm", out / "arm", title, sweeps / "arm_tuning"))
 
 
+def tune_nonlinear(scale: dict, sweeps: Path) -> dict[str, float]:
+    """Each optimiser's best scale on the tuning rows: the preset's grids first, then each grid
+    grown past the edge its best scale lies on (sweeps.extended), until every best lies inside."""
+    original = nonlinear_grids(scale)
+    grids, added = {name: list(g) for name, g in original.items()}, original
+    while added:
+        for overrides in nonlinear_tuning_sweeps(scale, sweeps, added):
+            run_sweep(overrides)
+        tuning = [r for r in load_runs(sweeps / "nonlinear") if r["summary"] is not None]
+        best = report_nonlinear.best_scales(tuning)
+        added = {n: extended(grids[n], best[n], original[n]) for n in grids}
+        added = {n: a for n, a in added.items() if a}
+        for name, scales in added.items():
+            grids[name] = sorted(grids[name] + scales)
+    return best
+
+
 def reproduce_nonlinear(scale: dict, sweeps: Path, out: Path) -> None:
-    for overrides in nonlinear_tuning_sweeps(scale, sweeps):
-        run_sweep(overrides)
-    tuning = [r for r in load_runs(sweeps / "nonlinear") if r["summary"] is not None]
-    for overrides in nonlinear_sweeps(scale, sweeps, report_nonlinear.best_scales(tuning)):
+    for overrides in nonlinear_sweeps(scale, sweeps, tune_nonlinear(scale, sweeps)):
         run_sweep(overrides)
     print(report_nonlinear.report(sweeps / "nonlinear", out / "nonlinear"))
 

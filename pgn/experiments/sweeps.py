@@ -137,20 +137,49 @@ def _arm_order(optimiser: str) -> tuple[int, str]:
     return (0 if optimiser in ("approximate_newton", "newton") else 1, optimiser)
 
 
-def nonlinear_tuning_sweeps(scale: dict, sweeps: Path) -> list[list[str]]:
-    """Every optimiser's grid of scales (the preset's `sweeps`) on the tuning repetitions."""
+def nonlinear_grids(scale: dict) -> dict[str, list[float]]:
+    """{optimiser: its scales} as the preset's `sweeps` state them (supplement 6.8)."""
+    return {
+        name: [float(a) for a in grid.alpha]
+        for name, grid in preset(f"nonlinear_{scale['preset']}").sweeps.items()
+    }
+
+
+# a tuned scale at its grid's edge may be an artefact of the grid: the grid grows past that edge by
+# this factor (x above, / below), every optimiser alike, at most EXTENSIONS times a side
+FACTOR, EXTENSIONS = 2.0, 3
+
+
+def extended(grid: list[float], best: float, original: list[float]) -> list[float]:
+    """The scales to add to `grid` (sorted) because `best` lies on its edge: one past that edge,
+    unless that edge has already grown EXTENSIONS times beyond `original`; [] when best is inside.
+    """
+    if best == grid[-1] and grid[-1] < max(original) * FACTOR**EXTENSIONS:
+        return [grid[-1] * FACTOR]
+    if best == grid[0] and grid[0] > min(original) / FACTOR**EXTENSIONS:
+        return [grid[0] / FACTOR]
+    return []
+
+
+def nonlinear_tuning_sweeps(
+    scale: dict, sweeps: Path, grids: dict[str, list[float]] | None = None
+) -> list[list[str]]:
+    """Every optimiser's scales (`grids`, by default the preset's) on the tuning repetitions; an
+    optimiser with no scales in `grids` is not swept."""
     experiment = f"nonlinear_{scale['preset']}"
     rows = f"seeds.repetition={preset_rows(experiment)[1]}"
+    grids = nonlinear_grids(scale) if grids is None else grids
     return [
         _sweep(
             experiment,
             sweeps / "nonlinear",
             f"optimiser={name}",
             f"step={grid.step}",
-            "step.alpha=" + ",".join(f"{a:g}" for a in grid.alpha),
+            "step.alpha=" + ",".join(f"{a:g}" for a in grids[name]),
             rows,
         )
         for name, grid in preset(experiment).sweeps.items()
+        if grids.get(name)
     ]
 
 
