@@ -2,6 +2,7 @@
 report, and the exact checks' verdicts."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 
@@ -162,3 +163,24 @@ def test_the_tetris_direction_rows_pair_gains_on_policies(tmp_path):
     assert steepest.verdict == "supported" and "8/0/0" in steepest.statistic
     assert rows[-1].verdict == "reported" and rows[-1].estimate == "4.5 degrees"
     assert claims.tetris_direction_rows(tmp_path / "none") == []
+
+
+def test_every_small_sweep_runs_on_the_preregistered_master(tmp_path):
+    import yaml
+
+    from pgn.experiments import sweeps
+
+    plan = yaml.safe_load(Path("docs/preregistration/claims.yaml").read_text())
+    small = sweeps.SCALES[plan["scale"]]
+    choice = {"method": "wolfe", "initialisation": "unit"}
+    best = {"approximate_newton": 24.0, "gauss_newton": 1.0, "steepest": 0.1, "natural": 2.0}
+    jobs = [
+        *sweeps.tabular_sweeps(small, tmp_path),
+        *sweeps.tetris_sweeps(small, tmp_path),
+        sweeps.arm_tuning_sweep(small, tmp_path),
+        *sweeps.arm_sweeps(small, tmp_path, {"steepest": choice}),
+        *sweeps.nonlinear_tuning_sweeps(small, tmp_path),
+        *sweeps.nonlinear_sweeps(small, tmp_path, best),
+    ]
+    assert all(f"seeds.master={plan['master']}" in job for job in jobs)
+    assert plan["master"] != 0  # fresh: every earlier make reproduce ran on master 0

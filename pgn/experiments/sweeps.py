@@ -13,9 +13,17 @@ ALL_BUT_EM = (
 )
 # tabular sizes: None keeps tabular_compare's 12 states in one sweep (sweeps/tabular); at the
 # paper's scale one sweep per size S (sweeps/tabular_S<S>), issue 9's S in {10, 50, 200}
+# seeds.master: the small scale's is the one docs/preregistration/claims.yaml fixed before its runs
+# (fresh: earlier small runs used 0); the paper scale's published runs used 0
 SCALES = {
-    "small": {"repetitions": 8, "iterations": 25, "preset": "small", "sizes": None},
-    "paper": {"repetitions": 32, "iterations": 60, "preset": "paper", "sizes": (10, 50, 200)},
+    "small": {"repetitions": 8, "iterations": 25, "preset": "small", "sizes": None, "master": 3},
+    "paper": {
+        "repetitions": 32,
+        "iterations": 60,
+        "preset": "paper",
+        "sizes": (10, 50, 200),
+        "master": 0,
+    },
 }
 TETRIS_OPTIMISERS = (
     "steepest,natural,diagonal_newton,approximate_newton,gauss_newton,diagonal_gauss_newton"
@@ -37,6 +45,7 @@ def tabular_sweeps(scale: dict, sweeps: Path) -> list[list[str]]:
             *size,
             f"seeds.n_experiments={scale['repetitions']}",
             f"iterations={scale['iterations']}",
+            f"seeds.master={scale['master']}",
             "resume=true",
             "hydra/launcher=joblib",
             "hydra.launcher.n_jobs=2",
@@ -51,10 +60,11 @@ def tabular_sweeps(scale: dict, sweeps: Path) -> list[list[str]]:
     return jobs
 
 
-def _sweep(experiment: str, directory: Path, *overrides: str) -> list[str]:
+def _sweep(scale: dict, experiment: str, directory: Path, *overrides: str) -> list[str]:
     return [
         f"experiment={experiment}",
         *overrides,
+        f"seeds.master={scale['master']}",
         "resume=true",
         "hydra/launcher=joblib",
         "hydra.launcher.n_jobs=2",
@@ -64,7 +74,9 @@ def _sweep(experiment: str, directory: Path, *overrides: str) -> list[str]:
 
 def tetris_sweeps(scale: dict, sweeps: Path) -> list[list[str]]:
     return [
-        _sweep(f"tetris_{scale['preset']}", sweeps / "tetris", f"optimiser={TETRIS_OPTIMISERS}")
+        _sweep(
+            scale, f"tetris_{scale['preset']}", sweeps / "tetris", f"optimiser={TETRIS_OPTIMISERS}"
+        )
     ]
 
 
@@ -101,6 +113,7 @@ def arm_tuning_sweep(scale: dict, sweeps: Path) -> list[str]:
     experiment = f"arm_{scale['preset']}"
     grid = preset(experiment).sweeps
     return _sweep(
+        scale,
         experiment,
         sweeps / "arm_tuning",
         f"optimiser={','.join(grid.optimisers)}",
@@ -119,6 +132,7 @@ def arm_sweeps(scale: dict, sweeps: Path, choices: dict[str, dict]) -> list[list
     common = [f"env.noise={','.join(NOISE_PROTOCOLS)}", *preset_lanes(experiment)[0]]
     tuned = [
         _sweep(
+            scale,
             experiment,
             sweeps / "arm",
             f"optimiser={optimiser}",
@@ -128,7 +142,10 @@ def arm_sweeps(scale: dict, sweeps: Path, choices: dict[str, dict]) -> list[list
         )
         for optimiser, choice in sorted(choices.items(), key=lambda item: _arm_order(item[0]))
     ]
-    return [*tuned, _sweep(experiment, sweeps / "arm", "optimiser=em", "step=fixed", *common)]
+    return [
+        *tuned,
+        _sweep(scale, experiment, sweeps / "arm", "optimiser=em", "step=fixed", *common),
+    ]
 
 
 def _arm_order(optimiser: str) -> tuple[int, str]:
@@ -171,6 +188,7 @@ def nonlinear_tuning_sweeps(
     grids = nonlinear_grids(scale) if grids is None else grids
     return [
         _sweep(
+            scale,
             experiment,
             sweeps / "nonlinear",
             f"optimiser={name}",
@@ -189,6 +207,7 @@ def nonlinear_sweeps(scale: dict, sweeps: Path, best: dict[str, float]) -> list[
     rows = f"seeds.repetition={preset_rows(experiment)[0]}"
     tuned = [
         _sweep(
+            scale,
             experiment,
             sweeps / "nonlinear",
             f"optimiser={name}",
@@ -198,4 +217,7 @@ def nonlinear_sweeps(scale: dict, sweeps: Path, best: dict[str, float]) -> list[
         )
         for name, grid in preset(experiment).sweeps.items()
     ]
-    return [*tuned, _sweep(experiment, sweeps / "nonlinear", "optimiser=em", "step=fixed", rows)]
+    return [
+        *tuned,
+        _sweep(scale, experiment, sweeps / "nonlinear", "optimiser=em", "step=fixed", rows),
+    ]
