@@ -24,16 +24,24 @@ pairs: &pairs
 families:
   tabular_exact:
     sweep: tabular  # tabular_compare, 12 states, exact statistics, step=tabular_search (EM fixed)
+    estimator: exact
+    measure: log_ratio  # the machine-readable form of `statistic` (pgn.experiments.claim_rows)
+    tie: 1.0e-9
     n: 8
     pairs: *pairs
     statistic: log(U_A / U_B) of the final exact U; |d| <= 1e-9 is a tie (rounding at one optimum)
   tabular_forward:
     sweep: tabular  # the same instances, sampled statistics (env.estimator=forward)
+    estimator: forward
+    measure: log_ratio
+    tie: 1.0e-9
     n: 8
     pairs: *pairs
     statistic: log(U_A / U_B) of the final exact U; |d| <= 1e-9 is a tie
   tetris:
     sweep: tetris  # tetris_small, 12 iterations
+    measure: log_ratio
+    tie: 0.0
     n: 3  # not testable at this n (smallest sign-test p 0.25), stated before the runs
     pairs:
       - [approximate_newton, steepest]
@@ -44,6 +52,8 @@ families:
   arm_fixed: &arm
     sweep: arm  # arm_small, the 8 evaluated instances, each optimiser at its tuned line search
     noise: fixed
+    measure: time_to_target
+    tie: 0.0
     n: 8
     pairs:
       - [approximate_newton, steepest]
@@ -74,6 +84,8 @@ families:
   nonlinear:
     sweep: nonlinear  # nonlinear_small, rows 0-49; scales tuned on rows 50-59 (grids grown past
     # an edge their best lies on, pgn.experiments.sweeps.extended)
+    measure: difference
+    tie: 0.0
     n: 50
     pairs: *pairs
     statistic: U_A - U_B of the final U on 2,000 fresh trajectories; equal is a tie
@@ -84,6 +96,8 @@ natural_step:
     gains) increases U, and the line-optimal alpha* = argmax_alpha U(w + alpha p_AN) lies near 1.
   instances: 20  # arm_small's problem (H = 30), problem and gains seeded 9000 + i, 9100 + i, 9200 + i
   search: alpha in [0, 8] (bounded scalar search); an alpha* within 1e-3 of 8 is censored at 8
+  search_high: 8  # the machine-readable forms of `search` and `rule`
+  accept: [0.5, 2]
   statistic: >-
     (a) the number of instances with U(w + p_AN) > U(w); (b) the median of alpha* with its
     order-statistic 95% interval (pgn.experiments.paired.median_interval)
