@@ -5,44 +5,131 @@ import math
 from pathlib import Path
 
 import numpy as np
+import pytest
 
-from pgn.experiments import claims
+from pgn.experiments import claim_checks, claim_rows
 from pgn.experiments import nonlinear as report_nonlinear
+from pgn.experiments.paired import NOT_TESTABLE
+
+
+def _records(values: dict, key: str = "objective", **fields) -> list[dict]:
+    return [
+        {"optimiser": name, "repetition": i, key: v, **fields}
+        for name, by_instance in values.items()
+        for i, v in by_instance.items()
+    ]
+
+
+SPEC = {"measure": "difference", "tie": 0.0}
 
 
 def test_a_comparison_family_gets_sign_tests_holm_and_verdicts():
-    wins = {i: 2.0 for i in range(8)}
     values = {
-        "approximate_newton": wins,
+        "approximate_newton": {i: 2.0 for i in range(8)},
         "steepest": {i: 1.0 for i in range(8)},  # loses every pair: supported
         "natural": {i: 3.0 for i in range(8)},  # wins every pair: not supported
         "em": {i: 2.0 + (-1) ** i for i in range(8)},  # half and half: inconclusive
     }
     pairs = [("approximate_newton", o) for o in ("steepest", "natural", "em")]
-    rows = claims.compare("toy", values, "difference", True, "", pairs)
+    rows = claim_rows.family_rows("toy", {**SPEC, "pairs": pairs}, _records(values), "", "toy")
     assert [r.verdict for r in rows] == ["supported", "not supported", "inconclusive"]
     assert rows[0].estimate == "1" and rows[0].interval == "[1, 1]" and rows[0].n == "8"
     assert "Holm 0.0234" in rows[0].statistic  # 3 * 2 / 2**8
-    lower = claims.compare("toy", {"a": {0: 1.0}, "b": {0: 2.0}}, "t", False, "", [("a", "b")])
-    assert lower[0].interval == "n < 6"
+    assert rows[0].experiment == "toy (family toy)"
 
 
-def test_never_reaching_counts_as_a_loss_and_two_nevers_as_a_tie():
-    inf = math.inf
-    values = {"a": dict(enumerate([1.0] * 6 + [inf, inf])), "b": dict(enumerate([inf] * 8))}
-    (row,) = claims.compare("toy", values, "seconds", False, "", [("a", "b")])
+def test_five_untied_pairs_are_not_testable_and_six_are():
+    """2 / 2^5 = 0.0625 > 0.05: five wins of five cannot be significant; six of six can."""
+    for n, verdict, interval in ((5, NOT_TESTABLE, "n < 6"), (6, "supported", "[1, 1]")):
+        values = {"a": {i: 2.0 for i in range(n)}, "b": {i: 1.0 for i in range(n)}}
+        (row,) = claim_rows.family_rows("f", {**SPEC, "pairs": [("a", "b")]}, _records(values),
+                                        "", "t")  # fmt: skip
+        assert (row.verdict, row.interval) == (verdict, interval)
+    tied = {"a": {i: 1.0 for i in range(9)}, "b": {i: 1.0 for i in range(9)}}
+    tied["a"].update({0: 2.0, 1: 2.0})  # 9 pairs, 2 untied: still not testable
+    (row,) = claim_rows.family_rows("f", {**SPEC, "pairs": [("a", "b")]}, _records(tied), "", "t")
+    assert row.verdict == NOT_TESTABLE and row.n == "9"
+
+
+def _arm(reached: dict, budget: int = 100) -> list[dict]:
+    """arm records: reached {optimiser: {instance: iteration or None}}, protocol fixed."""
+    return [
+        {"optimiser": name, "noise": "fixed", "repetition": i, "budget": budget,
+         "reach_iteration": None if t is None else float(t),
+         "reach_seconds": None if t is None else t / 10, "seconds": budget / 10}
+        for name, by_instance in reached.items() for i, t in by_instance.items()
+    ]  # fmt: skip
+
+
+ARM = {"measure": "time_to_target", "tie": 0.0, "noise": "fixed", "pairs": [("a", "b")]}
+
+
+def test_never_reaching_is_a_loss_two_nevers_tie_and_nothing_prints_inf():
+    """a reaches on 6 (b on none): 6 wins; both never on 2: ties. The estimate is the paired win
+    probability 6/6 with its Clopper-Pearson interval [0.541, 1] (0.025^(1/6) = 0.541)."""
+    records = _arm({"a": dict(enumerate([3] * 6 + [None] * 2)), "b": dict.fromkeys(range(8))})
+    (row,) = claim_rows.family_rows("arm", ARM, records, "", "arm")
     assert "6/0/2" in row.statistic and row.verdict == "supported"
+    assert (row.estimate, row.interval) == ("1", "[0.541, 1]")
+    (details,) = claim_rows.arm_details(ARM, records)
+    assert details[1] == "6/8 [0.349, 0.968]" and details[2] == "0/8 [0, 0.369]"
+    assert details[3] == "6/0, p 0.0312"  # McNemar: 2 / 2^6
+    assert details[4] == "3 [3, > 100]" and details[5] == "> 100 [> 100, > 100]"
+    assert details[6] == "both reached < 2"
+    assert "inf" not in " ".join([*details, row.estimate, row.interval])
+
+
+def test_time_to_target_tells_the_pair_apart_and_its_ratio_is_on_both_reached():
+    """a takes 4 iterations where b takes 9 on 7 instances, b alone reaches on the 8th: 7 wins of
+    8, and the (1 + iterations) ratio 5 / 10 on the 7 both reached. Swapped, the pair loses."""
+    a = {**{i: 4 for i in range(7)}, 7: None}
+    b = {i: 9 for i in range(8)}
+    (row,) = claim_rows.family_rows("arm", ARM, _arm({"a": a, "b": b}), "", "arm")
+    assert "7/1/0" in row.statistic and row.estimate == "0.875"
+    (details,) = claim_rows.arm_details(ARM, _arm({"a": a, "b": b}))
+    assert details[6] == "0.5 [0.5, 0.5] (7)" and details[3] == "0/1, p 1"
+    swapped = {**ARM, "pairs": [("b", "a")]}
+    (row,) = claim_rows.family_rows("arm", swapped, _arm({"a": a, "b": b}), "", "arm")
+    assert "1/7/0" in row.statistic and row.estimate == "0.125"
+
+
+def test_log_ratio_ties_within_the_stated_tolerance():
+    """Two runs at one optimum differ by rounding (1e-13 in log U): tied at tie = 1e-9."""
+    values = {"a": {i: 1.0 + 1e-13 for i in range(8)}, "b": {i: 1.0 for i in range(8)}}
+    spec = {"measure": "log_ratio", "tie": 1e-9, "pairs": [("a", "b")]}
+    (row,) = claim_rows.family_rows("tab", spec, _records(values), "", "tab")
+    assert "0/0/8" in row.statistic and row.verdict == NOT_TESTABLE
+    (row,) = claim_rows.family_rows("tab", {**spec, "tie": 0.0}, _records(values), "", "tab")
+    assert "8/0/0" in row.statistic and row.verdict == "supported"
+
+
+def test_a_family_reads_only_its_estimator_or_protocol():
+    values = {"a": {i: 2.0 for i in range(8)}, "b": {i: 1.0 for i in range(8)}}
+    records = _records(values, estimator="exact") + _records(
+        {"a": {i: 1.0 for i in range(8)}, "b": {i: 2.0 for i in range(8)}}, estimator="forward"
+    )
+    spec = {**SPEC, "pairs": [("a", "b")]}
+    for estimator, verdict in (("exact", "supported"), ("forward", "not supported")):
+        (row,) = claim_rows.family_rows("t", {**spec, "estimator": estimator}, records, "", "t")
+        assert row.verdict == verdict and row.n == "8"
+
+
+def test_an_infinite_estimate_is_an_error_not_a_cell():
+    with pytest.raises(ValueError, match="non-finite"):
+        claim_rows.fmt(math.inf)
+    assert claim_rows.fmt(None) == "not reached"
 
 
 def _run(optimiser, alpha, repetition, final):
-    seeds = {"n_experiments": 6, "tuning": 2}
+    """A nonlinear record (pgn.experiments.nonlinear.COLUMNS); rows 4 and 5 tune."""
     return {
         "optimiser": optimiser,
-        "alpha": alpha,
         "step": "linear_anneal",
+        "alpha": alpha,
         "repetition": repetition,
-        "config": {"seeds": seeds},
-        "summary": {"objective": final},
+        "tuning": repetition >= 4,
+        "added": False,
+        "objective": final,
     }
 
 
@@ -58,11 +145,13 @@ def test_nonlinear_scales_are_chosen_on_the_tuning_rows_only():
 
 
 def test_the_exact_checks_hold_where_the_theory_says():
-    rows = {r.claim: r for r in claims.h2_semidefinite() + claims.affine_invariance()}
-    rows.update({r.claim: r for r in claims.em_equals_newton_step() + claims.decomposition()})
+    rows = {r.claim: r for r in claim_checks.h2_semidefinite() + claim_checks.affine_invariance()}
+    rows.update(
+        {r.claim: r for r in claim_checks.em_equals_newton_step() + claim_checks.decomposition()}
+    )
     for claim, row in rows.items():
         if not claim.startswith("("):
-            assert row.verdict == "supported", (claim, row.estimate)
+            assert row.verdict == "holds", (claim, row.estimate)
     assert float(rows["the approximate Newton direction is affine invariant"].estimate) < 1e-10
     contrast = rows["(contrast) for a Gibbs policy, log pi not quadratic, they differ"]
     assert float(contrast.estimate) > 1e-2  # EM is not the Newton step there: the check has power
@@ -118,51 +207,12 @@ def test_tuning_runs_the_grown_scales_until_the_best_lies_inside(tmp_path, monke
         swept.extend((name, float(a)) for a in overrides[3].split("=")[1].split(","))
 
     monkeypatch.setattr(reproduce, "run_sweep", run_sweep)
-    monkeypatch.setattr(reproduce, "load_runs", runs)
+    monkeypatch.setattr(reproduce.report_nonlinear, "finished", runs)
     best = reproduce.tune_nonlinear(reproduce.SCALES["small"], tmp_path)
     assert best["approximate_newton"] == 48.0 and best["steepest"] == 0.0001 / 8
     grown = [a for name, a in swept if name == "approximate_newton"]
     assert grown == [1, 6, 12, 18, 24, 48, 96]
     assert len(swept) == len(set(swept))  # no scale is run twice
-
-
-def test_the_tetris_claim_rows_carry_the_paired_t_verdicts(monkeypatch):
-    from pgn.experiments import tetris_claim
-    from tests.test_tetris_claim import values
-
-    monkeypatch.setattr(tetris_claim, "scores", lambda sweep: values(2.0, 0.1))
-    rows = claims.tetris_claim_rows(None)
-    assert len(rows) == 6 and {r.verdict for r in rows} == {"supported"}
-    assert rows[0].claim == "approximate Newton beats steepest ascent"
-    assert rows[0].experiment == "Tetris (tetris_claim), iteration 12" and rows[0].estimate == "2"
-    monkeypatch.setattr(tetris_claim, "scores", lambda sweep: values(2.0, 0.1, repetitions=16))
-    rows = claims.tetris_claim_rows(None)
-    assert len(rows) == 12 and [r.n for r in rows] == ["16"] * 6 + ["4"] * 6
-    assert rows[6].experiment == "Tetris (tetris_claim, repetitions 12 on alone), iteration 12"
-    variant = claims.STUDIES["tetris_claim_cautious"][1](None)  # named, figure and all
-    assert variant[0].experiment == "Tetris (tetris_claim_cautious), iteration 12"
-    assert variant[0].figure == "tetris_claim_cautious.png" and rows[0].figure == "tetris_claim.png"
-
-
-def test_the_tetris_direction_rows_pair_gains_on_policies(tmp_path):
-    """8 policies, approximate Newton's gain 0.1 above steepest ascent's at each: 8/0 wins, and
-    the finding row reports the median angle to natural gradient."""
-    import json
-
-    from pgn.experiments import tetris_directions
-
-    for i in range(8):
-        gain = {name: 0.05 * i for name in tetris_directions.COMPARED}
-        gain["steepest"] -= 0.1
-        record = {"index": i, "gain": gain,
-                  "agreement": {"angle/natural-approximate_newton": 1.0 + i,
-                                "h2_fisher_residual": 0.01}}  # fmt: skip
-        (tmp_path / f"{i}.json").write_text(json.dumps(record))
-    rows = claims.tetris_direction_rows(tmp_path)
-    steepest = next(r for r in rows if r.claim == "approximate Newton beats steepest ascent")
-    assert steepest.verdict == "supported" and "8/0/0" in steepest.statistic
-    assert rows[-1].verdict == "reported" and rows[-1].estimate == "4.5 degrees"
-    assert claims.tetris_direction_rows(tmp_path / "none") == []
 
 
 def test_every_small_sweep_runs_on_the_preregistered_master(tmp_path):

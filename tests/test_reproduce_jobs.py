@@ -13,9 +13,9 @@ def test_queued_jobs_land_in_the_multirun_directories(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     common = ["iterations=1", "optimiser=steepest,natural", "seeds.repetition=0,1"]
     common += ["tensorboard=false"]
-    multirun = _sweep("tabular_compare", tmp_path / "multirun", *common)
+    multirun = _sweep({"master": 0}, "tabular_compare", tmp_path / "multirun", *common)
     subprocess.run([sys.executable, "-m", "pgn", "-m", *multirun], check=True, capture_output=True)
-    run_jobs([_sweep("tabular_compare", tmp_path / "queued", *common)], workers=2)
+    run_jobs([_sweep({"master": 0}, "tabular_compare", tmp_path / "queued", *common)], workers=2)
     made = lambda root: sorted(  # noqa: E731
         str(p.parent.relative_to(root)) for p in root.rglob("summary.json")
     )

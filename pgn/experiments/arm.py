@@ -24,13 +24,14 @@ machine, as the runs' numbers are.
 from __future__ import annotations
 
 import argparse
+import math
 from collections import Counter, defaultdict
 from pathlib import Path
 
 import numpy as np
 
 from pgn.experiments.paired import family
-from pgn.experiments.runs import OPTIMISERS, load_runs, publish, save
+from pgn.experiments.runs import OPTIMISERS, load_runs, publish, save, stop_reason
 from pgn.tasks.arm import NOISE_PROTOCOLS
 
 TARGET = 0.99
@@ -67,6 +68,34 @@ def arm_runs(sweep: Path) -> list[dict]:
         run["total_evaluations"] = float(evaluations[-1])
         run["stopped"] = run["summary"].get("stopped")
     return runs
+
+
+# what the claims read of an arm run: its record (pgn.experiments.run_data); None: never reached
+COLUMNS = ("optimiser", "noise", "search", "repetition", "master", "budget", "reach_iteration",
+           "reach_seconds", "reach_evaluations", "seconds", "final_ratio", "stopped")  # fmt: skip
+
+
+def records(runs: list[dict]) -> list[dict]:
+    """arm_runs' runs as records: the budget in iterations, the total seconds, and the iteration,
+    seconds and objective evaluations at which each reached TARGET (None if it never did)."""
+    never = lambda x: None if math.isinf(x) else x  # noqa: E731
+    return [
+        {
+            "optimiser": r["optimiser"],
+            "noise": r["noise"],
+            "search": r["search"],
+            "repetition": r["repetition"],
+            "master": r["config"]["seeds"]["master"],
+            "budget": r["iterations"],
+            "reach_iteration": never(r["reach_iteration"]),
+            "reach_seconds": never(r["reach_seconds"]),
+            "reach_evaluations": never(r["reach_evaluations"]),
+            "seconds": float(r["clock"][-1]),
+            "final_ratio": float(r["ratio"][-1]),
+            "stopped": stop_reason(r["summary"]),
+        }
+        for r in runs
+    ]
 
 
 def _by(runs, *keys) -> dict:

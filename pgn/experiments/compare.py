@@ -291,9 +291,11 @@ def _comparison_row(env_id: str, reference: str, c) -> str:
     d, interval = c.differences, c.interval
     t = paired_t(d) if len(d) > 1 else None
     mean = f"{t.mean:+.1f} [{t.low:+.1f}, {t.high:+.1f}] | {t.p:.3g}" if t else "- | -"
+    finite = np.isfinite([interval.low, interval.high]).all()
+    span = f"[{interval.low:+.1f}, {interval.high:+.1f}]" if finite else "[n < 6]"
     return (
         f"| {env_id} | {reference} - {c.name} | {len(d)} "
-        f"| {interval.median:+.1f} [{interval.low:+.1f}, {interval.high:+.1f}] "
+        f"| {interval.median:+.1f} {span} "
         f"| {mean} | {c.sign.wins}-{c.sign.losses} | {c.sign.p:.3g} | {c.wilcoxon_p:.3g} "
         f"| {c.holm_p:.3g} | {c.verdict} |"
     )
@@ -344,7 +346,7 @@ def report(
         lines += [
             "",
             "Paired on seeds: the median difference of final return with its distribution-free "
-            "95% interval (infinite below 6 seeds), the mean difference with its t interval and "
+            "95% interval (none below 6 seeds), the mean difference with its t interval and "
             "paired t p (a reading, not the verdict), wins-losses, the sign test, Wilcoxon, Holm "
             f"{FAMILIES[holm]}; "
             f"verdict on '{reference} returns more' "

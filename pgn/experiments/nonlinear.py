@@ -29,30 +29,47 @@ def scale(run) -> float:
     return run["alpha"] if run["step"] != "fixed" else 1.0
 
 
+# what the report and the claims read of a run: its record (pgn.experiments.run_data)
+COLUMNS = ("optimiser", "step", "alpha", "repetition", "master", "tuning", "added", "objective")
+
+
+def finished(sweep: Path) -> list[dict]:
+    """The finished runs under `sweep`, each with its record's columns: alpha (its scale), tuning
+    (on one of the last seeds.tuning rows?), added (a scale past its preset's grid?) and its final
+    U on fresh trajectories (objective)."""
+    runs = [r for r in load_runs(sweep) if r["summary"] is not None]
+    for run in runs:
+        seeds, grid = run["config"]["seeds"], run["config"].get("sweeps", {}).get(run["optimiser"])
+        run["alpha"] = scale(run)
+        run["master"] = seeds["master"]
+        run["tuning"] = run["repetition"] >= seeds["n_experiments"] - seeds.get("tuning", 0)
+        run["added"] = grid is not None and run["alpha"] not in [float(a) for a in grid["alpha"]]
+        run["objective"] = run["summary"]["objective"]
+    return runs
+
+
+def records(runs: list[dict]) -> list[dict]:
+    return [{c: run[c] for c in COLUMNS} for run in runs]
+
+
 def by_scale(runs):
     """{optimiser: {alpha: [runs]}} in the canonical optimiser order."""
     table = defaultdict(lambda: defaultdict(list))
     for run in runs:
-        table[run["optimiser"]][scale(run)].append(run)
+        table[run["optimiser"]][run["alpha"]].append(run)
     order = {name: i for i, name in enumerate(OPTIMISERS)}
     return dict(sorted(table.items(), key=lambda kv: order.get(kv[0], 99)))
 
 
 def _final(group) -> np.ndarray:
-    return np.array([g["summary"]["objective"] for g in group])
-
-
-def is_tuning(run) -> bool:
-    """Is the run on one of its sweep's tuning repetitions (the last seeds.tuning rows)?"""
-    seeds = run["config"]["seeds"]
-    return run["repetition"] >= seeds["n_experiments"] - seeds.get("tuning", 0)
+    return np.array([g["objective"] for g in group])
 
 
 def split(runs) -> tuple[list, list]:
     """(tuning runs, evaluated runs); with no tuning rows, every run is both (the scale is then
     chosen on the runs it is reported on, which favours it: the table says so)."""
-    tuning = [r for r in runs if is_tuning(r)]
-    evaluated = [r for r in runs if not is_tuning(r)]
+    tuning = [r for r in runs if r["tuning"]]
+    evaluated = [r for r in runs if not r["tuning"]]
     return (tuning, evaluated) if tuning else (runs, runs)
 
 
@@ -70,12 +87,6 @@ def _mean_se(final) -> str:
     return f"{mean:.2f} ± {se:.2f}"
 
 
-def _preset_grid(run, name: str) -> list[float]:
-    """The scales the run's experiment preset lists for `name` (its config's `sweeps`)."""
-    grid = run["config"].get("sweeps", {}).get(name, {})
-    return [float(a) for a in grid.get("alpha", [scale(run)])]
-
-
 def table(runs) -> str:
     tuning, evaluated = split(runs)
     best = best_scales(runs)
@@ -91,7 +102,7 @@ def table(runs) -> str:
     for name, scales in by_scale(tuning).items():
         for alpha in sorted(scales):
             mark = " **best**" if alpha == best[name] else ""
-            mark += "" if alpha in _preset_grid(scales[alpha][0], name) else " (added)"
+            mark += " (added)" if scales[alpha][0]["added"] else ""
             lines.append(
                 f"| {name} | {scales[alpha][0]['step']} | {alpha:g}{mark} | "
                 f"{len(scales[alpha])} | {_mean_se(_final(scales[alpha]))} |"
@@ -105,7 +116,8 @@ def table(runs) -> str:
         "|---|---|---|---|",
     ]
     for name, group in chosen(runs).items():
-        lines.append(f"| {name} | {scale(group[0]):g} | {len(group)} | {_mean_se(_final(group))} |")
+        alpha, final = group[0]["alpha"], _mean_se(_final(group))
+        lines.append(f"| {name} | {alpha:g} | {len(group)} | {final} |")
     return "\n".join(lines) + "\n"
 
 
@@ -147,7 +159,7 @@ def figures(runs, prefix: Path, grid, trajectories) -> None:
         curves = np.stack([g["estimate"][1:length] for g in group])
         mean, se = mean_and_stderr(curves, single=0.0)
         steps = np.arange(length - 1)
-        (line,) = axis.plot(steps, mean, label=f"{name} (alpha {scale(group[0]):g})")
+        (line,) = axis.plot(steps, mean, label=f"{name} (alpha {group[0]['alpha']:g})")
         axis.fill_between(steps, mean - se, mean + se, color=line.get_color(), alpha=0.2)
     axis.set_xlabel("iteration")
     axis.set_ylabel("U (50-trajectory estimate): mean ± s.e.")
@@ -171,7 +183,7 @@ def figures(runs, prefix: Path, grid, trajectories) -> None:
 
 
 def report(sweep: Path, prefix: Path, grid=(25, 17), trajectories=100) -> str:
-    runs = [r for r in load_runs(sweep) if r["summary"] is not None]
+    runs = finished(sweep)
     if not runs:
         raise SystemExit(f"pgn.experiments.nonlinear: no finished runs under {sweep}")
     return publish(

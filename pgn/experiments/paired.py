@@ -17,7 +17,9 @@ objective, differs between them by rounding only (1e-15 in log U), and rounding 
 
 Verdict rule (`verdict`), for "a is smaller (faster) than b" at level 0.05 after Holm within the
 family: `supported` if the adjusted sign-test p < 0.05 and a wins more pairs than it loses; `not
-supported` if the adjusted p < 0.05 and a loses more; otherwise `inconclusive`. The sign test is
+supported` if the adjusted p < 0.05 and a loses more; `not testable at this n` if no outcome of
+the pairs could reach p < 0.05 (5 or fewer untied pairs: 2 / 2^5 = 0.0625); otherwise
+`inconclusive`. The sign test is
 the primary test because times to a target are censored (inf) and far from normal; the Wilcoxon
 p on the uncensored pairs is reported beside it.
 """
@@ -75,7 +77,17 @@ def holm(pvalues) -> np.ndarray:
     return adjusted
 
 
+NOT_TESTABLE = "not testable at this n"
+
+
+def smallest_p(untied: int) -> float:
+    """The smallest two-sided sign-test p that `untied` non-tied pairs can give: 2 / 2^untied."""
+    return min(1.0, 2.0 * 0.5**untied)
+
+
 def verdict(test: SignTest, adjusted_p: float, level: float = 0.05) -> str:
+    if smallest_p(test.wins + test.losses) > level:
+        return NOT_TESTABLE
     if adjusted_p < level and test.wins > test.losses:
         return "supported"
     if adjusted_p < level and test.losses > test.wins:

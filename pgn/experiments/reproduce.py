@@ -2,7 +2,8 @@
 
     python -m pgn.experiments.reproduce --scale small|paper --out runs/reproduce [--only PART]
 
-The figures and tables are copied to docs/results/ (docs/results/paper/ at the paper's scale).
+The figures and tables are copied to docs/results/ (docs/results/paper/ at the paper's scale), and
+the records the claims are computed from (one CSV per sweep) to docs/results/data/<scale>/.
 
 Each sweep is an ordinary Hydra multirun (printed before it runs, so it can be re-run by hand)
 with the joblib launcher on both cores. Runs resume (resume=true), so a killed `make reproduce`
@@ -21,7 +22,6 @@ from pgn.experiments import claims, includes
 from pgn.experiments import nonlinear as report_nonlinear
 from pgn.experiments import tetris as report_tetris
 from pgn.experiments.jobs import run_jobs, run_sweep
-from pgn.experiments.runs import load_runs
 from pgn.experiments.sweeps import (
     SCALES,
     arm_sweeps,
@@ -72,8 +72,7 @@ def tune_nonlinear(scale: dict, sweeps: Path) -> dict[str, float]:
     while added:
         for overrides in nonlinear_tuning_sweeps(scale, sweeps, added):
             run_sweep(overrides)
-        tuning = [r for r in load_runs(sweeps / "nonlinear") if r["summary"] is not None]
-        best = report_nonlinear.best_scales(tuning)
+        best = report_nonlinear.best_scales(report_nonlinear.finished(sweeps / "nonlinear"))
         added = {n: extended(grids[n], best[n], original[n]) for n in grids}
         added = {n: a for n, a in added.items() if a}
         for name, scales in added.items():
@@ -112,12 +111,15 @@ def main() -> None:
         begun = time.perf_counter()
         PARTS[part](scale, sweeps, args.out)
         print(f"pgn reproduce: {part} took {time.perf_counter() - begun:.0f} s", flush=True)
-    claims.report(sweeps, args.out / "claims.md")
-    print(f"pgn reproduce: claims written to {args.out / 'claims.md'}")
+    data = args.out / "data" / args.scale  # the records every claim is computed from
+    claims.extract(sweeps, data)
+    claims.report(data, args.out / "claims.md")
+    print(f"pgn reproduce: claims written to {args.out / 'claims.md'} from {data}")
     published = Path("docs/results") if args.scale == "small" else Path("docs/results/paper")
     published.mkdir(parents=True, exist_ok=True)
     for path in sorted(args.out.glob("*.png")) + sorted(args.out.glob("*.md")):
         shutil.copy(path, published / path.name)
+    shutil.copytree(data, Path("docs/results/data") / args.scale, dirs_exist_ok=True)
     for doc in includes.refresh(DOCS):  # the docs' tables, from the reports just published
         print(f"pgn reproduce: refreshed the tables of {doc}")
     print(
