@@ -1,11 +1,13 @@
 """Mutation testing (issue 9): each formula swapped for its nearest neighbour must fail a test.
 
-    python -m tests.mutants [--only NAME ...] [--out docs/results/mutants.md]     (`make mutants`)
+    python -m tests.mutants [--only NAME ...] [--own-tests-only] [--out docs/results/mutants.md]
+                                                                                 (`make mutants`)
 
 Each mutant replaces one exact snippet of one file (the snippet must occur once: a mutant that no
 longer applies is reported as such, not silently skipped) in a copy of the tracked files, and runs
-the tests named beside it there; the mutant is killed if they fail. The table says which tests
-killed each mutant and which survived (a survivor is a formula no test pins down).
+the tests named beside it there; the mutant is killed if they fail. One that they miss then meets
+the whole fast suite (unless --own-tests-only), so the kill rate is the suite's. The table says
+which tests killed each mutant and which survived (a survivor is a formula no test pins down).
 """
 
 from __future__ import annotations
@@ -224,6 +226,42 @@ MUTANTS = (
     Mutant("the step tolerance takes the best score's step, not the smallest near it",
            "pgn/steps/step_set.py", "chosen = min(near, key=lambda i: self.candidates[i])",
            "chosen = max(near, key=lambda i: results[i].score)", ("tests/test_steps.py",)),
+    # the verdict path of the claims report (issue 24, item 8)
+    Mutant("the verdict rule supports without significance", "pgn/experiments/paired.py",
+           "if adjusted_p < level and test.wins > test.losses:", "if test.wins > test.losses:",
+           ("tests/test_claims.py",)),
+    Mutant("'not testable' from the one-sided smallest p", "pgn/experiments/paired.py",
+           "return min(1.0, 2.0 * 0.5**untied)", "return min(1.0, 0.5**untied)",
+           ("tests/test_claims.py",)),
+    Mutant("the median interval one order statistic too narrow", "pgn/experiments/paired.py",
+           "median, float(d[k - 1]), float(d[n - k]), 1 - 2 * stats.binom.cdf(k - 1, n, 0.5)",
+           "median, float(d[k]), float(d[n - k - 1]), 1 - 2 * stats.binom.cdf(k - 1, n, 0.5)",
+           ("tests/test_paired.py",)),
+    Mutant("time to target: a censored run read as reached at the budget",
+           "pgn/experiments/claim_rows.py",
+           "m = ttt.kaplan_meier_median(times, [r[key] is not None for r in records])",
+           "m = ttt.kaplan_meier_median(times, [True for r in records])",
+           ("tests/test_claims.py",)),
+    Mutant("the Kaplan-Meier median's interval ends swapped", "pgn/experiments/time_to_target.py",
+           "first(sf.probabilities), first(band.low.probabilities), first(band.high.probabilities)",
+           "first(sf.probabilities), first(band.high.probabilities), first(band.low.probabilities)",
+           ("tests/test_time_to_target.py",)),
+    Mutant("Clopper-Pearson at a one-sided tail", "pgn/experiments/time_to_target.py",
+           "tail = (1 - level) / 2", "tail = 1 - level", ("tests/test_time_to_target.py",)),
+    Mutant("a family's tie tolerance ignored", "pgn/experiments/claim_rows.py",
+           'higher=not lower, resolution=spec["tie"]', "higher=not lower, resolution=0.0",
+           ("tests/test_claims.py",)),
+    Mutant("a family's pair compared the wrong way round", "pgn/experiments/claim_rows.py",
+           "found.append(((a, b), va, vb))", "found.append(((a, b), vb, va))",
+           ("tests/test_claims.py",)),
+    Mutant("time to target judged higher-is-better", "pgn/experiments/claim_rows.py",
+           'higher=not lower, resolution=spec["tie"]', 'higher=True, resolution=spec["tie"]',
+           ("tests/test_claims.py",)),
+    Mutant("the natural-step rule supports an interval that merely holds 1",
+           "pgn/experiments/claim_checks.py",
+           "if increased == count and low <= interval.low and interval.high <= top:",
+           "if increased == count and interval.low <= 1 <= interval.high:",
+           ("tests/test_claims.py",)),
 )  # fmt: skip
 
 
@@ -252,8 +290,10 @@ def passes(tests: tuple[str, ...], copy: Path) -> bool:
     return done.returncode == 0
 
 
-def run(mutant: Mutant, copy: Path) -> tuple[str, float]:
-    """'killed', 'survived' or 'not applicable' (the snippet is not there exactly once)."""
+def run(mutant: Mutant, copy: Path, whole: bool) -> tuple[str, float]:
+    """'killed', 'killed by the whole suite' (its own tests passed, the fast suite did not),
+    'survived' or 'not applicable' (the snippet is not there exactly once). The whole fast suite
+    runs only when `whole` and the mutant's own tests passed: a kill by them is a kill by it."""
     path = copy / mutant.path
     original = path.read_text()
     if original.count(mutant.old) != 1:
@@ -261,16 +301,21 @@ def run(mutant: Mutant, copy: Path) -> tuple[str, float]:
     path.write_text(original.replace(mutant.old, mutant.new))
     begun = time.perf_counter()
     try:
-        survived = passes(mutant.tests, copy)
+        outcome = "killed" if not passes(mutant.tests, copy) else "survived"
+        if outcome == "survived" and whole and not passes(("tests",), copy):
+            outcome = "killed by the whole suite"
     finally:
         path.write_text(original)
-    return ("survived" if survived else "killed"), time.perf_counter() - begun
+    return outcome, time.perf_counter() - begun
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--only", nargs="+", help="mutants whose name contains one of these")
     parser.add_argument("--out", type=Path, default=ROOT / "docs" / "results" / "mutants.md")
+    parser.add_argument(
+        "--own-tests-only", action="store_true", help="not the whole fast suite for survivors"
+    )
     args = parser.parse_args(argv)
     chosen = [m for m in MUTANTS if not args.only or any(o in m.name for o in args.only)]
     rows, survivors = [], 0
@@ -280,13 +325,17 @@ def main(argv: list[str] | None = None) -> int:
             if not passes(tests, Path(scratch)):
                 raise SystemExit(f"mutants: {' '.join(tests)} fail without any mutant")
         for mutant in chosen:
-            outcome, seconds = run(mutant, Path(scratch))
-            survivors += outcome != "killed"
+            outcome, seconds = run(mutant, Path(scratch), not args.own_tests_only)
+            survivors += not outcome.startswith("killed")
             rows.append(
                 f"| {mutant.name} | `{mutant.path}` | {', '.join(mutant.tests)} | {outcome} "
                 f"| {seconds:.0f} s |"
             )
             print(rows[-1], flush=True)
+    against = (
+        " by their own tests" if args.own_tests_only
+        else " (a mutant its own tests miss meets the whole fast suite: `pytest tests`)"
+    )  # fmt: skip
     table = "\n".join(
         ["| mutant | file | tests run | outcome | time |", "|---|---|---|---|---|", *rows]
     )
@@ -294,7 +343,7 @@ def main(argv: list[str] | None = None) -> int:
     args.out.write_text(
         "# Mutants: each formula swapped for its nearest neighbour\n\n"
         f"Written by `python -m tests.mutants` (`make mutants`): {len(rows) - survivors} of "
-        f"{len(rows)} killed.\n\n{table}\n"
+        f"{len(rows)} killed{against}.\n\n{table}\n"
     )
     return 1 if survivors else 0
 

@@ -29,12 +29,14 @@ def test_a_comparison_family_gets_sign_tests_holm_and_verdicts():
         "steepest": {i: 1.0 for i in range(8)},  # loses every pair: supported
         "natural": {i: 3.0 for i in range(8)},  # wins every pair: not supported
         "em": {i: 2.0 + (-1) ** i for i in range(8)},  # half and half: inconclusive
+        "newton": {i: 1.0 if i < 5 else 3.0 for i in range(8)},  # 5 wins, 3 losses: inconclusive
     }
-    pairs = [("approximate_newton", o) for o in ("steepest", "natural", "em")]
+    pairs = [("approximate_newton", o) for o in ("steepest", "natural", "em", "newton")]
     rows = claim_rows.family_rows("toy", {**SPEC, "pairs": pairs}, _records(values), "", "toy")
-    assert [r.verdict for r in rows] == ["supported", "not supported", "inconclusive"]
+    verdicts = ["supported", "not supported", "inconclusive", "inconclusive"]
+    assert [r.verdict for r in rows] == verdicts
     assert rows[0].estimate == "1" and rows[0].interval == "[1, 1]" and rows[0].n == "8"
-    assert "Holm 0.0234" in rows[0].statistic  # 3 * 2 / 2**8
+    assert "Holm 0.0312" in rows[0].statistic  # 4 * 2 / 2**8
     assert rows[0].experiment == "toy (family toy)"
 
 
@@ -234,3 +236,15 @@ def test_every_small_sweep_runs_on_the_preregistered_master(tmp_path):
     ]
     assert all(f"seeds.master={plan['master']}" in job for job in jobs)
     assert plan["master"] != 0  # fresh: every earlier make reproduce ran on master 0
+
+
+def test_the_natural_step_rule_cannot_be_met_by_an_imprecise_interval():
+    """An interval that holds 1 but reaches past [0.5, 2] is inconclusive, not support."""
+    from pgn.experiments.paired import MedianInterval
+
+    verdict = claim_checks.step_verdict
+    accept = (0.5, 2.0)
+    assert verdict(20, 20, MedianInterval(1.0, 0.3, 8.0, 0.96), accept) == "inconclusive"
+    assert verdict(20, 20, MedianInterval(1.0, 0.8, 1.3, 0.96), accept) == "supported"
+    assert verdict(19, 20, MedianInterval(1.0, 0.8, 1.3, 0.96), accept) == "not supported"
+    assert verdict(20, 20, MedianInterval(8.0, 6.0, 8.0, 0.96), accept) == "not supported"
