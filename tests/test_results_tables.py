@@ -42,7 +42,8 @@ def test_a_bar_inside_a_cell_is_escaped():
     assert cells(row) == 2 and row.startswith("| \\|\\|(-H2)/c")
 
 
-DOCS = sorted((ROOT / "docs").glob("*.md")) + sorted((ROOT / "docs/experiments").glob("*.md"))
+DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+DOCS += sorted((ROOT / "docs/experiments").glob("*.md"))
 
 
 def test_every_table_a_doc_includes_is_its_reports_table():
@@ -81,3 +82,35 @@ def test_an_actor_critic_report_regenerates_from_its_committed_rows(name, runs, 
     assert len(rows) == runs
     text = compare.report(rows, 100_000, reference, holm)
     assert (RESULTS / f"{name}.md").read_text().endswith(text)
+
+
+def test_the_claims_report_regenerates_byte_for_byte_from_its_records(tmp_path):
+    """docs/results/claims.md from the committed records (docs/results/data/small/), the
+    pre-registration and the Tetris confirmation's scores alone: no run is read."""
+    from pgn.experiments import claims
+
+    text = claims.report(RESULTS / "data" / "small", tmp_path / "claims.md")
+    assert text == (RESULTS / "claims.md").read_text()
+
+
+NUMBER = re.compile(r"(?<![\w./])-?\d+(?:,\d{3})*(?:\.\d+)?(?:e-?\d+)?(?![\w/]|\.\d)")
+
+
+def numbers(text: str) -> set[str]:
+    """The numbers written in text, not those inside names (CartPole-v1, tabular_S10, 2.13.0)."""
+    return {m.group() for m in NUMBER.finditer(text)}
+
+
+def test_every_number_in_the_readme_results_comes_from_a_generated_file():
+    """A number the README's Results state appears in a report some code wrote (docs/results)."""
+    readme = (ROOT / "README.md").read_text()
+    results = readme.split("## Results", 1)[1].split("\n## ", 1)[0]
+    generated = " ".join(p.read_text() for p in RESULTS.rglob("*.md"))
+    missing = sorted(n for n in numbers(results) if n not in numbers(generated))
+    assert not missing, f"README Results numbers found in no generated report: {missing}"
+
+
+def test_the_number_pattern_skips_names_and_versions():
+    assert numbers("CartPole-v1 tabular_S10 torch 2.13.0 ratio 1.02 [0.852, 1.22], 9-14 at 1e-9") == {
+        "1.02", "0.852", "1.22", "9", "14", "1e-9"
+    }  # fmt: skip

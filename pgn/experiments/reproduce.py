@@ -87,7 +87,8 @@ def reproduce_nonlinear(scale: dict, sweeps: Path, out: Path) -> None:
 
 
 # the hand-written docs whose tables are included from the published reports
-DOCS = sorted(Path("docs").glob("*.md")) + sorted(Path("docs/experiments").glob("*.md"))
+DOCS = [Path("README.md"), *sorted(Path("docs").glob("*.md"))]
+DOCS += sorted(Path("docs/experiments").glob("*.md"))
 PARTS = {
     "tabular": reproduce_tabular,
     "tetris": reproduce_tetris,
