@@ -206,7 +206,20 @@ def test_the_report_tunes_evaluates_and_pairs_on_shared_instances(tmp_path):
     assert bests[(0, "learned")] != bests[(0, "fixed")]
     assert "| approximate_newton | wolfe, double | 2/2 |" in text
     assert "| fixed | em | fixed | 2 |" in text
-    assert "| learned | natural | 2 |" in text and "| fixed | em | 2 |" in text
+    # the claims pair the runs' records: each protocol's own instances, never reached as None
+    from pgn.experiments.arm import records
+    from pgn.experiments.claim_rows import family_rows
+
+    found = records(runs)
+    assert {(r["noise"], r["optimiser"]) for r in found} >= {
+        ("learned", "natural"),
+        ("fixed", "em"),
+    }
+    assert all(r["reach_iteration"] is None or r["reach_iteration"] <= 4 for r in found)
+    spec = {"measure": "time_to_target", "tie": 0.0, "noise": "fixed",
+            "pairs": [("approximate_newton", "em")]}  # fmt: skip
+    (row,) = family_rows("arm_fixed", spec, found, "", "arm")
+    assert row.n == "2" and row.verdict == "not testable at this n"
     assert (tmp_path / "out" / "arm.png").stat().st_size > 10_000
 
 

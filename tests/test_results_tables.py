@@ -111,6 +111,5 @@ def test_every_number_in_the_readme_results_comes_from_a_generated_file():
 
 
 def test_the_number_pattern_skips_names_and_versions():
-    assert numbers("CartPole-v1 tabular_S10 torch 2.13.0 ratio 1.02 [0.852, 1.22], 9-14 at 1e-9") == {
-        "1.02", "0.852", "1.22", "9", "14", "1e-9"
-    }  # fmt: skip
+    text = "CartPole-v1 tabular_S10 torch 2.13.0 ratio 1.02 [0.852, 1.22], 9-14 at 1e-9"
+    assert numbers(text) == {"1.02", "0.852", "1.22", "9", "14", "1e-9"}

@@ -78,5 +78,5 @@ def test_the_report_pairs_approximate_newton_with_each_direction():
     row = next(line for line in text.splitlines() if "approximate_newton - steepest" in line)
     assert "| 8-0 |" in row and row.endswith("| supported |")
     natural = next(line for line in text.splitlines() if "approximate_newton - natural" in line)
-    assert "| 0-0 |" in natural and natural.endswith("| inconclusive |")
+    assert "| 0-0 |" in natural and natural.endswith("| not testable at this n |")
     assert "| 3/8 |" in text  # alpha* at the top of the set

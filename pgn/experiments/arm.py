@@ -8,10 +8,10 @@ that instance under the same noise protocol (each protocol is its own problem: w
 the optimum is lower). A run that stopped early (its line search could no longer move w, or,
 under `patience`, U had not risen for that many iterations in a row) keeps its last value. Per
 noise protocol: the median and quartiles against iteration and against seconds; per optimiser
-the instances that reach 99% of the best and the median iterations and seconds they took;
-approximate Newton against every other optimiser, paired on instances: a sign test on seconds to
-99% (never = inf), the Wilcoxon test on the pairs where both got there, Holm across the
-optimisers of one protocol (pgn.experiments.paired states the verdict rule).
+the instances that reach 99% of the best and the median iterations and seconds they took. The
+paired comparisons are the claims report's (pgn.experiments.claim_rows: censored iterations to
+99%, one Holm family per protocol, as docs/preregistration/claims.yaml fixes them), read from
+`records`.
 
 Tuning (`choose`): per optimiser, the (method, first trial) pair whose tuning runs reach 99% of
 their instance's best on the most tuning instances, then with the fewest objective evaluations
@@ -30,12 +30,10 @@ from pathlib import Path
 
 import numpy as np
 
-from pgn.experiments.paired import family
 from pgn.experiments.runs import OPTIMISERS, load_runs, publish, save, stop_reason
 from pgn.tasks.arm import NOISE_PROTOCOLS
 
 TARGET = 0.99
-COMPARED = ("steepest", "natural", "em", "diagonal_newton", "newton")  # approximate Newton's pairs
 
 
 def arm_runs(sweep: Path) -> list[dict]:
@@ -182,39 +180,6 @@ def table(runs: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def comparisons(runs: list[dict]) -> tuple[str, list[dict]]:
-    """Approximate Newton against each optimiser the paper compares it with (and Newton's method),
-    per protocol: the table and its rows. The Gauss-Newton methods, pgn's additions from the
-    journal version, are compared in the claims report; adding them here would widen the Holm
-    family until 8 instances could decide nothing."""
-    lines = [
-        "| noise | approximate Newton vs | instances | AN faster / slower / tied (seconds to "
-        "99%, never = inf) | sign test p (Holm) | Wilcoxon p, pairs both reached | verdict |",
-        "|---|---|---|---|---|---|---|",
-    ]
-    results = []
-    grouped = _by(runs, "noise", "optimiser")
-    for noise in NOISE_PROTOCOLS:
-        ours = {r["repetition"]: r for r in grouped.get((noise, "approximate_newton"), [])}
-        pairs = []
-        for other in COMPARED:
-            theirs = {r["repetition"]: r for r in grouped.get((noise, other), [])}
-            shared = sorted(set(ours) & set(theirs))
-            if other == "approximate_newton" or not shared:
-                continue
-            a = [ours[i]["reach_seconds"] for i in shared]
-            pairs.append((other, a, [theirs[i]["reach_seconds"] for i in shared]))
-        for c in family(pairs, higher=False):
-            test, n = c.sign, len(c.differences)
-            results.append({"noise": noise, "other": c.name, "n": n, "verdict": c.verdict})
-            lines.append(
-                f"| {noise} | {c.name} | {n} | {test.wins} / {test.losses} / {test.ties} "
-                f"| {test.p:.3g} ({c.holm_p:.3g}) | {c.wilcoxon_p:.3g}, {c.wilcoxon_n} "
-                f"| {c.verdict} |"
-            )
-    return "\n".join(lines) + "\n", results
-
-
 def figure(runs: list[dict], path: Path, title: str) -> None:
     import matplotlib
 
@@ -255,8 +220,10 @@ def report(sweep: Path, prefix: Path, title: str, tuning: Path | None = None) ->
     if tuning is not None:
         choices = choose(arm_runs(tuning))
         text += "## Tuning: each optimiser's line search\n\n" + tuning_table(choices) + "\n"
-    paired, _ = comparisons(runs)
-    text += "## Evaluation\n\n" + table(runs) + "\n## Approximate Newton, paired\n\n" + paired
+    text += "## Evaluation\n\n" + table(runs) + (
+        "\nThe paired comparisons (censored iterations to 99%, the pre-registered families "
+        "arm_fixed, arm_learned and arm_two_phase) are in the claims report.\n"
+    )
     return publish(prefix, title, lambda path: figure(runs, path, title), text)
 
 
