@@ -220,9 +220,13 @@ def report(sweep: Path, prefix: Path, title: str, tuning: Path | None = None) ->
     if tuning is not None:
         choices = choose(arm_runs(tuning))
         text += "## Tuning: each optimiser's line search\n\n" + tuning_table(choices) + "\n"
-    text += "## Evaluation\n\n" + table(runs) + (
-        "\nThe paired comparisons (censored iterations to 99%, the pre-registered families "
-        "arm_fixed, arm_learned and arm_two_phase) are in the claims report.\n"
+    text += (
+        "## Evaluation\n\n"
+        + table(runs)
+        + (
+            "\nThe paired comparisons (censored iterations to 99%, the pre-registered families "
+            "arm_fixed, arm_learned and arm_two_phase) are in the claims report.\n"
+        )
     )
     return publish(prefix, title, lambda path: figure(runs, path, title), text)
 

@@ -189,7 +189,7 @@ def natural_step_gibbs() -> list[Row]:
     -H2 = sum_s d(s) V(s) F_s scales with the rewards' level): near a maximiser (w* + N(0, 0.25 I),
     on MDPs whose maximiser is interior) the line-optimal alpha* = argmax U(w + alpha p), alpha in
     [0, 20], for approximate Newton and natural gradient."""
-    found = {"approximate_newton": [], "natural": []}
+    found, ratios = {"approximate_newton": [], "natural": []}, []
     for seed, d in INTERIOR:
         mdp, features = random_mdp(12, 4, d, 0.9, generator(seed), branching=3, reward_density=0.4)
 
@@ -205,12 +205,24 @@ def natural_step_gibbs() -> list[Row]:
             stats = exact.tabular(mdp, features, w)
             for name, direction in found.items():
                 p = (approximate_newton if name == "approximate_newton" else natural)(stats).vector
+                if name == "approximate_newton":  # on a quadratic U, alpha* = p'H2p / p'Hp
+                    ratios.append((p @ stats.h2 @ p / (p @ stats.hessian @ p)).item())
 
                 def line(a, p=p, mdp=mdp, features=features, w=w):
                     return -_objective(mdp, features, w + a * p)
 
                 direction.append(minimize_scalar(line, bounds=(0, 20), method="bounded").x)
-    return [
+    ratio = median_interval(np.array(ratios))
+    curvature = Row(
+        "(finding) along approximate Newton's direction, H2 curves more than H",
+        f"exact tabular, the same {len(ratios)} points",
+        "median p^T H2 p / p^T H p (alpha* of the quadratic model of U along p)",
+        f"{ratio.median:.3g}",
+        f"[{ratio.low:.3g}, {ratio.high:.3g}]",
+        str(len(ratios)),
+        "reported",
+    )
+    return [curvature] + [
         Row(
             f"(finding) the line-optimal step of {label} for a Gibbs policy",
             f"exact tabular, {len(INTERIOR)} MDPs with an interior maximiser w*, 5 points "
