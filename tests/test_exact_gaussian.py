@@ -269,3 +269,18 @@ def test_h1_prime_equals_gauss_hermite_cubature_pair_by_pair():
         total += weight * (score.T * mass) @ score
     torch.testing.assert_close(exact, total, rtol=1e-10, atol=1e-14)
     assert exact.abs().max() > 1e-3  # a reward the policy reaches, not a sum of zeros
+
+
+def test_a_singular_spread_gives_a_curvature_that_is_not_finite_not_a_lapack_error():
+    """A diverged closed loop's covariance can swamp the reward's in float64, so that Cov(z_t) +
+    R^-1 is singular at some t: H1' is then NaN (the trainer stops a deterministic run by name),
+    where torch.linalg.inv would raise from deep inside LAPACK."""
+    problem, w = instance(seed=3, horizon=8)
+    means, covs, closed_loop = marginals(problem, POLICY, w)
+    covs = covs.clone()
+    huge = torch.zeros(9, 9, dtype=f64)
+    huge[:2, :2] = 1e20  # rank one and 1e20 + R^-1 == 1e20: singular in float64
+    covs[5] = huge
+    weights, mean, cov = pair_gaussians(problem, means, covs, closed_loop)
+    assert not torch.isfinite(cov).all() and torch.isfinite(weights[:3]).all()
+    assert not torch.isfinite(h1_prime(problem, POLICY, w, means, covs, closed_loop)).all()
