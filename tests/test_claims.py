@@ -248,3 +248,15 @@ def test_the_natural_step_rule_cannot_be_met_by_an_imprecise_interval():
     assert verdict(20, 20, MedianInterval(1.0, 0.8, 1.3, 0.96), accept) == "supported"
     assert verdict(19, 20, MedianInterval(1.0, 0.8, 1.3, 0.96), accept) == "not supported"
     assert verdict(20, 20, MedianInterval(8.0, 6.0, 8.0, 0.96), accept) == "not supported"
+
+
+def test_a_run_that_stopped_early_is_censored_past_every_run_not_at_its_stop():
+    """6 of 8 runs stop at 0.04 s without reaching the target, 2 reach it at 5 s: the median time
+    is not reached (censored at their stops, S would fall to 0 at 5 s with 2 runs at risk)."""
+    records = _arm({"a": {i: (50 if i < 2 else None) for i in range(8)},
+                    "b": {i: 40 for i in range(8)}})  # fmt: skip
+    for r in records:
+        if r["optimiser"] == "a" and r["reach_seconds"] is None:
+            r["seconds"] = 0.04
+    (details,) = claim_rows.arm_details(ARM, records)
+    assert details[7].split("; ")[0].startswith("> 10 [")

@@ -177,9 +177,13 @@ def _estimate(e: ttt.Estimate) -> str:
 
 
 def _median(records: list[dict], key: str, budget: str) -> str:
-    """The Kaplan-Meier median of `key` (None: never), censored at each record's `budget`."""
-    times = [r[budget] if r[key] is None else r[key] for r in records]
+    """The Kaplan-Meier median of `key` (None: never). A run that never reached the target never
+    will (it ran its budget, or stopped where it could not move), so it is censored past every
+    run's end, at the largest `budget` of the records, not at its own (a run that stopped early
+    censored at its stop would leave the runs still at risk to decide the median)."""
+    horizon = max(r[budget] for r in records)
+    times = [horizon if r[key] is None else r[key] for r in records]
     m = ttt.kaplan_meier_median(times, [r[key] is not None for r in records])
-    bound = f"> {fmt(max(r[budget] for r in records))}"
+    bound = f"> {fmt(horizon)}"
     show = lambda x: bound if x is None else fmt(x)  # noqa: E731
     return f"{show(m.value)} [{show(m.low)}, {show(m.high)}]"
