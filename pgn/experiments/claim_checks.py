@@ -222,7 +222,7 @@ def natural_step_gibbs() -> list[Row]:
         str(len(ratios)),
         "reported",
     )
-    return [curvature] + [
+    return [
         Row(
             f"(finding) the line-optimal step of {label} for a Gibbs policy",
             f"exact tabular, {len(INTERIOR)} MDPs with an interior maximiser w*, 5 points "
@@ -239,7 +239,7 @@ def natural_step_gibbs() -> list[Row]:
             ("natural gradient", found["natural"]),
         )
         for interval in [median_interval(np.array(steps))]
-    ]
+    ] + [curvature]
 
 
 def step_verdict(increased: int, count: int, interval, accept: tuple[float, float]) -> str:
@@ -260,7 +260,8 @@ def natural_step_arm(plan: dict) -> tuple[list[Row], dict]:
     Newton step with alpha = 1), at w = the supplement's start (seeded 9100 + i) with its gains
     moved by N(0, 0.25) (9200 + i) on problem 9000 + i: (a) does U(w + p_AN) > U(w), and (b) the
     line-optimal alpha* = argmax U(w + alpha p_AN) over the plan's search range, an alpha* at its
-    upper bound censored there. Returns the claim's row and the per-instance values."""
+    upper bound censored there. Returns the claim's row and the per-instance values (U(w + p_AN) /
+    U(w), alpha*)."""
     count, high = plan["instances"], plan["search_high"]
     env = ArmEnvConfig(horizon=30)
     policy = LinearGaussianPolicy(2 * env.links, env.links)
@@ -276,18 +277,19 @@ def natural_step_arm(plan: dict) -> tuple[list[Row], dict]:
         def u(a, w=w, p=p, problem=problem):
             return arm_objective(problem, policy, w + a * p).item()
 
-        rises.append(u(1.0) - u(0.0))
+        rises.append(u(1.0) / u(0.0))
         found = minimize_scalar(lambda a: -u(a), bounds=(0.0, high), method="bounded")
         steps.append(min(float(found.x), high))
     interval = median_interval(np.array(steps))
     low, top = plan["accept"]
-    increased = sum(r > 0 for r in rises)
+    increased = sum(r > 1 for r in rises)
     verdict = step_verdict(increased, count, interval, (low, top))
     censored = sum(a >= high - 1e-3 for a in steps)
     row = Row(
         "alpha = 1 is approximate Newton's natural step where log pi is quadratic in w",
         f"exact Gaussian, {count} arm instances (H = 30), sigma fixed",
-        f"U(w + p_AN) > U(w) on {increased}/{count}; median alpha* = argmax U(w + alpha p_AN), "
+        f"U(w + p_AN) > U(w) on {increased}/{count} (median ratio {np.median(rises):.3g}, "
+        f"secondary); median alpha* = argmax U(w + alpha p_AN), "
         f"alpha in [0, {high:g}] ({censored} at the bound); supported if U rises on all and the "
         f"interval lies in [{low:g}, {top:g}]",
         f"{interval.median:.3g}",
@@ -295,7 +297,7 @@ def natural_step_arm(plan: dict) -> tuple[list[Row], dict]:
         str(count),
         verdict,
     )
-    return [row], {"rise": rises, "alpha_star": steps}
+    return [row], {"ratio": rises, "alpha_star": steps}
 
 
 def decomposition() -> list[Row]:
