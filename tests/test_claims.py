@@ -260,3 +260,24 @@ def test_a_run_that_stopped_early_is_censored_past_every_run_not_at_its_stop():
             r["seconds"] = 0.04
     (details,) = claim_rows.arm_details(ARM, records)
     assert details[7].split("; ")[0].startswith("> 10 [")
+
+
+def test_records_off_the_plan_are_reported_as_exploratory_per_tabular_size(tmp_path, monkeypatch):
+    """The paper scale's records (tabular_S<S>.csv, another scale than the plan's) give the same
+    families, one per size, under an 'exploratory' heading."""
+    import shutil
+
+    from pgn.experiments import claims
+
+    for name in ("h2_semidefinite", "affine_invariance", "em_equals_newton_step", "decomposition",
+                 "natural_step_gibbs"):  # fmt: skip
+        monkeypatch.setattr(claims.checks, name, lambda: [])
+    monkeypatch.setattr(claims.checks, "natural_step_arm", lambda plan: ([], {}))
+    data = tmp_path / "paper"
+    data.mkdir()
+    small = Path("docs/results/data/small")
+    shutil.copy(small / "tabular.csv", data / "tabular_S10.csv")
+    text = claims.report(data, tmp_path / "claims.md")
+    assert "exploratory: these records are on seeds.master [3] at the paper scale" in text
+    assert "| tabular_S10, S = 10 (family tabular_exact) |" in text
+    assert "| comparisons (exploratory) | 2 |" in text  # AN beats EM, both statistics

@@ -269,9 +269,8 @@ def pair_gaussians(problem, means, covs, closed_loop):
     module's docstring, one component per pair (H (H + 1) / 2 of them)."""
     H, n = means.shape
     rewards = expected_rewards(problem, means, covs)
-    # a step whose spread is singular in float64 (a diverged closed loop's covariance swamps the
-    # reward's) has no finite inverse: NaN there, so the curvature is not finite and a
-    # deterministic run ends by name (curvature_not_finite) instead of raising from LAPACK
+    # a spread singular in float64 (a diverged loop's covariance swamps the reward's): NaN, so a
+    # deterministic run ends by name (curvature_not_finite) rather than by a LAPACK error
     spread_inv, singular = torch.linalg.inv_ex(covs + torch.linalg.inv(problem.precision))
     spread_inv = torch.where((singular > 0)[:, None, None], torch.nan, spread_inv)
     innovation = spread_inv @ (problem.target - means).unsqueeze(-1)  # (H, n, 1)

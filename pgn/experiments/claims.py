@@ -148,6 +148,18 @@ def counts_table(kinds: dict[str, list[Row]]) -> str:
     )
 
 
+def _status(plan: dict, scale: str, masters: set, registered: bool) -> str:
+    if registered:
+        return (
+            f"pre-registered: these records are the plan's runs ({scale} scale, seeds.master "
+            f"{plan['master']})"
+        )
+    return (
+        f"exploratory: these records are on seeds.master {sorted(masters)} at the {scale} "
+        f"scale, and the plan fixes seeds.master {plan['master']} at the {plan['scale']} scale"
+    )
+
+
 def report(data: Path, out: Path, plan_path: Path = PLAN, confirm: Path = CONFIRM) -> str:
     """claims.md from the records under `data` (extract), the Tetris confirmation's scores and the
     exact checks; written to `out` and returned."""
@@ -155,13 +167,7 @@ def report(data: Path, out: Path, plan_path: Path = PLAN, confirm: Path = CONFIR
     rows, details, masters = comparisons(data, plan)
     scale = data.name
     registered = masters == {plan["master"]} and scale == plan["scale"]
-    status = (
-        f"pre-registered: these records are the plan's runs ({scale} scale, seeds.master "
-        f"{plan['master']})"
-        if registered
-        else f"exploratory: these records are on seeds.master {sorted(masters)} at the {scale} "
-        f"scale, and the plan fixes seeds.master {plan['master']} at the {plan['scale']} scale"
-    )
+    status = _status(plan, scale, masters, registered)
     confirmation = confirmation_row(confirm)
     exact = checks.h2_semidefinite() + checks.affine_invariance()
     exact += checks.em_equals_newton_step() + checks.decomposition()
