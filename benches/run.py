@@ -15,7 +15,7 @@ from pathlib import Path
 
 import torch
 
-from benches import arm, derivatives, estimators, hessian_free, tetris
+from benches import actor_critic, arm, derivatives, estimators, hessian_free, tetris
 from benches.common import machine
 
 OUT = Path("BENCHMARKS.md")
@@ -34,6 +34,12 @@ GROUPS = {
         (
             "One Hessian-free direction for an MLP policy (each size in a fresh process)",
             hessian_free.run,
+        )
+    ],
+    "actor_critic": [
+        (
+            "The actor-critic estimator, one iteration (env=gymnasium's preset)",
+            actor_critic.run,
         )
     ],
     "tetris": [
