@@ -82,7 +82,7 @@ def _cell(found: dict[str, float], part: str) -> str:
     return f"{found[part] * 1e3:.0f} ms ({found[part] / found['bare']:.1f}x)"
 
 
-def run() -> str:
+def run() -> list[str]:
     torch.set_num_threads(1)
     lines = [
         "| environment | parameters (policy) | bare env, 2,048 random steps | collect | "
@@ -93,12 +93,13 @@ def run() -> str:
     for env_id in ENVS:
         d, found = _one(env_id)
         lines.append(f"| {env_id} | {d:,} | " + " | ".join(_cell(found, k) for k in PARTS) + " |")
-    return (
+    intro = (
         "One iteration's parts at the `env=gymnasium` preset (4 x 512 steps), median of "
         f"{REPEATS} interleaved runs on one thread; in brackets, the time relative to the bare "
-        "environment's 2,048 steps in the same run.\n\n" + "\n".join(lines) + "\n"
+        "environment's 2,048 steps in the same run."
     )
+    return [intro, "", *lines]
 
 
 if __name__ == "__main__":
-    print(run())
+    print("\n".join(run()))
