@@ -14,7 +14,7 @@ from pgn import directions
 from pgn.core.linalg import safeguarded_solve
 from pgn.directions.held import held_fixed
 from pgn.estimators.exact_gaussian import gaussian
-from pgn.experiments.arm import arm_runs, choose, report
+from pgn.experiments.arm import arm_runs, choose, records, report
 from pgn.trainer.loop import train
 from tests.test_exact_gaussian import instance
 from tests.test_train import config
@@ -131,16 +131,17 @@ def test_patience_tolerance_counts_the_rise_since_u_last_rose_by_more_than_it(tm
 
 
 def tuned(optimiser, search, evaluations, final, cost=1.0):
+    """A tuning run's record (pgn.experiments.arm.records); evaluations None: never reached."""
+    method, initialisation = search.split(", ")
     return {
         "optimiser": optimiser,
         "search": search,
-        "reach_evaluations": evaluations,
+        "method": method,
+        "initialisation": initialisation,
+        "reach_evaluations": None if math.isinf(evaluations) else evaluations,
         "total_evaluations": cost,
         "reach_seconds": 1.0,  # seconds do not enter the choice
-        "ratio": np.array([0.0, final]),
-        "config": {
-            "step": dict(zip(("method", "initialisation"), search.split(", "), strict=True))
-        },
+        "final_ratio": final,
     }
 
 
@@ -173,7 +174,7 @@ def test_the_report_tunes_evaluates_and_pairs_on_shared_instances(tmp_path):
             args = [f"optimiser={optimiser}", f"step.method={method}", f"seeds.repetition={rep}"]
             train(config(*small, *args), tmp_path / "tuning" / name)
     tuning = arm_runs(tmp_path / "tuning")
-    choices = choose(tuning)
+    choices = choose(records(tuning))
     assert choices["approximate_newton"]["reached"] == "2/2"
     # a run's cost is its objective evaluations: one estimate per iteration plus its search's
     # trials (the trials alone, or the iterations, would rank the searches differently)
@@ -207,7 +208,6 @@ def test_the_report_tunes_evaluates_and_pairs_on_shared_instances(tmp_path):
     assert "| approximate_newton | wolfe, double | 2/2 |" in text
     assert "| fixed | em | fixed | 2 |" in text
     # the claims pair the runs' records: each protocol's own instances, never reached as None
-    from pgn.experiments.arm import records
     from pgn.experiments.claim_rows import family_rows
 
     found = records(runs)

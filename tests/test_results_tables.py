@@ -113,3 +113,20 @@ def test_every_number_in_the_readme_results_comes_from_a_generated_file():
 def test_the_number_pattern_skips_names_and_versions():
     text = "CartPole-v1 tabular_S10 torch 2.13.0 ratio 1.02 [0.852, 1.22], 9-14 at 1e-9"
     assert numbers(text) == {"1.02", "0.852", "1.22", "9", "14", "1e-9"}
+
+
+def test_every_reports_tables_regenerate_from_its_committed_records():
+    """Each report of make reproduce (after its title) from docs/results/data/small/ alone: the
+    figures need the runs, the tables do not."""
+    from pgn.experiments import arm, nonlinear, run_data, tabular, tetris
+
+    data = RESULTS / "data" / "small"
+    read = lambda name: run_data.read(data / f"{name}.csv")  # noqa: E731
+    texts = {
+        "tabular": tabular.table(read("tabular")),
+        "tetris": tetris.table(read("tetris")),
+        "arm": arm.text(read("arm"), read("arm_tuning")),
+        "nonlinear": nonlinear.table(read("nonlinear")),
+    }
+    for name, text in texts.items():
+        assert (RESULTS / f"{name}.md").read_text().split("\n\n", 1)[1] == text, name

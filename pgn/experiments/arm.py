@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pgn.experiments.runs import OPTIMISERS, load_runs, publish, save, stop_reason
+from pgn.experiments.runs import OPTIMISERS, load_runs, publish, save, stopped
 from pgn.tasks.arm import NOISE_PROTOCOLS
 
 TARGET = 0.99
@@ -68,20 +68,20 @@ def arm_runs(sweep: Path) -> list[dict]:
     return runs
 
 
-# what the claims read of an arm run: its record (pgn.experiments.run_data); None: never reached
-COLUMNS = ("optimiser", "noise", "search", "repetition", "master", "budget", "reach_iteration",
-           "reach_seconds", "reach_evaluations", "seconds", "final_ratio", "stopped")  # fmt: skip
-
-
 def records(runs: list[dict]) -> list[dict]:
-    """arm_runs' runs as records: the budget in iterations, the total seconds, and the iteration,
-    seconds and objective evaluations at which each reached TARGET (None if it never did)."""
+    """arm_runs' runs as what the reports and the claims read of them (pgn.experiments.run_data):
+    the line search, the budget in iterations, the iteration, seconds and objective evaluations at
+    which each reached TARGET (None if it never did), its totals, its final U / best, and why and
+    when it stopped early."""
     never = lambda x: None if math.isinf(x) else x  # noqa: E731
+    step = lambda r, key: r["config"]["step"].get(key)  # noqa: E731
     return [
         {
             "optimiser": r["optimiser"],
             "noise": r["noise"],
             "search": r["search"],
+            "method": step(r, "method"),
+            "initialisation": step(r, "initialisation"),
             "repetition": r["repetition"],
             "master": r["config"]["seeds"]["master"],
             "budget": r["iterations"],
@@ -89,8 +89,10 @@ def records(runs: list[dict]) -> list[dict]:
             "reach_seconds": never(r["reach_seconds"]),
             "reach_evaluations": never(r["reach_evaluations"]),
             "seconds": float(r["clock"][-1]),
+            "seconds_per_iteration": float(r["seconds"][1:].mean()),
+            "total_evaluations": r["total_evaluations"],
             "final_ratio": float(r["ratio"][-1]),
-            "stopped": stop_reason(r["summary"]),
+            **stopped(r["summary"]),
         }
         for r in runs
     ]
@@ -108,26 +110,29 @@ def _median(values, fmt: str = ".0f") -> str:
     return f"{np.median(finite):{fmt}}" if finite else "never"
 
 
+def _inf(value: float | None) -> float:
+    return np.inf if value is None else value
+
+
 def choose(tuning: list[dict]) -> dict[str, dict]:
-    """optimiser -> {"method", "initialisation", "search", "reached", "evaluations", "final",
-    "all"}."""
+    """The tuning runs' records -> {optimiser: {"method", "initialisation", "search", "reached",
+    "evaluations", "final", "all"}}."""
     choices = {}
     for (optimiser,), group in _by(tuning, "optimiser").items():
         scored = []
         for (search,), runs in _by(group, "search").items():
-            evaluations = [r["reach_evaluations"] for r in runs]
+            evaluations = [_inf(r["reach_evaluations"]) for r in runs]
             reached = sum(np.isfinite(e) for e in evaluations)
-            final = float(np.mean([r["ratio"][-1] for r in runs]))
+            final = float(np.mean([r["final_ratio"] for r in runs]))
             median = float(np.median(evaluations))
             cost = float(np.sum([r["total_evaluations"] for r in runs]))
-            step = runs[0]["config"]["step"]
             key = (-reached, median, -final, cost, search)
-            scored.append((key, search, step, reached, median, final, runs))
+            scored.append((key, search, runs[0], reached, median, final, runs))
         scored.sort(key=lambda s: s[0])
-        _, search, step, reached, median, final, runs = scored[0]
+        _, search, first, reached, median, final, runs = scored[0]
         choices[optimiser] = {
-            "method": step["method"],
-            "initialisation": step["initialisation"],
+            "method": first["method"],
+            "initialisation": first["initialisation"],
             "search": search,
             "reached": f"{reached}/{len(runs)}",
             "evaluations": median,
@@ -154,6 +159,7 @@ def tuning_table(choices: dict[str, dict]) -> str:
 
 
 def table(runs: list[dict]) -> str:
+    """The evaluation table of the runs' records."""
     lines = [
         "| noise | optimiser | line search | instances | final U / best (median) "
         "| reached 99% | iterations to 99% (median) | seconds to 99% (median) "
@@ -166,16 +172,16 @@ def table(runs: list[dict]) -> str:
             group = grouped.get((noise, optimiser))
             if not group:
                 continue
-            reached = sum(np.isfinite(g["reach_iteration"]) for g in group)
-            per_iteration = np.mean([g["seconds"][1:].mean() for g in group])
-            reasons = Counter(g["stopped"]["reason"] for g in group if g["stopped"])
-            stopped = ", ".join(f"{n} {why}" for why, n in sorted(reasons.items())) or "0"
+            reached = sum(g["reach_iteration"] is not None for g in group)
+            per_iteration = np.mean([g["seconds_per_iteration"] for g in group])
+            reasons = Counter(g["stopped"] for g in group if g["stopped"])
+            early = ", ".join(f"{n} {why}" for why, n in sorted(reasons.items())) or "0"
             lines.append(
                 f"| {noise} | {optimiser} | {group[0]['search']} | {len(group)} "
-                f"| {np.median([g['ratio'][-1] for g in group]):.3g} | {reached}/{len(group)} "
-                f"| {_median(g['reach_iteration'] for g in group)} "
-                f"| {_median((g['reach_seconds'] for g in group), '.3g')} | {per_iteration:.3f} "
-                f"| {stopped} |"
+                f"| {np.median([g['final_ratio'] for g in group]):.3g} | {reached}/{len(group)} "
+                f"| {_median(_inf(g['reach_iteration']) for g in group)} "
+                f"| {_median((_inf(g['reach_seconds']) for g in group), '.3g')} "
+                f"| {per_iteration:.3f} | {early} |"
             )
     return "\n".join(lines) + "\n"
 
@@ -212,23 +218,27 @@ def figure(runs: list[dict], path: Path, title: str) -> None:
     save(fig, path, title, dpi=110)
 
 
+def text(evaluated: list[dict], tuning: list[dict] | None = None) -> str:
+    """The report's Markdown after its title, from the records alone (`records`)."""
+    out = ""
+    if tuning:
+        out += "## Tuning: each optimiser's line search\n\n" + tuning_table(choose(tuning)) + "\n"
+    return out + (
+        "## Evaluation\n\n"
+        + table(evaluated)
+        + "\nThe paired comparisons (censored iterations to 99%, the pre-registered families "
+        "arm_fixed, arm_learned and arm_two_phase) are in the claims report.\n"
+    )
+
+
 def report(sweep: Path, prefix: Path, title: str, tuning: Path | None = None) -> str:
     runs = arm_runs(sweep)
     if not runs:
         raise SystemExit(f"pgn.experiments.arm: no finished runs under {sweep}")
-    text = ""
-    if tuning is not None:
-        choices = choose(arm_runs(tuning))
-        text += "## Tuning: each optimiser's line search\n\n" + tuning_table(choices) + "\n"
-    text += (
-        "## Evaluation\n\n"
-        + table(runs)
-        + (
-            "\nThe paired comparisons (censored iterations to 99%, the pre-registered families "
-            "arm_fixed, arm_learned and arm_two_phase) are in the claims report.\n"
-        )
+    tuned = records(arm_runs(tuning)) if tuning is not None else None
+    return publish(
+        prefix, title, lambda path: figure(runs, path, title), text(records(runs), tuned)
     )
-    return publish(prefix, title, lambda path: figure(runs, path, title), text)
 
 
 def main() -> None:

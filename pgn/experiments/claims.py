@@ -27,9 +27,11 @@ from pgn.experiments import arm as report_arm
 from pgn.experiments import claim_checks as checks
 from pgn.experiments import nonlinear as report_nonlinear
 from pgn.experiments import run_data, tetris_confirm
+from pgn.experiments import tabular as report_tabular
+from pgn.experiments import tetris as report_tetris
 from pgn.experiments.claim_rows import NAMES, Row, arm_details, family_rows
 from pgn.experiments.paired import NOT_TESTABLE
-from pgn.experiments.runs import final_records, markdown_row
+from pgn.experiments.runs import markdown_row
 
 ROOT = Path(__file__).resolve().parents[2]
 PLAN = ROOT / "docs/preregistration/claims.yaml"
@@ -42,11 +44,13 @@ def _size(path: Path) -> int:
 
 def extract(sweeps: Path, data: Path) -> list[Path]:
     """Each sweep's records under `data`, one CSV per sweep found under `sweeps` (make reproduce's
-    layout: tabular or tabular_S<S>, tetris, arm, nonlinear)."""
+    layout: tabular or tabular_S<S>, tetris, arm_tuning, arm, nonlinear), from which every
+    report's tables regenerate (the figures need the runs)."""
     readers = {
-        "tabular": lambda p: final_records(p, "optimiser", "estimator", "repetition"),
-        "tetris": lambda p: final_records(p, "optimiser", "repetition"),
+        "tabular": report_tabular.records,
+        "tetris": lambda p: report_tetris.records(report_tetris.load(p)),
         "arm": lambda p: report_arm.records(report_arm.arm_runs(p)),
+        "arm_tuning": lambda p: report_arm.records(report_arm.arm_runs(p)),
         "nonlinear": lambda p: report_nonlinear.records(report_nonlinear.finished(p)),
     }
     written = []

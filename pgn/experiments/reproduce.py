@@ -58,7 +58,7 @@ def reproduce_tetris(scale: dict, sweeps: Path, out: Path) -> None:
 
 def reproduce_arm(scale: dict, sweeps: Path, out: Path) -> None:
     run_sweep(arm_tuning_sweep(scale, sweeps))
-    choices = report_arm.choose(report_arm.arm_runs(sweeps / "arm_tuning"))
+    choices = report_arm.choose(report_arm.records(report_arm.arm_runs(sweeps / "arm_tuning")))
     run_jobs(arm_sweeps(scale, sweeps, choices))
     title = f"3-link arm, arm_{scale['preset']}: exact statistics"
     print(report_arm.report(sweeps / "arm", out / "arm", title, sweeps / "arm_tuning"))

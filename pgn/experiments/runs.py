@@ -53,27 +53,12 @@ def load_runs(sweep: Path) -> list[dict]:
     return runs
 
 
-def stop_reason(summary: dict) -> str | None:
-    """Why a run stopped before its budget ("REASON at iteration K"); None if it did not."""
-    stopped = summary.get("stopped")
-    return None if not stopped else f"{stopped['reason']} at iteration {stopped['iteration']}"
-
-
-def final_records(sweep: Path, *keys: str) -> list[dict]:
-    """One record per finished run under `sweep` (pgn.experiments.run_data): the run's `keys`
-    (of load_runs), its seeds.master, its final objective, the iterations it ran and why it
-    stopped early (None: it ran its budget)."""
-    return [
-        {
-            **{k: run[k] for k in keys},
-            "master": run["config"]["seeds"]["master"],
-            "objective": float(run["summary"]["objective"]),
-            "iterations": len(run["exact"]) - 1,
-            "stopped": stop_reason(run["summary"]),
-        }
-        for run in load_runs(sweep)
-        if run["summary"] is not None
-    ]  # fmt: skip
+def stopped(summary: dict) -> dict:
+    """{"stopped": why a run stopped before its budget, "stopped_at": the iteration}, both None
+    if it ran its budget."""
+    early = summary.get("stopped")
+    return {"stopped": early["reason"] if early else None,
+            "stopped_at": early["iteration"] if early else None}  # fmt: skip
 
 
 def markdown_row(cells) -> str:

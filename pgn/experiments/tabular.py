@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pgn.experiments.runs import OPTIMISERS, command_line, load_runs, publish, save
+from pgn.experiments.runs import OPTIMISERS, command_line, load_runs, publish, save, stopped
 
 
 def normalise_progress(runs: list[dict]) -> None:
@@ -31,15 +31,40 @@ def normalise_progress(runs: list[dict]) -> None:
         )
 
 
-def first_reach(progress: np.ndarray, level: float) -> float:
+def first_reach(progress: np.ndarray, level: float) -> float | None:
     hits = np.nonzero(progress >= level)[0]
-    return float(hits[0]) if hits.size else np.nan
+    return float(hits[0]) if hits.size else None
 
 
-def _reach(group: list[dict], level: float) -> str:
-    """'k/n, median m': how many instances reached progress >= level, and the median first
-    iteration at which those did."""
-    reached = [r for r in (first_reach(g["progress"], level) for g in group) if not np.isnan(r)]
+def records(sweep: Path) -> list[dict]:
+    """What the report and the claims read of each finished run (pgn.experiments.run_data): its
+    final exact U (objective) and progress, the first iterations at which its progress reached
+    0.95 and 0.99 (None: never), its seconds per iteration and safeguarded iterations."""
+    runs = [r for r in load_runs(sweep) if r["summary"] is not None]
+    normalise_progress(runs)
+    return [
+        {
+            "optimiser": r["optimiser"],
+            "estimator": r["estimator"],
+            "repetition": r["repetition"],
+            "master": r["config"]["seeds"]["master"],
+            "objective": float(r["exact"][-1]),
+            "progress": float(r["progress"][-1]),
+            "reach95": first_reach(r["progress"], 0.95),
+            "reach99": first_reach(r["progress"], 0.99),
+            "seconds_per_iteration": float(r["seconds"][1:].mean()),
+            "safeguarded": float(r["safeguarded"]),
+            "iterations": len(r["exact"]) - 1,
+            **stopped(r["summary"]),
+        }
+        for r in runs
+    ]
+
+
+def _reach(group: list[dict], key: str) -> str:
+    """'k/n, median m': how many instances reached the level (key: reach95, reach99), and the
+    median first iteration at which those did."""
+    reached = [g[key] for g in group if g[key] is not None]
     median = f", median {np.median(reached):.0f}" if reached else ""
     return f"{len(reached)}/{len(group)}{median}"
 
@@ -53,6 +78,7 @@ def groups(runs):
 
 
 def table(runs: list[dict]) -> str:
+    """The report's table of the runs' records."""
     lines = [
         "| estimator | optimiser | final progress (mean ± sd) | final U (mean) "
         "| reached 95%: instances, iteration | reached 99% | s / iteration "
@@ -60,14 +86,14 @@ def table(runs: list[dict]) -> str:
         "|---|---|---|---|---|---|---|---|",
     ]
     for (estimator, optimiser), group in groups(runs).items():
-        final = np.array([g["progress"][-1] for g in group])
-        u = np.array([g["exact"][-1] for g in group])
-        seconds = np.mean([g["seconds"][1:].mean() for g in group])
+        final = np.array([g["progress"] for g in group])
+        u = np.array([g["objective"] for g in group])
+        seconds = np.mean([g["seconds_per_iteration"] for g in group])
         guarded = np.mean([g["safeguarded"] for g in group])
         lines.append(
             f"| {estimator} | {optimiser} | {final.mean():.3f} ± {final.std():.3f} "
-            f"| {u.mean():.4f} "
-            f"| {_reach(group, 0.95)} | {_reach(group, 0.99)} | {seconds:.4f} | {guarded:.1f} |"
+            f"| {u.mean():.4f} | {_reach(group, 'reach95')} | {_reach(group, 'reach99')} "
+            f"| {seconds:.4f} | {guarded:.1f} |"
         )
     return "\n".join(lines) + "\n"
 
@@ -108,7 +134,7 @@ def report(sweep: Path, prefix: Path, title: str) -> str:
             f"pgn.experiments.tabular: {len(incomplete)} runs under {sweep} are unfinished"
         )
     normalise_progress(runs)
-    return publish(prefix, title, lambda path: figure(runs, path, title), table(runs))
+    return publish(prefix, title, lambda path: figure(runs, path, title), table(records(sweep)))
 
 
 if __name__ == "__main__":

@@ -18,7 +18,7 @@ import numpy as np
 from omegaconf import OmegaConf
 
 from pgn.core.standard_error import mean_and_stderr
-from pgn.experiments.runs import OPTIMISERS, command_line, publish, save
+from pgn.experiments.runs import OPTIMISERS, command_line, publish, save, stopped
 
 PUBLISHED = (
     ("lambda-policy iteration (Scherrer 2013, Bertsekas-Ioffe protocol)", "about 4,000"),
@@ -35,6 +35,8 @@ def load(sweep: Path) -> dict[str, list[dict]]:
         curve = [r["objective/estimate"] for r in rows[1:]] + [summary["objective"]]
         runs[config["optimiser"]["name"]].append(
             {
+                "repetition": config["seeds"]["repetition"],
+                "master": config["seeds"]["master"],
                 "curve": np.array(curve, dtype=float),
                 "summary": summary,
                 "seconds": np.array([r["time/iteration"] for r in rows[1:]]),
@@ -45,21 +47,47 @@ def load(sweep: Path) -> dict[str, list[dict]]:
     return dict(sorted(runs.items(), key=lambda kv: order.get(kv[0], 99)))
 
 
-def table(runs: dict[str, list[dict]]) -> str:
+def records(runs: dict[str, list[dict]]) -> list[dict]:
+    """What the report and the claims read of each run of `load` (pgn.experiments.run_data): its
+    final policy's Gibbs lines per game on fresh games (objective) and greedy ones, its best
+    iteration's, its seconds and placements per iteration."""
+    return [
+        {
+            "optimiser": name,
+            "repetition": g["repetition"],
+            "master": g["master"],
+            "objective": float(g["summary"]["objective"]),
+            "gibbs": float(g["summary"]["evaluation"]["gibbs_lines_per_game"]),
+            "greedy": float(g["summary"]["evaluation"]["greedy_lines_per_game"]),
+            "best": float(g["curve"].max()),
+            "seconds_per_iteration": float(g["seconds"].mean()),
+            "placements_per_iteration": float(np.diff(g["placements"], prepend=0).mean()),
+            "iterations": len(g["seconds"]),
+            **stopped(g["summary"]),
+        }
+        for name, group in runs.items()
+        for g in group
+    ]
+
+
+def table(records: list[dict]) -> str:
+    """The report's table of the runs' records, in the canonical optimiser order."""
     lines = [
         "| optimiser | repetitions | final Gibbs lines/game (fresh games) "
         "| final greedy lines/game | best iteration's lines/game | s / iteration "
         "| placements / iteration |",
         "|---|---|---|---|---|---|---|",
     ]
-    for name, group in runs.items():
-        gibbs = mean_and_stderr([g["summary"]["evaluation"]["gibbs_lines_per_game"] for g in group])
-        greedy = mean_and_stderr(
-            [g["summary"]["evaluation"]["greedy_lines_per_game"] for g in group]
-        )
-        best = mean_and_stderr([g["curve"].max() for g in group])
-        seconds = np.mean([g["seconds"].mean() for g in group])
-        placements = np.mean([np.diff(g["placements"], prepend=0).mean() for g in group])
+    grouped = defaultdict(list)
+    for r in records:
+        grouped[r["optimiser"]].append(r)
+    order = {name: i for i, name in enumerate(OPTIMISERS)}
+    for name, group in sorted(grouped.items(), key=lambda kv: order.get(kv[0], 99)):
+        gibbs = mean_and_stderr([g["gibbs"] for g in group])
+        greedy = mean_and_stderr([g["greedy"] for g in group])
+        best = mean_and_stderr([g["best"] for g in group])
+        seconds = np.mean([g["seconds_per_iteration"] for g in group])
+        placements = np.mean([g["placements_per_iteration"] for g in group])
         lines.append(
             f"| {name} | {len(group)} | {gibbs[0]:.1f} ± {gibbs[1]:.1f} | {greedy[0]:.1f} ± "
             f"{greedy[1]:.1f} | {best[0]:.1f} ± {best[1]:.1f} | {seconds:.2f} | {placements:,.0f} |"
@@ -99,7 +127,7 @@ def report(sweep: Path, prefix: Path, title: str) -> str:
     runs = load(sweep)
     if not runs:
         raise SystemExit(f"pgn.experiments.tetris: no finished runs (summary.json) under {sweep}")
-    return publish(prefix, title, lambda path: figure(runs, path, title), table(runs))
+    return publish(prefix, title, lambda path: figure(runs, path, title), table(records(runs)))
 
 
 if __name__ == "__main__":
