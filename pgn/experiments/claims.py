@@ -46,11 +46,12 @@ def extract(sweeps: Path, data: Path) -> list[Path]:
     """Each sweep's records under `data`, one CSV per sweep found under `sweeps` (make reproduce's
     layout: tabular or tabular_S<S>, tetris, arm_tuning, arm, nonlinear), from which every
     report's tables regenerate (the figures need the runs)."""
+    arm = lambda p: report_arm.records(report_arm.arm_runs(p))  # noqa: E731
     readers = {
         "tabular": report_tabular.records,
         "tetris": lambda p: report_tetris.records(report_tetris.load(p)),
-        "arm": lambda p: report_arm.records(report_arm.arm_runs(p)),
-        "arm_tuning": lambda p: report_arm.records(report_arm.arm_runs(p)),
+        "arm": arm,
+        "arm_tuning": arm,
         "nonlinear": lambda p: report_nonlinear.records(report_nonlinear.finished(p)),
     }
     written = []

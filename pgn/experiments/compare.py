@@ -85,6 +85,10 @@ PGN = {
     "approximate_newton, actor-critic, Gauss-Newton": [
         "optimiser=approximate_newton_network", "optimiser.curvature=gauss_newton"
     ],
+    "approximate_newton, actor-critic, Gauss-Newton, orthogonal init": [
+        "optimiser=approximate_newton_network", "optimiser.curvature=gauss_newton",
+        "policy.init=orthogonal",
+    ],
     "natural, actor-critic": ["optimiser=natural_network"],
     "steepest, actor-critic": ["optimiser=steepest"],
 }  # fmt: skip
