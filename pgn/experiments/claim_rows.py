@@ -69,7 +69,9 @@ def values(records: list[dict], spec: dict) -> dict[str, dict[int, float]]:
     """{optimiser: {repetition: the measured value}} of a family's records: log objective for
     log_ratio, objective for difference, iterations to target (inf: never) for time_to_target."""
     if spec["measure"] == "difference" and records and "tuning" in records[0]:
-        chosen = report_nonlinear.chosen(records)  # each optimiser at its tuned scale
+        # a tuned sweep's records (the nonlinear system's) hold every scale of every optimiser:
+        # each is compared at the scale its tuning rows chose, on the other rows
+        chosen = report_nonlinear.chosen(records)
         records = [r for group in chosen.values() for r in group]
     out = defaultdict(dict)
     for r in records:

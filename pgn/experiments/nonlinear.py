@@ -49,6 +49,7 @@ def finished(sweep: Path) -> list[dict]:
 
 
 def records(runs: list[dict]) -> list[dict]:
+    """`finished`'s runs as records: COLUMNS only, all the report's table and the claims read."""
     return [{c: run[c] for c in COLUMNS} for run in runs]
 
 
