@@ -69,7 +69,8 @@ def test_a_stale_include_is_named_and_refreshed(tmp_path):
      ("gymnasium_gauss_newton", 15, "approximate_newton, actor-critic, Gauss-Newton", "methods"),
      ("gymnasium_trpo", 30, "approximate_newton, actor-critic, Gauss-Newton", "methods"),
      ("gymnasium_walltime", 4, "approximate_newton, actor-critic, Gauss-Newton", "methods"),
-     ("gymnasium_orthogonal", 20, "approximate_newton, actor-critic, Gauss-Newton", "methods")],
+     ("gymnasium_orthogonal", 20, "approximate_newton, actor-critic, Gauss-Newton", "methods"),
+     ("gymnasium_trpo10", 40, "approximate_newton, actor-critic, Gauss-Newton", "methods")],
 )  # fmt: skip
 def test_an_actor_critic_report_regenerates_from_its_committed_rows(name, runs, reference, holm):
     """The report's tables and verdicts from the per-run rows in docs/results/data/ alone (the
