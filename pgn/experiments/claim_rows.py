@@ -148,6 +148,7 @@ def arm_details(spec: dict, records: list[dict]) -> list[list[str]]:
         hit_a = np.array([r["reach_iteration"] is not None for r in ra])
         hit_b = np.array([r["reach_iteration"] is not None for r in rb])
         both = hit_a & hit_b
+        only_a, only_b = int((hit_a & ~hit_b).sum()), int((hit_b & ~hit_a).sum())
         ratio = ttt.geometric_ratio(
             [r["reach_iteration"] for r, h in zip(ra, both, strict=True) if h],
             [r["reach_iteration"] for r, h in zip(rb, both, strict=True) if h],
@@ -158,8 +159,7 @@ def arm_details(spec: dict, records: list[dict]) -> list[list[str]]:
                 f"{NAMES.get(a, a)} vs {NAMES.get(b, b)}",
                 _share(hit_a),
                 _share(hit_b),
-                f"{int((hit_a & ~hit_b).sum())}/{int((hit_b & ~hit_a).sum())}, p "
-                f"{ttt.mcnemar(int((hit_a & ~hit_b).sum()), int((hit_b & ~hit_a).sum())):.3g}",
+                f"{only_a}/{only_b}, p {ttt.mcnemar(only_a, only_b):.3g}",
                 _median(ra, "reach_iteration", "budget"),
                 _median(rb, "reach_iteration", "budget"),
                 "both reached < 2" if ratio is None else _estimate(ratio) + f" ({both.sum()})",
