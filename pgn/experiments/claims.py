@@ -48,7 +48,7 @@ def extract(sweeps: Path, data: Path) -> list[Path]:
     report's tables regenerate (the figures need the runs)."""
     arm = lambda p: report_arm.records(report_arm.arm_runs(p))  # noqa: E731
     readers = {
-        "tabular": report_tabular.records,
+        "tabular": lambda p: report_tabular.records(report_tabular.finished(p)),
         "tetris": lambda p: report_tetris.records(report_tetris.load(p)),
         "arm": arm,
         "arm_tuning": arm,

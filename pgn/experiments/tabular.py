@@ -36,12 +36,17 @@ def first_reach(progress: np.ndarray, level: float) -> float | None:
     return float(hits[0]) if hits.size else None
 
 
-def records(sweep: Path) -> list[dict]:
-    """What the report and the claims read of each finished run (pgn.experiments.run_data): its
-    final exact U (objective) and progress, the first iterations at which its progress reached
-    0.95 and 0.99 (None: never), its seconds per iteration and safeguarded iterations."""
+def finished(sweep: Path) -> list[dict]:
+    """The finished runs under `sweep`, their progress normalised per instance."""
     runs = [r for r in load_runs(sweep) if r["summary"] is not None]
     normalise_progress(runs)
+    return runs
+
+
+def records(runs: list[dict]) -> list[dict]:
+    """What the report and the claims read of each run of `finished` (pgn.experiments.run_data):
+    its final exact U (objective) and progress, the first iterations at which its progress
+    reached 0.95 and 0.99 (None: never), its seconds per iteration and safeguarded iterations."""
     return [
         {
             "optimiser": r["optimiser"],
@@ -134,7 +139,7 @@ def report(sweep: Path, prefix: Path, title: str) -> str:
             f"pgn.experiments.tabular: {len(incomplete)} runs under {sweep} are unfinished"
         )
     normalise_progress(runs)
-    return publish(prefix, title, lambda path: figure(runs, path, title), table(records(sweep)))
+    return publish(prefix, title, lambda path: figure(runs, path, title), table(records(runs)))
 
 
 if __name__ == "__main__":
