@@ -16,10 +16,10 @@ from pgn.estimators.exact_gaussian import (
     gaussian,
     gaussian_batch,
     marginals,
-    objective,
     reward_weighted_moments,
     reward_weighted_moments_pairwise,
 )
+from pgn.estimators.gaussian_marginals import objective
 from pgn.policies import LinearGaussianPolicy
 from pgn.tasks.arm import ArmEnvConfig, initial_policy, random_problem
 

@@ -16,11 +16,11 @@ from pgn.estimators.exact_gaussian import (
     gaussian_batch,
     h1_prime,
     marginals,
-    objective,
     pair_gaussians,
     reward_weighted_moments,
     reward_weighted_moments_pairwise,
 )
+from pgn.estimators.gaussian_marginals import objective
 from pgn.policies import LinearGaussianPolicy
 from pgn.tasks.arm import ArmEnvConfig, initial_policy, random_problem
 

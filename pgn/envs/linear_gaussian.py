@@ -1,5 +1,5 @@
 """A linear-Gaussian system with an unnormalised Gaussian reward, sampled: the arm problem
-(pgn.estimators.exact_gaussian.LinearGaussianProblem) as a vectorised environment, so the
+(pgn.estimators.gaussian_marginals.LinearGaussianProblem) as a vectorised environment, so the
 sampling estimators can be checked against the exact ones. States (N, n_s), actions (N, n_a)."""
 
 from __future__ import annotations

@@ -22,8 +22,8 @@ from pgn.core.seeds import generator
 from pgn.directions import approximate_newton, em, natural
 from pgn.envs.tabular import gibbs_observer, random_mdp
 from pgn.estimators.exact_gaussian import gaussian
-from pgn.estimators.exact_gaussian import objective as arm_objective
 from pgn.estimators.exact_tabular import cross_terms, solve_chain
+from pgn.estimators.gaussian_marginals import objective as arm_objective
 from pgn.experiments.claim_rows import Row
 from pgn.experiments.paired import median_interval
 from pgn.policies import GibbsPolicy, LinearGaussianPolicy
