@@ -40,12 +40,13 @@ COMPARE_STAMP := $(COMPARE_VENV)/.installed-stamp
 $(COMPARE_STAMP): pyproject.toml
 	python3 -m venv $(COMPARE_VENV)
 	$(COMPARE_VENV)/bin/python -m pip install -q -e '.[compare]' 2>&1 | grep -v 'is ignored' || true
-	$(COMPARE_VENV)/bin/python -c "import pgn, stable_baselines3, sb3_contrib"
+	$(COMPARE_VENV)/bin/python -c "import pgn, stable_baselines3, sb3_contrib, rliable, mujoco"
 	touch $(COMPARE_STAMP)
 
 compare: $(COMPARE_STAMP) ## pgn against TRPO and PPO on Gymnasium, docs/results/gymnasium.md (SCALE=small|full)
 	$(COMPARE_VENV)/bin/python -m pgn.experiments.compare --scale $(SCALE) --out runs/compare-$(SCALE) \
-		--publish docs/results $(COMPARE_ARGS)
+		--publish docs/results \
+		--plan docs/preregistration/gymnasium.yaml $(COMPARE_ARGS)
 
 lint: $(STAMP) ## ruff
 	$(VENV)/bin/ruff check pgn tests benches examples

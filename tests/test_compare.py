@@ -32,7 +32,7 @@ def test_the_report_pairs_approximate_newton_with_each_method_on_seeds():
         *rows("PPO", [r - 10 - s for s, r in enumerate(ours)]),
         *rows("TRPO", [r + (5 if s < 5 else -5) for s, r in enumerate(ours)]),
     ]
-    text = compare.report(results, 1000)
+    text = compare.report(results, 1000, reference="approximate_newton_cg")
     # mean ± s.e. (24.49 / sqrt 8), range, steps, seconds per 100k steps (2 s per 1,000)
     line = (
         "| CartPole-v1 | approximate_newton_cg | 8 | 135.0 ± 8.7 | 100.0 .. 170.0 | 1,000 | 200 |"
@@ -50,7 +50,7 @@ def test_a_comparison_resumes_from_its_results_and_runs_nothing_twice(tmp_path, 
     (tmp_path / "results.jsonl").write_text("".join(json.dumps(r) + "\n" for r in done))
     monkeypatch.setattr(compare, "pgn_run", lambda *a: pytest.fail("re-ran a finished run"))
     results = compare.run(
-        ["CartPole-v1"], 2, 1000, ["approximate_newton_cg", "steepest"], 4, tmp_path
+        ["CartPole-v1"], range(2), 1000, ["approximate_newton_cg", "steepest"], 4, tmp_path
     )
     assert sorted((r["method"], r["seed"]) for r in results) == sorted(
         (r["method"], r["seed"]) for r in done
@@ -60,7 +60,7 @@ def test_a_comparison_resumes_from_its_results_and_runs_nothing_twice(tmp_path, 
 def test_the_pgn_side_runs_to_its_budget_two_at_a_time_and_is_evaluated(tmp_path):
     """Two seeds in two spawned processes: each run stops at its budget, with its curve (one
     point an iteration, steps rising to the row's) and the figure drawn from the curves."""
-    results = compare.run(["CartPole-v1"], 2, 1500, ["steepest"], 4, tmp_path, jobs=2)
+    results = compare.run(["CartPole-v1"], range(2), 1500, ["steepest"], 4, tmp_path, jobs=2)
     assert [row["seed"] for row in results] == [0, 1]
     for row in results:
         assert row["steps"] >= 1500 and row["return"] > 0 and row["seconds"] > 0
@@ -103,7 +103,7 @@ def test_a_failed_run_is_named_after_the_others_ran(tmp_path, monkeypatch):
 
     monkeypatch.setattr(compare, "run_one", one)
     with pytest.raises(SystemExit, match=r"1 runs failed: \('CartPole-v1', 'steepest', 0\)"):
-        compare.run(["CartPole-v1"], 2, 1000, ["steepest"], 4, tmp_path)
+        compare.run(["CartPole-v1"], range(2), 1000, ["steepest"], 4, tmp_path)
     kept = (tmp_path / "results.jsonl").read_text().splitlines()
     assert [json.loads(line)["seed"] for line in kept] == [1]
 

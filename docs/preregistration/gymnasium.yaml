@@ -60,7 +60,8 @@ normalisation:
   Acrobot-v1: [-499.1, -100]
   Pendulum-v1: [-1207.2, -150]
   InvertedPendulum-v5: [5.0, 1000]
-bootstrap: {reps: 10000, seed: 0, method: percentile}  # rliable.library.get_interval_estimates
+bootstrap: {reps: 2000, seed: 0, method: percentile}  # rliable.library.get_interval_estimates
+  # (2,000: rliable's own examples' count; 10,000 took 5 minutes of Mann-Whitney statistics)
 secondary:
   - per-method IQM and mean of the normalised scores with 95% stratified-bootstrap intervals
   - probability of improvement of the reference over every other method

@@ -1,31 +1,33 @@
-"""pgn against its peers on Gymnasium environments (issue 10): approximate Newton and natural
-gradient by conjugate gradients and steepest ascent, each as `pgn env=gymnasium` runs, beside
-sb3-contrib's TRPO and Stable-Baselines3's PPO at their documented default hyperparameters, at
-one budget of environment steps, on shared seeds.
+"""pgn against its peers on Gymnasium environments (issues 10 and 23): pgn's directions, each as
+`pgn env=gymnasium` runs, beside sb3-contrib's TRPO and Stable-Baselines3's PPO at their
+documented default hyperparameters, at one budget of environment steps, on shared seeds.
 
     python -m pgn.experiments.compare [--scale small|full] [--envs ...] [--seeds N]
-        [--budget STEPS] [--methods ...] [--jobs 2] [--out runs/compare] [--publish DIR]
+        [--first-seed S] [--budget STEPS] [--methods ...] [--jobs 2] [--out runs/compare]
+        [--publish DIR] [--plan docs/preregistration/gymnasium.yaml]
 
-pgn's side, the same for its three directions: the 64 x 64 tanh MLP of policy=mlp (as
-Stable-Baselines3's MlpPolicy), 16 episodes a direction, and TRPO's solver settings (15 CG
-products, damping 0.1, here relative to the curvature along the gradient), and every step to a
-KL radius (step=kl_radius, max_kl = MAX_KL of the estimator's discounted per-episode KL), so that
-the methods differ only in where their directions point. MAX_KL was chosen once, before this
-comparison, from {0.01, 0.1, 1} on seed 1000 (not one of the compared seeds) of all three
-environments at 50,000 steps: the best mean rank over the 9 (environment, direction) pairs of the
-training return of the last 5 iterations (docs/own-problem.md, "Against the peers"). No line
-search, so every sample a pgn run draws estimates a direction. Approximate Newton also runs with
-the mean baseline (signed weights) and, where rewards can be negative, with them shifted to >= 0
-(`env.reward_offset` = FLOORS), so that both answers to "what if the weights are negative" are
-measured.
+The default methods (DEFAULT) are approximate Newton (Gauss-Newton part of H2), natural gradient
+and steepest ascent on env=gymnasium's one estimate (the actor-critic estimator on batches of
+steps, conf/env/gymnasium.yaml) and its trust-region step, so that they differ only in their
+curvature, and TRPO and PPO. Scales (SCALES): small is 10 seeds x 100,000 steps on CartPole-v1,
+Acrobot-v1, Pendulum-v1 and InvertedPendulum-v5; full adds Hopper-v5 at 1,000,000 steps on 5
+seeds. With --plan, the report adds the pre-registered targets, the overall test and rliable's
+aggregates (pgn.experiments.aggregate) for the first block.
+
+The other PGN entries are earlier configurations, kept so that their reports can be rerun: the
+paper's episodic estimator (whole episodes, reward-to-go weights) with a KL radius (MAX_KL of
+the discounted per-episode KL, chosen in issue 10 from {0.01, 0.1, 1} on seed 1000), with the
+mean baseline or rewards shifted to >= 0 (`env.reward_offset` = FLOORS), and actor-critic
+variants (full curvature, orthogonal initialisation). "<method>, max_kl <value>" runs a pgn
+method at step.max_kl = value (pgn.experiments.max_kl).
 
 Budget: a pgn run ends at the first iteration past it (`samples_budget`); PPO and TRPO learn for
 `total_timesteps` in whole rollouts of 2,048 steps. Final return, the same for every method: the
 mean undiscounted return of `--episodes` fresh episodes of the stochastic policy, reset from
 seeds shared by all methods. Learning curve: the undiscounted returns of the training episodes
 against the environment steps taken when they ended. Seconds: the wall time of training alone,
-one run a core (`--jobs` at once), per 100,000 steps. Comparison: per environment, approximate
-Newton (CG) against each other method, paired on seeds (pgn.experiments.paired: sign test and
+one run a core (`--jobs` at once), per 100,000 steps. Comparison: per environment, the
+reference against each other method, paired on seeds (pgn.experiments.paired: sign test and
 Wilcoxon on the differences of final return, Holm across the methods; the verdict rule is
 pgn.experiments.paired's).
 Every run has its own directory and a finished run is never re-run, so a killed comparison
@@ -59,8 +61,12 @@ from pgn.experiments.paired import family, paired_t
 from pgn.experiments.run_diagnostics import backfill, diagnostics, diagnostics_table
 from pgn.experiments.runs import copy_out
 
-ENVS = ("CartPole-v1", "Acrobot-v1", "Pendulum-v1")
-SCALES = {"small": {"seeds": 5, "budget": 100_000}, "full": {"seeds": 10, "budget": 300_000}}
+ENVS = ("CartPole-v1", "Acrobot-v1", "Pendulum-v1", "InvertedPendulum-v5")
+# each scale: blocks of (environments, seeds, budget), run and reported one after the other
+SCALES = {
+    "small": [(ENVS, 10, 100_000)],
+    "full": [(ENVS, 10, 100_000), (("Hopper-v5",), 5, 1_000_000)],
+}
 MAX_KL = 0.01
 # minus the smallest reward a step can pay: Acrobot's -1; Pendulum's -(pi^2 + 0.1 * 8^2 + 0.001
 # * 2^2) at the largest angle, speed and torque (CartPole's rewards are >= 0 already)
@@ -92,11 +98,23 @@ PGN = {
     "natural, actor-critic": ["optimiser=natural_network"],
     "steepest, actor-critic": ["optimiser=steepest"],
 }  # fmt: skip
+PEERS = ("TRPO", "PPO")
+REFERENCE = "approximate_newton, actor-critic, Gauss-Newton"  # env=gymnasium's default
+# make compare's methods: the three directions on env=gymnasium's one estimate, and the peers
+DEFAULT = [REFERENCE, "natural, actor-critic", "steepest, actor-critic", *PEERS]
 SHIFTED = "approximate_newton_cg, rewards >= 0"  # its offset is the environment's FLOORS entry
+VARIANT = ", max_kl "  # "<method>, max_kl <value>": a pgn method with step.max_kl=<value>
 COMMON = ["env=gymnasium",
           "iterations=100000", "tensorboard=false", "progress=false", "threads=1"]  # fmt: skip
-PEERS = ("TRPO", "PPO")
-REFERENCE = "approximate_newton_cg"
+
+
+def pgn_overrides(method: str) -> list[str] | None:
+    """The pgn overrides of a method (its PGN entry, and step.max_kl for a "<method>, max_kl
+    <value>" variant), or None for a peer or an unknown name."""
+    base, _, max_kl = method.partition(VARIANT)
+    if base not in PGN:
+        return None
+    return [*PGN[base], *([f"step.max_kl={float(max_kl)!r}"] if max_kl else [])]
 
 
 def methods_for(env_id: str, methods) -> list[str]:
@@ -129,8 +147,8 @@ def pgn_run(env_id: str, method: str, seed: int, budget: int, run_dir: Path) -> 
     one point an iteration (the mean return of its episodes, at the steps drawn by its end)."""
     if not (run_dir / "summary.json").exists():
         offset = [f"env.reward_offset={FLOORS[env_id]!r}"] if method == SHIFTED else []
-        overrides = [*COMMON, *PGN[method], *offset, f"env.id={env_id}", f"seeds.master={seed}",
-                     f"samples_budget={budget}", "resume=true",
+        overrides = [*COMMON, *pgn_overrides(method), *offset, f"env.id={env_id}",
+                     f"seeds.master={seed}", f"samples_budget={budget}", "resume=true",
                      f"hydra.run.dir={run_dir}"]  # fmt: skip
         done = subprocess.run([sys.executable, "-m", "pgn", *overrides])
         if done.returncode != 0:
@@ -220,7 +238,7 @@ def run_one(env_id: str, method: str, seed: int, budget: int, episodes: int, out
     torch.set_num_threads(1)
     run_dir = out / env_id / directory_name(method) / str(seed)
     evaluation = int(SeedPlan(0, seed + 1, 1).per_experiment("evaluation")[seed])
-    if method in PGN:
+    if pgn_overrides(method) is not None:
         facts = pgn_run(env_id, method, seed, budget, run_dir)
         act = pgn_actor(run_dir, evaluation)
     else:
@@ -230,15 +248,15 @@ def run_one(env_id: str, method: str, seed: int, budget: int, episodes: int, out
     row = {"env": env_id, "method": method, "seed": seed, "steps": int(facts["steps"]),
            "seconds": float(facts["seconds"]), "return": mean_and_stderr(values)[0],
            "stderr": mean_and_stderr(values)[1]}  # fmt: skip
-    if method in PGN:
+    if pgn_overrides(method) is not None:
         row["diagnostics"] = diagnostics(run_dir)
     return row
 
 
-def run(envs, seeds: int, budget: int, methods, episodes: int, out: Path, jobs: int = 1):
-    """Every (environment, method, seed), evaluated, `jobs` at a time (processes of one thread
-    each); results.jsonl keeps each row as it comes, and a row there is never run again. Returns
-    the rows asked for (results.jsonl may hold others)."""
+def run(envs, seeds, budget: int, methods, episodes: int, out: Path, jobs: int = 1):
+    """Every (environment, method, seed in seeds), evaluated, `jobs` at a time (processes of one
+    thread each); results.jsonl keeps each row as it comes, and a row there is never run again.
+    Returns the rows asked for (results.jsonl may hold others)."""
     out.mkdir(parents=True, exist_ok=True)
     results_file = out / "results.jsonl"
     done = {}
@@ -246,7 +264,7 @@ def run(envs, seeds: int, budget: int, methods, episodes: int, out: Path, jobs: 
         for line in results_file.read_text().splitlines():
             row = json.loads(line)
             done[(row["env"], row["method"], row["seed"])] = row
-    asked = [(env_id, method, seed) for env_id in envs for seed in range(seeds)
+    asked = [(env_id, method, seed) for env_id in envs for seed in seeds
              for method in methods_for(env_id, methods)]  # fmt: skip
     pending = [key for key in asked if key not in done]
 
@@ -309,13 +327,34 @@ FAMILIES = {"methods": "across the methods of an environment",
             "environments": "across every environment's pairs (one family)"}  # fmt: skip
 
 
+def _by_method(results: list[dict], env_id: str, reference: str) -> dict:
+    """{method: {seed: row}} of env_id's rows, the reference first, then by name."""
+    rows = [r for r in results if r["env"] == env_id]
+    methods = sorted({r["method"] for r in rows}, key=lambda m: (m != reference, m))
+    return {m: {r["seed"]: r for r in rows if r["method"] == m} for m in methods}
+
+
+def comparisons(results: list[dict], reference: str, holm: str = "methods") -> list[tuple]:
+    """(environment, pgn.experiments.paired.Comparison) of `reference` against each other
+    method, paired on seeds, Holm across the methods of an environment (holm="methods") or
+    across every environment's pairs (holm="environments")."""
+    pairs = []
+    for env_id in sorted({r["env"] for r in results}):
+        by = _by_method(results, env_id, reference)
+        pairs.append([(env_id, *pair) for pair in _pairs(by, list(by), reference)])
+    families = [[p for group in pairs for p in group]] if holm == "environments" else pairs
+    found = []
+    for group in families:
+        tests = family([(name, a, b) for _, name, a, b in group])
+        found += [(env_id, c) for (env_id, *_), c in zip(group, tests, strict=True)]
+    return found
+
+
 def report(
     results: list[dict], budget: int, reference: str = REFERENCE, holm: str = "methods"
 ) -> str:
     """Per environment: each method's final return (mean ± s.e. over seeds, its range), steps
-    and seconds per 100k steps; and `reference` against each other method, paired on seeds,
-    Holm across the methods of an environment (holm="methods") or across every environment's
-    pairs at once (holm="environments", one family)."""
+    and seconds per 100k steps; and `reference` against each other method (comparisons())."""
     lines = [
         f"Budget {budget:,} environment steps a run; final return = mean undiscounted return of "
         "fresh episodes of the stochastic policy, shared resets; seconds = training wall time "
@@ -325,28 +364,21 @@ def report(
         "| steps used (mean) | s / 100k steps |",
         "|---|---|---|---|---|---|---|",
     ]
-    comparisons, pairs = [], []
     for env_id in sorted({r["env"] for r in results}):
-        rows = [r for r in results if r["env"] == env_id]
-        methods = sorted({r["method"] for r in rows}, key=lambda m: (m != reference, m))
-        by = {m: {r["seed"]: r for r in rows if r["method"] == m} for m in methods}
-        for method in methods:
-            values = [r["return"] for r in by[method].values()]
+        by = _by_method(results, env_id, reference)
+        for method, runs in by.items():
+            values = [r["return"] for r in runs.values()]
             mean, spread = mean_and_stderr(values)
-            steps = np.mean([r["steps"] for r in by[method].values()])
-            rate = np.mean([1e5 * r["seconds"] / r["steps"] for r in by[method].values()])
+            steps = np.mean([r["steps"] for r in runs.values()])
             lines.append(
                 f"| {env_id} | {method} | {len(values)} | {mean:.1f} ± {spread:.1f} "
-                f"| {min(values):.1f} .. {max(values):.1f} | {steps:,.0f} | {rate:,.0f} |"
+                f"| {min(values):.1f} .. {max(values):.1f} | {steps:,.0f} "
+                f"| {seconds_per_100k(runs.values()):,.0f} |"
             )
-        pairs.append([(env_id, *pair) for pair in _pairs(by, methods, reference)])
-    families = [[p for group in pairs for p in group]] if holm == "environments" else pairs
-    for group in families:
-        found = family([(name, a, b) for _, name, a, b in group])
-        for (env_id, *_), c in zip(group, found, strict=True):
-            comparisons.append(_comparison_row(env_id, reference, c))
+    rows = [_comparison_row(env_id, reference, c)
+            for env_id, c in comparisons(results, reference, holm)]  # fmt: skip
     lines += diagnostics_table(results)
-    if comparisons:
+    if rows:
         lines += [
             "",
             "Paired on seeds: the median difference of final return with its distribution-free "
@@ -361,9 +393,14 @@ def report(
             "| mean [95% t interval] | t p | wins-losses | sign test p | Wilcoxon p "
             "| Holm p (sign) | verdict |",
             "|---|---|---|---|---|---|---|---|---|---|---|",
-            *comparisons,
+            *rows,
         ]
     return "\n".join(lines) + "\n"
+
+
+def seconds_per_100k(rows) -> float:
+    """The mean over runs of training seconds per 100,000 environment steps."""
+    return float(np.mean([1e5 * r["seconds"] / r["steps"] for r in rows]))
 
 
 def smoothed(curve, grid: np.ndarray, window: float) -> np.ndarray:
@@ -426,33 +463,57 @@ def figure(results: list[dict], out: Path, budget: int, path: Path) -> None:
     plt.close(fig)
 
 
+def blocks(args) -> list[tuple]:
+    """The (environments, seeds, budget) blocks to run: the scale's, or one block of the
+    --envs, --seeds (counted from --first-seed) and --budget given, the scale's first block
+    filling what is not given."""
+    scale = SCALES[args.scale]
+    if args.envs is None and args.seeds is None and args.budget is None:
+        return [(envs, range(args.first_seed, args.first_seed + n), b) for envs, n, b in scale]
+    envs, n, budget = scale[0]
+    n = args.seeds or n
+    return [(args.envs or envs, range(args.first_seed, args.first_seed + n), args.budget or budget)]
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scale", choices=sorted(SCALES), default="small")
-    parser.add_argument("--envs", nargs="+", default=list(ENVS))
-    parser.add_argument("--seeds", type=int, help="default: the scale's")
+    parser.add_argument("--envs", nargs="+", help="default: the scale's")
+    parser.add_argument("--seeds", type=int, help="how many seeds; default: the scale's")
+    parser.add_argument("--first-seed", type=int, default=0, help="the first seed (seeds.master)")
     parser.add_argument("--budget", type=int, help="environment steps a run; default: the scale's")
     parser.add_argument("--episodes", type=int, default=32)
-    parser.add_argument("--methods", nargs="+", default=[*PGN, *PEERS])
+    parser.add_argument("--methods", nargs="+", default=DEFAULT)
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--out", type=Path, default=Path("runs/compare"))
-    parser.add_argument("--publish", type=Path, help="also copy gymnasium.md and .png here")
+    parser.add_argument("--publish", type=Path, help="also copy the report and figures here")
     parser.add_argument("--reference", default=REFERENCE, help="the method paired with the others")
     parser.add_argument("--title", default="pgn against TRPO and PPO on Gymnasium")
     parser.add_argument("--holm", choices=("methods", "environments"), default="methods",
                         help="the family of the Holm correction")  # fmt: skip
     parser.add_argument("--name", default="gymnasium", help="the report's file name, NAME.md")
+    parser.add_argument("--plan", type=Path, help="a pre-registration (aggregate.load_plan) whose "
+                        "targets and aggregate the report adds")  # fmt: skip
     args = parser.parse_args(argv)
-    unknown = [m for m in args.methods if m not in PGN and m not in PEERS]
+    unknown = [m for m in args.methods if pgn_overrides(m) is None and m not in PEERS]
     if unknown:
         raise SystemExit(f"compare: unknown methods {unknown}; known: {[*PGN, *PEERS]}")
     if args.jobs < 1:
         raise SystemExit(f"compare: --jobs must be >= 1, got {args.jobs}")
-    seeds = args.seeds or SCALES[args.scale]["seeds"]
-    budget = args.budget or SCALES[args.scale]["budget"]
-    begun = time.perf_counter()
-    results = run(args.envs, seeds, budget, args.methods, args.episodes, args.out, args.jobs)
-    figure(results, args.out, budget, args.out / f"{args.name}.png")
+    begun, sections, written = time.perf_counter(), [], []
+    for i, (envs, seeds, budget) in enumerate(blocks(args)):
+        results = run(envs, seeds, budget, args.methods, args.episodes, args.out, args.jobs)
+        name = args.name if i == 0 else f"{args.name}-{budget // 1000}k"
+        figure(results, args.out, budget, args.out / f"{name}.png")
+        written.append(args.out / f"{name}.png")
+        sections.append(f"Return against steps: [{name}.png]({name}.png).\n\n"
+                        + report(results, budget, args.reference, args.holm))  # fmt: skip
+        if args.plan is not None and i == 0:
+            from pgn.experiments import aggregate
+
+            plan = aggregate.load_plan(args.plan)
+            sections.append(aggregate.report(results, plan, args.out / f"{name}-profiles.png"))
+            written.append(args.out / f"{name}-profiles.png")
     # the wall time of every invocation that worked on this directory, resumed ones included
     clock = args.out / "wall_seconds.json"
     wall = json.loads(clock.read_text()) if clock.exists() else 0.0
@@ -463,11 +524,10 @@ def main(argv: list[str] | None = None) -> None:
         f"# {args.title}\n\n"
         f"`python -m pgn.experiments.compare {command}`: {wall / 60:,.0f} minutes of wall time "
         f"on this machine, summed over the invocations that ran it (a killed comparison "
-        f"resumes). Return against steps: [{args.name}.png]({args.name}.png).\n\n"
-        + report(results, budget, args.reference, args.holm)
+        f"resumes).\n\n" + "\n".join(sections)
     )
     (args.out / f"{args.name}.md").write_text(text)
-    copy_out([args.out / f"{args.name}.md", args.out / f"{args.name}.png"], args.publish)
+    copy_out([args.out / f"{args.name}.md", *written], args.publish)
     print(text)
 
 
