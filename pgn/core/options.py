@@ -8,7 +8,10 @@ class attributes say how its keys bear on a run's identity (pgn.trainer.loop ref
 checkpoint under a config that would change its numbers):
     HARMLESS  keys that change no number (a thread count, a backend): they may differ on resume;
     ADDED     keys added after runs were written, whose default reproduces those runs: a
-              checkpoint that lacks one resumes while the run keeps the default.
+              checkpoint that lacks one resumes while the run keeps the default;
+    FORMER    keys added after runs were written whose default does not reproduce them, with
+              the value that does: a checkpoint that lacks one has that value (`pgn resume`
+              fills it in; a run under the new default is refused, the key named).
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ class Options:
     GROUP: ClassVar[str] = ""
     HARMLESS: ClassVar[tuple[str, ...]] = ()
     ADDED: ClassVar[tuple[str, ...]] = ()
+    FORMER: ClassVar[dict] = {}
 
     name: str = ""
 

@@ -55,22 +55,26 @@ class Statistics:
     # v -> H2_GN v, the Gauss-Newton part of H2 for a network policy (its head's curvature
     # pulled back through the network's Jacobian; pgn.TorchPolicy.likelihood_gn_product)
     h2_gn_product: Callable | None = field(default=None, repr=False)
+    # v -> K v, K = (1/M) sum_m F(s_m) over the estimate's M states: the Hessian at w of the
+    # mean per-state KL(pi_w || pi_w'), TRPO's measure (step=kl_radius and trust_region with
+    # step.kl=states); the Fisher above weights the states as eq. (8) does instead
+    kl_product: Callable | None = field(default=None, repr=False)
     # w' (d,) -> (gain, kl) on the estimate's own samples, none drawn: the surrogate's change
     # L(w') - L(w) = sum_t c_t (pi(a_t|s_t; w') / pi(a_t|s_t; w) - 1), c the gradient's weights,
     # and the mean over its states of KL(pi_w || pi_w'), TRPO's measure (step=trust_region)
     surrogate: Callable | None = field(default=None, repr=False)
 
-    def operator(self, name: str, who: str) -> Callable:
-        """v -> M v for M = h2, h2_gn or fisher: the estimator's product, or the dense
-        matrix's."""
+    def operator(self, name: str, who: str, instead: str = "choose another optimiser") -> Callable:
+        """v -> M v for M = h2, h2_gn, fisher or kl: the estimator's product, or the dense
+        matrix's (kl has none)."""
         product = getattr(self, f"{name}_product")
         if product is not None:
             return product
-        dense = getattr(self, name)
+        dense = getattr(self, name, None)
         if dense is None:
             raise ValueError(
                 f"{who} needs Statistics.{name} or Statistics.{name}_product, which this "
-                "estimator did not compute; choose another optimiser"
+                f"estimator did not compute; {instead}"
             )
         return lambda v: dense @ v
 

@@ -10,6 +10,7 @@ r_{n,t} = gamma^t (R_{n,t} + offset) m_{n,t} and the reward-to-go G_{n,t} = sum_
     gradient   sum_{n,t} c_{n,t} grad log pi(a_{n,t} | s_{n,t})                 eq. (4)
     H2 v       sum_{n,t} c_{n,t} grad grad^T log pi(a_{n,t} | s_{n,t}) v         eq. (9)
     G v        sum_{n,t} m_{n,t} gamma^t F(s_{n,t}) v / N, F the policy's Fisher (Kakade 2002)
+    K v        sum_{n,t} m_{n,t} F(s_{n,t}) v / M, M = sum m: the mean per-state KL's Hessian
 The gradient's standard error is that of the N per-episode sums; the products are
 TorchPolicy.likelihood_hvp and fisher_vector_product over the steps that are part of an episode.
 
@@ -129,6 +130,7 @@ class EpisodeSampling:
         obs = episodes.obs.reshape(-1, *episodes.obs.shape[2:])[running]
         actions = episodes.actions.reshape(-1, *episodes.actions.shape[2:])[running]
         c, f = c.reshape(-1)[running], f.reshape(-1)[running]
+        uniform = torch.full_like(f, 1.0 / len(f))
         policy = self.policy
 
         return Statistics(
@@ -142,6 +144,7 @@ class EpisodeSampling:
             },
             h2_product=lambda v: policy.likelihood_hvp(params, obs, actions, c, v),
             fisher_product=lambda v: policy.fisher_vector_product(params, obs, f, v),
+            kl_product=lambda v: policy.fisher_vector_product(params, obs, uniform, v),
             h2_gn_product=lambda v: policy.likelihood_gn_product(params, obs, actions, c, v),
             surrogate=policy.surrogate(params, obs, actions, c),  # on these steps, none drawn
         )

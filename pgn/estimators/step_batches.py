@@ -15,6 +15,7 @@ episode's start), and A'_t the advantages normalised over the batch (optional):
     gradient   (1/M) sum_t rho_t A'_t grad log pi(a_t|s_t)                       eq. (4)
     H2 v       (1/M) sum_t rho_t W_t grad grad^T log pi(a_t|s_t) v               eq. (9)
     G v        (1/M) sum_t rho_t F(s_t) v,  the Fisher of the mean per-state KL when uniform
+    K v        (1/M) sum_t F(s_t) v,  the mean per-state KL's Hessian whatever rho
     surrogate  w' -> ((1/M) sum_t rho_t A'_t (pi_w'/pi_w - 1), mean_t KL(pi_w || pi_w'))
     objective  the mean undiscounted return of the episodes that ended in the batch (the return
                libraries report), or the mean of the sub-environments' reward sums if none did
@@ -183,6 +184,7 @@ class StepSampling:
         flat = lambda x: x.reshape(-1, *x.shape[2:])[batch.valid.reshape(-1)]  # noqa: E731
         obs, actions = flat(batch.obs), flat(batch.actions)
         c, h, f = flat(w["gradient"]), flat(w["h2"]), flat(w["fisher"])
+        uniform = torch.full_like(f, 1.0 / len(f))  # the mean per-state KL's weights
         policy = self.policy
 
         returns = batch.returns()
@@ -200,6 +202,7 @@ class StepSampling:
             info=info,
             h2_product=lambda v: policy.likelihood_hvp(params, obs, actions, h, v),
             fisher_product=lambda v: policy.fisher_vector_product(params, obs, f, v),
+            kl_product=lambda v: policy.fisher_vector_product(params, obs, uniform, v),
             h2_gn_product=lambda v: policy.likelihood_gn_product(params, obs, actions, h, v),
             surrogate=policy.surrogate(params, obs, actions, c),
         )

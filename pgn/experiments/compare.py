@@ -74,6 +74,7 @@ FLOORS = {"Acrobot-v1": 1.0, "Pendulum-v1": math.pi**2 + 0.1 * 8**2 + 0.001 * 2*
 SOLVER = ["optimiser.cg_iterations=15", "optimiser.cg_damping=0.1"]
 # the episodic estimator (whole episodes, reward-to-go weights) under a KL radius: issue 10's
 EPISODIC = ["env.rollout=episodes", "env.critic=none", "step=kl_radius", f"step.max_kl={MAX_KL}",
+            "step.kl=fisher",
             "env.num_envs=16"]  # fmt: skip
 PGN = {
     "approximate_newton_cg": [*EPISODIC, "optimiser=approximate_newton_cg", *SOLVER],

@@ -1,13 +1,18 @@
-"""A step to a fixed radius of the policy's KL divergence: alpha = sqrt(2 delta / p^T G p).
+"""A step to a fixed radius of the policy's KL divergence: alpha = sqrt(2 delta / p^T M p).
 
-Near w, KL(pi_w || pi_{w + alpha p}) weighted over the states as the estimator's Fisher G weights
-them (eq. 8's metric, the same estimate natural gradient uses; for episodes, the discounted sum
-over an episode's states, averaged over episodes) is (alpha^2 / 2) p^T G p to second order, so
-this alpha moves the policy by about delta whatever the direction's length. It is TRPO's step
-(Schulman et al. 2015, appendix C: beta = sqrt(2 delta / s^T A s)) without its backtracking on a
-surrogate, and it lets two directions be compared at one policy change: approximate Newton's
-and natural gradient's differ only in where they point. It draws no samples: G comes as a
-product from the estimate of this iteration (the rule `needs` the Fisher).
+Near w, a KL(pi_w || pi_{w + alpha p}) over the estimate's states is (alpha^2 / 2) p^T M p to
+second order, M its Hessian, so this alpha moves the policy by about delta whatever the
+direction's length. Which KL (`kl`):
+    states  the mean over the estimate's states of the per-state KL, M = K = (1/M) sum F(s)
+            (Statistics.kl_product): TRPO's measure, the same for every estimator's weighting
+    fisher  the KL weighted as the estimator's Fisher G weights the states (eq. 8's metric, the
+            estimate natural gradient uses): for episodes the discounted sum over an episode's
+            states averaged over episodes, about sum_t gamma^t (18-99 on the classic control
+            tasks) times the mean per-state KL
+It is TRPO's step (Schulman et al. 2015, appendix C: beta = sqrt(2 delta / s^T A s)) without its
+backtracking on a surrogate, and it lets two directions be compared at one policy change:
+approximate Newton's and natural gradient's differ only in where they point. It draws no
+samples: M comes as a product from the estimate of this iteration.
 """
 
 from dataclasses import dataclass
@@ -15,15 +20,25 @@ from dataclasses import dataclass
 from pgn.steps import registry
 from pgn.steps.base import Step
 
+KLS = {"states": "kl", "fisher": "fisher"}  # step.kl -> the Statistics product it reads
+
 
 @dataclass(frozen=True)
 class KLRadius:
     max_kl: float = 0.01
+    kl: str = "states"
     needs = frozenset({"fisher"})
 
     def __post_init__(self):
         if not self.max_kl > 0:
             raise ValueError(f"KLRadius: max_kl must be > 0, got {self.max_kl}")
+        if self.kl not in KLS:
+            raise ValueError(f"KLRadius: kl must be one of {sorted(KLS)}, got {self.kl!r}")
+
+    @property
+    def metric(self) -> str:
+        """The Statistics product (operator name) whose quadratic form the step is sized by."""
+        return KLS[self.kl]
 
     def __call__(
         self,
@@ -38,9 +53,9 @@ class KLRadius:
         metric=None,
         stats=None,
     ):
-        """metric: v (d,) -> G v (d,), the Fisher of this iteration's estimate."""
+        """metric: v (d,) -> M v (d,), this iteration's estimate's product named by `metric`."""
         if metric is None:
-            raise ValueError("KLRadius: needs the Fisher product (metric) of the estimate")
+            raise ValueError(f"KLRadius: needs the estimate's {self.metric} product (metric)")
         p = direction.vector
         curvature = (p @ metric(p)).item()
         if not curvature > 0:  # p in G's null space (or p = 0): no KL to measure it by
@@ -50,7 +65,9 @@ class KLRadius:
 
 KLRadiusOptions = registry.options_for(
     KLRadius,
-    "max_kl: the KL divergence (weighted as the Fisher weights states) a step moves by.",
+    "max_kl: the KL divergence a step moves by; kl: which KL (states: the mean per-state KL, "
+    "fisher: weighted as the estimator's Fisher weights states).",
     added=("max_kl",),  # its checkpoints once lacked it (the shared step config's last key)
+    former={"kl": "fisher"},  # checkpoints without `kl` were sized by the estimator's Fisher
 )
 registry.register("kl_radius", KLRadiusOptions, needs=KLRadius.needs)

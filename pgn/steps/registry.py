@@ -35,10 +35,12 @@ class StepOptions(Options):
             raise ConfigError(f"config: step={self.name} is invalid: {error}") from None
 
 
-def options_for(rule: type, doc: str, added: tuple[str, ...] = ()) -> type[StepOptions]:
+def options_for(
+    rule: type, doc: str, added: tuple[str, ...] = (), former: dict | None = None
+) -> type[StepOptions]:
     """The StepOptions of a rule that is a dataclass with a default for every field: its fields
     are the options' keys (one list of keys and defaults), and `build` is rule(**keys); `added`
-    its ADDED keys (pgn.core.options)."""
+    its ADDED keys and `former` its FORMER ones (pgn.core.options)."""
     hints = typing.get_type_hints(rule)
     keys = []
     for item in fields(rule):
@@ -50,6 +52,7 @@ def options_for(rule: type, doc: str, added: tuple[str, ...] = ()) -> type[StepO
         f"{rule.__name__}Options", keys, bases=(StepOptions,), namespace={"build": build}
     )
     options.__doc__, options.__module__, options.ADDED = doc, rule.__module__, added
+    options.FORMER = dict(former or {})
     return options
 
 

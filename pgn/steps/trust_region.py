@@ -1,14 +1,14 @@
 """TRPO's step (Schulman et al. 2015, appendix C) for any direction p: the quadratic step to the
 KL radius, then backtracking on the exact KL and the surrogate.
 
-    alpha_0 = sqrt(2 max_kl / p^T G p),   alpha_j = shrink^j alpha_0,  j = 0 .. max_backtracks
+    alpha_0 = sqrt(2 max_kl / p^T K p),   alpha_j = shrink^j alpha_0,  j = 0 .. max_backtracks
 The first alpha_j whose policy w + alpha_j p has an exact mean per-state KL(pi_w || pi_w') <=
 max_kl on the estimate's own states and a surrogate that improves, L(w') - L(w) > 0 (both from
 Statistics.surrogate, no samples drawn), is the step; if none does, the step is 0 (reason
-"no_improvement"), logged. G is the estimate's Fisher as a product: with the step estimator's
-uniform state weighting it is the Fisher of the mean per-state KL (pgn.estimators.step_batches),
-so alpha_0 is TRPO's own. Approximate Newton's and natural gradient's steps then differ only in
-where they point.
+"no_improvement"), logged. K is the Hessian of the mean per-state KL as a product
+(Statistics.kl_product; step.kl=fisher takes the estimator's Fisher G instead, as KLRadius
+does), so alpha_0 is TRPO's own. Approximate Newton's and natural gradient's steps then differ
+only in where they point.
 """
 
 from __future__ import annotations
@@ -54,6 +54,8 @@ class TrustRegion(KLRadius):
 
 TrustRegionOptions = registry.options_for(
     TrustRegion,
-    "max_kl: the mean per-state KL radius; shrink and max_backtracks: the backtracking.",
+    "max_kl: the KL radius (kl: states, the mean per-state KL, or fisher, weighted as the "
+    "estimator's Fisher); shrink and max_backtracks: the backtracking.",
+    former={"kl": "fisher"},  # checkpoints without `kl` had alpha_0 from the estimator's Fisher
 )
 registry.register("trust_region", TrustRegionOptions, needs=TrustRegion.needs)

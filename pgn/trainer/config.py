@@ -204,8 +204,9 @@ def unnamed_keys() -> list[str]:
 
 def identity_rules(cfg: DictConfig) -> tuple[frozenset, dict]:
     """(harmless, added) of the run's config: the dotted keys that change no number, and the
-    keys added after runs were written with the value that reproduces those runs (a group in
-    ADDED, like policy, stands for all its keys), as each dataclass declares them."""
+    keys added after runs were written with the value that reproduces those runs (ADDED: the
+    default, a group like policy standing for all its keys; FORMER: the value given), as each
+    dataclass declares them."""
     nodes = {"": Config, "seeds.": SeedsConfig, "policy.": PolicyConfig}
     nodes.update({f"{g}.": schema(g, cfg[g].name) for g in ("env", *REGISTRIES)})
     harmless, added = set(), {}
@@ -217,6 +218,7 @@ def identity_rules(cfg: DictConfig) -> tuple[frozenset, dict]:
         for key in getattr(node, "ADDED", ()):
             added.update({prefix + k: v for k, v in defaults.items()
                           if k == key or k.startswith(key + ".")})  # fmt: skip
+        added.update({prefix + k: v for k, v in getattr(node, "FORMER", {}).items()})
     return frozenset(harmless), added
 
 

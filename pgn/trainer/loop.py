@@ -257,8 +257,11 @@ def _steps(runs, batch, lanes, params, all_stats, chosen, states, k):
         for j, direction, _, _ in chosen:
             begun = time.perf_counter()
             metric = {}
-            if reads:  # kl_radius, trust_region: this lane's estimate, its Fisher
-                metric["metric"] = all_stats[j].operator("fisher", f"step={rule_name}")
+            if reads:  # kl_radius, trust_region: this lane's estimate, its KL's product
+                metric["metric"] = all_stats[j].operator(
+                    rule.metric, f"step={rule_name} with step.kl={rule.kl}",
+                    "use step.kl=fisher (the estimator's Fisher)",
+                )  # fmt: skip
                 metric["stats"] = all_stats[j]
             steps.append(
                 rule(

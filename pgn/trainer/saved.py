@@ -32,7 +32,13 @@ from pgn.tasks import TaskContext, build_task
 from pgn.tasks.registry import environment
 from pgn.trainer.arguments import at_least, output_file, seed
 from pgn.trainer.checkpoint import load_checkpoint
-from pgn.trainer.config import RunError, flat_keys, validate, without_other_components_keys
+from pgn.trainer.config import (
+    RunError,
+    flat_keys,
+    identity_rules,
+    validate,
+    without_other_components_keys,
+)
 from pgn.trainer.run_dir import history_rows
 
 # the config keys that tell runs apart in a table (where the run's config has them)
@@ -41,15 +47,23 @@ IDENTITY = ("env.name", "env.estimator", "env.noise", "optimiser.name", "step.na
             "seeds.repetition")  # fmt: skip
 
 
+_ABSENT = object()
+
+
 def saved_config(run_dir: Path):
-    """The config a run saved, or a RunError that says what is wrong with the directory."""
+    """The config a run saved, or a RunError that says what is wrong with the directory. A key
+    added after the run was written gets the value that reproduces it (identity_rules)."""
     if not run_dir.is_dir():
         raise RunError(f"{run_dir} does not exist or is not a directory")
     saved = run_dir / "config.yaml"
     if not saved.exists():
         raise RunError(f"{run_dir} holds no config.yaml: not a pgn run directory")
     try:
-        return without_other_components_keys(OmegaConf.load(saved))
+        cfg = without_other_components_keys(OmegaConf.load(saved))
+        for key, value in identity_rules(cfg)[1].items():
+            if OmegaConf.select(cfg, key, default=_ABSENT) is _ABSENT:
+                OmegaConf.update(cfg, key, value, force_add=True)
+        return cfg
     except (YAMLError, OmegaConfBaseException) as error:
         reason = str(error).strip().splitlines()[0]
         raise RunError(f"{saved} is damaged: it does not parse as a config ({reason})") from None
