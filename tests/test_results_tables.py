@@ -86,6 +86,19 @@ def test_an_actor_critic_report_regenerates_from_its_committed_rows(name, runs, 
     assert (RESULTS / f"{name}.md").read_text().endswith(text)
 
 
+def test_the_max_kl_choice_regenerates_from_its_committed_rows():
+    """docs/results/gymnasium_max_kl.md's table and choice from its 72 per-run rows."""
+    import json
+
+    from pgn.experiments import max_kl
+
+    data = RESULTS / "data" / "gymnasium_max_kl.jsonl"
+    rows = [json.loads(line) for line in data.read_text().splitlines()]
+    assert len(rows) == 72
+    assert (RESULTS / "gymnasium_max_kl.md").read_text().endswith(max_kl.report(rows))
+    assert max_kl.choose(rows)[0] == 0.03
+
+
 def test_the_claims_report_regenerates_byte_for_byte_from_its_records(tmp_path):
     """docs/results/claims.md from the committed records (docs/results/data/small/), the
     pre-registration and the Tetris confirmation's scores alone: no run is read."""

@@ -84,7 +84,11 @@ class StepBatch:
 def collect(env, policy: TorchPolicy, params: torch.Tensor, seed: int, n_steps: int) -> StepBatch:
     """n_steps steps of each sub-environment of env (pgn.envs.gymnasium_env.GymnasiumVector),
     reset first with seeds spawned from `seed` (numpy SeedSequence), the actions sampled from a
-    torch.Generator spawned from it too."""
+    torch.Generator spawned from it too. Every batch starts from resets, where SB3 carries its
+    episodes across rollouts: a Gymnasium environment's state cannot in general be written into
+    a checkpoint, and a resumed run must equal an uninterrupted one bit for bit. The price: an
+    episode longer than n_steps is cut at the batch's end (bootstrapped by V there), so states
+    late in long episodes are seen less than under SB3's rollouts."""
     resets, actions_seed = np.random.SeedSequence(int(seed)).spawn(2)
     sampler = generator(int(actions_seed.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1)))
     observation = env.reset(resets.generate_state(env.num_envs).tolist())
