@@ -1,10 +1,22 @@
-"""Shared fixtures: small random problems, all float64 and seeded (no global RNG)."""
+"""Shared fixtures: small random problems, all float64 and seeded (no global RNG).
 
+absl.logging (imported by rliable, which pgn.experiments.aggregate's tests use) writes to the
+sys.stderr of its import, pytest's capture, and closes that stream with its handler; a test that
+runs Hydra in-process (logging.config.dictConfig closes every handler) then closes pytest's own
+capture under it ("lost sys.stderr"). Bound to the process's stderr, which absl never closes,
+it leaves pytest's streams alone.
+"""
+
+import sys
+
+import absl.logging
 import pytest
 import torch
 
 from pgn.core.seeds import generator
 from pgn.envs.tabular import TabularMDP, random_mdp
+
+absl.logging.get_absl_handler().python_handler.stream = sys.__stderr__
 
 
 @pytest.fixture

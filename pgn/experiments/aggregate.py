@@ -16,6 +16,8 @@ rliable is one of `make compare`'s own dependencies (pyproject's `compare` extra
 
 from __future__ import annotations
 
+import contextlib
+import logging
 import warnings
 from pathlib import Path
 
@@ -77,13 +79,28 @@ def scores(results: list[dict], plan: dict) -> dict[str, np.ndarray]:
     return out
 
 
+@contextlib.contextmanager
+def _quiet():
+    """rliable logs through the logging module's functions, which give a root logger without
+    handlers one bound to the sys.stderr of the moment (logging.basicConfig): a NullHandler
+    there meanwhile keeps the global logging state as it was. arch's notice that it will take
+    a Generator instead of a RandomState is silenced too."""
+    null = logging.NullHandler()
+    logging.root.addHandler(null)
+    try:
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", "random_state is deprecated", FutureWarning)
+            yield
+    finally:
+        logging.root.removeHandler(null)
+
+
 def _intervals(score_dict: dict, statistic, plan: dict) -> tuple[dict, dict]:
     """rliable's point estimates and 95% stratified-bootstrap intervals of statistic."""
     from rliable import library
 
     boot = plan["bootstrap"]
-    with warnings.catch_warnings():  # arch's notice that it will take a Generator instead
-        warnings.filterwarnings("ignore", "random_state is deprecated", FutureWarning)
+    with _quiet():
         return library.get_interval_estimates(
             score_dict,
             statistic,
@@ -188,9 +205,10 @@ def profiles(plan: dict, normalised: dict, path: Path) -> None:
 
     taus = np.linspace(-0.1, 1.2, 66)
     boot = plan["bootstrap"]
-    point, bands = library.create_performance_profile(
-        normalised, taus, reps=int(boot["reps"]) // 10
-    )  # its bootstrap takes no random state: the bands are a display, not a test
+    with _quiet():  # its bootstrap takes no random state: the bands are a display, not a test
+        point, bands = library.create_performance_profile(
+            normalised, taus, reps=int(boot["reps"]) // 10
+        )
     fig, ax = plt.subplots(figsize=(7, 4.5))
     colours = {m: f"C{i}" for i, m in enumerate(plan["methods"])}
     plot_utils.plot_performance_profiles(
