@@ -27,7 +27,8 @@ from omegaconf import OmegaConf
 from pgn.experiments.compare import comparisons, episode_returns, seconds_per_100k
 from pgn.experiments.paired import paired_t
 
-KEYS = ("environments", "seeds", "reference", "natural", "peer", "methods", "targets",
+PLAN = Path(__file__).resolve().parents[2] / "docs/preregistration/gymnasium.yaml"
+KEYS = ("environments", "seeds", "budget", "reference", "natural", "peer", "methods", "targets",
         "normalisation", "bootstrap", "alpha")  # fmt: skip
 
 
@@ -195,8 +196,8 @@ def aggregates_table(plan: dict, normalised: dict, poi: dict) -> list[str]:
 
 
 def profiles(plan: dict, normalised: dict, path: Path) -> None:
-    """rliable's performance profiles: the share of runs whose normalised score exceeds tau,
-    with 95% stratified-bootstrap bands."""
+    """rliable's performance profiles (library.score_distributions): the share of runs whose
+    normalised score exceeds tau, with 95% stratified-bootstrap bands from the plan's seed."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -204,11 +205,8 @@ def profiles(plan: dict, normalised: dict, path: Path) -> None:
     from rliable import library, plot_utils
 
     taus = np.linspace(-0.1, 1.2, 66)
-    boot = plan["bootstrap"]
-    with _quiet():  # its bootstrap takes no random state: the bands are a display, not a test
-        point, bands = library.create_performance_profile(
-            normalised, taus, reps=int(boot["reps"]) // 10
-        )
+    profile = lambda x: library.score_distributions(x, taus)  # noqa: E731
+    point, bands = _intervals(normalised, profile, plan)  # rliable's own call draws globally
     fig, ax = plt.subplots(figsize=(7, 4.5))
     colours = {m: f"C{i}" for i, m in enumerate(plan["methods"])}
     plot_utils.plot_performance_profiles(
