@@ -86,6 +86,37 @@ def test_an_actor_critic_report_regenerates_from_its_committed_rows(name, runs, 
     assert (RESULTS / f"{name}.md").read_text().endswith(text)
 
 
+def _compare_rows():
+    import json
+
+    data = RESULTS / "data" / "gymnasium.jsonl"
+    return [json.loads(line) for line in data.read_text().splitlines()]
+
+
+def test_make_compares_report_regenerates_from_its_committed_rows():
+    """docs/results/gymnasium.md's per-method and paired tables from its 200 per-run rows (4
+    environments x 5 methods x 10 seeds), the pre-registered targets and wall-time tables too
+    (the rliable aggregates, bootstrapped, in the slow test below)."""
+    from pgn.experiments import aggregate, compare
+
+    rows, plan = _compare_rows(), aggregate.load_plan(aggregate.PLAN)
+    assert len(rows) == 200
+    doc = (RESULTS / "gymnasium.md").read_text()
+    assert compare.report(rows, plan["budget"], plan["reference"]) in doc
+    for table in (aggregate.targets_table(rows, plan), aggregate.wall_table(rows, plan)):
+        assert "\n".join(table) in doc
+
+
+@pytest.mark.slow
+def test_make_compares_aggregates_regenerate_byte_for_byte(tmp_path):
+    from pgn.experiments import aggregate, compare
+
+    rows, plan = _compare_rows(), aggregate.load_plan(aggregate.PLAN)
+    text = compare.report(rows, plan["budget"], plan["reference"])
+    tail = aggregate.report(rows, plan, tmp_path / "gymnasium-profiles.png")
+    assert (RESULTS / "gymnasium.md").read_text().endswith(text + "\n" + tail)
+
+
 def test_the_max_kl_choice_regenerates_from_its_committed_rows():
     """docs/results/gymnasium_max_kl.md's table and choice from its 72 per-run rows."""
     import json

@@ -7,7 +7,7 @@
 defaults:
   - /schema/env@env: gymnasium
   - override /optimiser: approximate_newton_network
-  - override /step: trust_region
+  - override /step: gymnasium_trust_region
   - _self_
 env:
   rollout: steps

@@ -10,7 +10,7 @@ of a method (scores (N, M)):
     P(X > Y)  the mean over environments of P(x_X > x_Y) for a run of each, ties counting 1/2
           (Mann-Whitney; rliable.metrics.probability_of_improvement)
 each with a 95% stratified-bootstrap interval: runs resampled within each environment
-(rliable.library.get_interval_estimates; its random state from the plan's seed, no global RNG).
+(rliable.library.get_interval_estimates, seeded from the plan: _intervals).
 rliable is one of `make compare`'s own dependencies (pyproject's `compare` extra), not pgn's.
 """
 
@@ -97,18 +97,22 @@ def _quiet():
 
 
 def _intervals(score_dict: dict, statistic, plan: dict) -> tuple[dict, dict]:
-    """rliable's point estimates and 95% stratified-bootstrap intervals of statistic."""
+    """rliable's point estimates and 95% stratified-bootstrap intervals of statistic. The
+    RandomState that rliable passes on does not reach arch's resampling (the same call gave
+    other intervals), which draws from numpy's global RandomState: that is seeded from the plan
+    for the call and put back as it was after it, so the intervals are the same every time."""
     from rliable import library
 
     boot = plan["bootstrap"]
-    with _quiet():
-        return library.get_interval_estimates(
-            score_dict,
-            statistic,
-            method=boot["method"],
-            reps=int(boot["reps"]),
-            random_state=np.random.RandomState(int(boot["seed"])),
-        )
+    saved = np.random.get_state()
+    np.random.seed(int(boot["seed"]))
+    try:
+        with _quiet():
+            return library.get_interval_estimates(
+                score_dict, statistic, method=boot["method"], reps=int(boot["reps"])
+            )
+    finally:
+        np.random.set_state(saved)
 
 
 def improvements(plan: dict, normalised: dict) -> dict[str, tuple[float, float, float]]:
