@@ -24,7 +24,8 @@ from pathlib import Path
 import numpy as np
 from omegaconf import OmegaConf
 
-from pgn.experiments.compare import comparisons, episode_returns, seconds_per_100k
+from pgn.experiments.compare_tables import comparisons, seconds_per_100k
+from pgn.experiments.evaluation import episode_returns
 from pgn.experiments.paired import paired_t
 
 PLAN = Path(__file__).resolve().parents[2] / "docs/preregistration/gymnasium.yaml"
@@ -151,7 +152,7 @@ def targets_table(results: list[dict], plan: dict) -> list[str]:
 
 def natural_table(results: list[dict], plan: dict, poi: dict) -> list[str]:
     """Reference against natural gradient: each environment's verdict (the Holm family of
-    compare.report) and the overall probability of improvement (poi: improvements()) with its
+    compare_tables.report) and the overall probability of improvement (poi: improvements()) with its
     rule."""
     ref, other = plan["reference"], plan["natural"]
     lines = ["| environment | wins-losses | Holm p (sign) | verdict |", "|---|---|---|---|"]
