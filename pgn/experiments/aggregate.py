@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import contextlib
 import logging
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -85,14 +84,11 @@ def scores(results: list[dict], plan: dict) -> dict[str, np.ndarray]:
 def _quiet():
     """rliable logs through the logging module's functions, which give a root logger without
     handlers one bound to the sys.stderr of the moment (logging.basicConfig): a NullHandler
-    there meanwhile keeps the global logging state as it was. arch's notice that it will take
-    a Generator instead of a RandomState is silenced too."""
+    there meanwhile keeps the global logging state as it was."""
     null = logging.NullHandler()
     logging.root.addHandler(null)
     try:
-        with warnings.catch_warnings():
-            warnings.filterwarnings("ignore", "random_state is deprecated", FutureWarning)
-            yield
+        yield
     finally:
         logging.root.removeHandler(null)
 
