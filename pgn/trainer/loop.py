@@ -258,10 +258,11 @@ def _steps(runs, batch, lanes, params, all_stats, chosen, states, k):
             begun = time.perf_counter()
             metric = {}
             if reads:  # kl_radius, trust_region: this lane's estimate, its KL's product
+                hint = ("use step.kl=fisher (the estimator's Fisher)" if rule.kl == "states"
+                        else "choose another step rule")  # fmt: skip
                 metric["metric"] = all_stats[j].operator(
-                    rule.metric, f"step={rule_name} with step.kl={rule.kl}",
-                    "use step.kl=fisher (the estimator's Fisher)",
-                )  # fmt: skip
+                    rule.metric, f"step={rule_name} with step.kl={rule.kl}", hint
+                )
                 metric["stats"] = all_stats[j]
             steps.append(
                 rule(
