@@ -150,6 +150,46 @@ def test_a_runs_step_diagnostics_and_their_table(tmp_path):
     assert table[-1] == "| E | m | 0.500 | 6.000 | 0.500 | 0.500 |"
 
 
+def test_late_returns_average_the_budgets_fourth_fifth_and_the_rest():
+    """Budget 100: points at steps 60 (before the window), 70, 80 | 90, 105 (past the budget,
+    the pgn iteration that crossed it, counts in the last window)."""
+    from pgn.experiments.learning_at_budget import late_returns
+
+    curve = [[10, -9.0], [60, -7.0], [70, -6.0], [80, -4.0], [90, -2.0], [105, 0.0]]
+    assert late_returns(curve, 100) == [-5.0, -1.0]
+    assert late_returns([[10, 1.0], [90, 2.0]], 100) is None  # the fourth fifth holds no point
+    assert late_returns([], 100) is None
+
+
+def test_the_late_table_gives_each_methods_rise_with_its_standard_error():
+    from pgn.experiments.learning_at_budget import late_table
+
+    results = [{"env": "E", "method": "m", "late": late} for late in ([1.0, 2.0], [1.0, 4.0])]
+    assert late_table(results)[-1] == "| E | m | 2 | 1.0 | 3.0 | +2.0 ± 1.0 |"
+    assert late_table([{"env": "E", "method": "m"}]) == []  # rows from before: no table
+
+
+def test_rows_written_before_their_fields_get_them_from_the_run_directories(tmp_path):
+    """A peer's row gets its late returns from curve.json, a pgn row its diagnostics too; a row
+    whose run directory is gone keeps what it had."""
+    done = {(r["env"], r["method"], r["seed"]): r
+            for r in [*rows("steepest", [1.0, 2.0]), *rows("TRPO", [1.0])]}  # fmt: skip
+    for method, seed in (("steepest", 0), ("TRPO", 0)):
+        run_dir = tmp_path / "CartPole-v1" / compare.directory_name(method) / str(seed)
+        run_dir.mkdir(parents=True)
+        (run_dir / "curve.json").write_text(json.dumps([[700, 1.0], [900, 3.0]]))
+    history = tmp_path / "CartPole-v1" / "steepest" / "0" / "history.jsonl"
+    history.write_text(json.dumps({"iteration": 0}) + "\n" + json.dumps({"step/size": 0.0}))
+    results_file = tmp_path / "results.jsonl"
+    compare.backfill(done, tmp_path, results_file, 1000)
+    lines = results_file.read_text().splitlines()
+    written = {(r["method"], r["seed"]): r for r in map(json.loads, lines)}
+    assert written["TRPO", 0]["late"] == [1.0, 3.0] and "diagnostics" not in written["TRPO", 0]
+    assert written["steepest", 0]["diagnostics"] == {"zero_steps": 1.0}
+    assert written["steepest", 0]["late"] == [1.0, 3.0]
+    assert "late" not in written["steepest", 1] and "diagnostics" not in written["steepest", 1]
+
+
 def test_holm_across_environments_is_one_family():
     """Each environment alone: Holm p = the sign test's p; one family over both: adjusted."""
     rows = [{"env": env, "method": method, "seed": s, "steps": 100, "seconds": 1.0,

@@ -25,8 +25,10 @@ Budget: a pgn run ends at the first iteration past it (`samples_budget`); PPO an
 `total_timesteps` in whole rollouts of 2,048 steps. Final return, the same for every method: the
 mean undiscounted return of `--episodes` fresh episodes of the stochastic policy, reset from
 seeds shared by all methods. Learning curve: the undiscounted returns of the training episodes
-against the environment steps taken when they ended. Seconds: the wall time of training alone,
-one run a core (`--jobs` at once), per 100,000 steps. Comparison: per environment, the
+against the environment steps taken when they ended; its means over the budget's fourth fifth
+and over the rest, and their difference, say whether a run was still learning when the budget
+ran out (pgn.experiments.learning_at_budget). Seconds: the wall time of training alone, one run
+a core (`--jobs` at once), per 100,000 steps. Comparison: per environment, the
 reference against each other method, paired on seeds (pgn.experiments.paired: sign test and
 Wilcoxon on the differences of final return, Holm across the methods; the verdict rule is
 pgn.experiments.paired's).
@@ -59,7 +61,8 @@ from pgn.core.standard_error import mean_and_stderr
 from pgn.envs.gymnasium_env import GymnasiumVector
 from pgn.experiments.compare_tables import report
 from pgn.experiments.evaluation import episode_returns
-from pgn.experiments.run_diagnostics import backfill, diagnostics
+from pgn.experiments.learning_at_budget import late_returns
+from pgn.experiments.run_diagnostics import diagnostics
 from pgn.experiments.runs import copy_out
 
 ENVS = ("CartPole-v1", "Acrobot-v1", "Pendulum-v1", "InvertedPendulum-v5")
@@ -231,9 +234,41 @@ def run_one(env_id: str, method: str, seed: int, budget: int, episodes: int, out
     row = {"env": env_id, "method": method, "seed": seed, "steps": int(facts["steps"]),
            "seconds": float(facts["seconds"]), "return": mean_and_stderr(values)[0],
            "stderr": mean_and_stderr(values)[1]}  # fmt: skip
-    if pgn_overrides(method) is not None:
-        row["diagnostics"] = diagnostics(run_dir)
+    row.update({key: value for key, fill in _fills(budget).items()
+                if (value := fill(row, run_dir)) is not None})  # fmt: skip
     return row
+
+
+def _fills(budget: int) -> dict:
+    """The fields of a row computed from its run's directory, key -> (row, run_dir) -> value
+    (None where the run's files do not give it): a pgn run's step diagnostics, and every run's
+    late training returns (pgn.experiments.learning_at_budget)."""
+
+    def steps(row, run_dir):
+        pgn = pgn_overrides(row["method"]) is not None
+        return diagnostics(run_dir) if pgn and (run_dir / "history.jsonl").exists() else None
+
+    def late(row, run_dir):
+        curve = run_dir / "curve.json"
+        return late_returns(json.loads(curve.read_text()), budget) if curve.exists() else None
+
+    return {"diagnostics": steps, "late": late}
+
+
+def backfill(done: dict, out: Path, results_file: Path, budget: int) -> None:
+    """Rows written before rows held a field of _fills get it from their run directories
+    (out/env/directory_name(method)/seed), where those are still there; results.jsonl is
+    rewritten atomically."""
+    found = 0
+    for row in done.values():
+        run_dir = out / row["env"] / directory_name(row["method"]) / str(row["seed"])
+        for key, fill in _fills(budget).items():
+            if key not in row and (value := fill(row, run_dir)) is not None:
+                row[key], found = value, found + 1
+    if found:
+        temporary = results_file.with_name(results_file.name + ".tmp")
+        temporary.write_text("".join(json.dumps(done[key]) + "\n" for key in sorted(done)))
+        temporary.replace(results_file)
 
 
 def run(envs, seeds, budget: int, methods, episodes: int, out: Path, jobs: int = 1):
@@ -274,7 +309,7 @@ def run(envs, seeds, budget: int, methods, episodes: int, out: Path, jobs: int =
                     failed.append(f"{futures[future]}: {error}")
     if failed:
         raise SystemExit(f"compare: {len(failed)} runs failed: " + "; ".join(failed))
-    backfill(done, out, results_file, PGN, directory_name)
+    backfill(done, out, results_file, budget)
     return [done[key] for key in sorted(asked)]  # what was asked: a report of just those
 
 

@@ -2,7 +2,7 @@
 final return, steps and seconds, and a reference method paired with each other one on seeds
 (pgn.experiments.paired: sign test and Wilcoxon on the differences of final return, Holm across
 the methods of an environment or across every pair; the verdict rule is paired's). Rows are
-compare.run_one's: {env, method, seed, steps, seconds, return, stderr[, diagnostics]}.
+compare.run_one's: {env, method, seed, steps, seconds, return, stderr[, diagnostics, late]}.
 """
 
 from __future__ import annotations
@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from pgn.core.standard_error import mean_and_stderr
+from pgn.experiments.learning_at_budget import late_table
 from pgn.experiments.paired import family, paired_t
 from pgn.experiments.run_diagnostics import diagnostics_table
 
@@ -94,7 +95,7 @@ def report(results: list[dict], budget: int, reference: str, holm: str = "method
             )
     rows = [_comparison_row(env_id, reference, c)
             for env_id, c in comparisons(results, reference, holm)]  # fmt: skip
-    lines += diagnostics_table(results)
+    lines += diagnostics_table(results) + late_table(results)
     if rows:
         lines += [
             "",

@@ -30,24 +30,6 @@ def diagnostics(run_dir: Path) -> dict[str, float]:
     return out
 
 
-def backfill(done: dict, out: Path, results_file: Path, pgn_methods, directory_name) -> None:
-    """Rows of pgn runs (methods in pgn_methods) written before rows held their diagnostics get
-    them from their run directories (out/env/directory_name(method)/seed), where those are
-    still there; results.jsonl is rewritten atomically."""
-    missing = [
-        row for row in done.values() if row["method"] in pgn_methods and "diagnostics" not in row
-    ]
-    found = 0
-    for row in missing:
-        history = out / row["env"] / directory_name(row["method"]) / str(row["seed"])
-        if (history / "history.jsonl").exists():
-            row["diagnostics"], found = diagnostics(history), found + 1
-    if found:
-        temporary = results_file.with_name(results_file.name + ".tmp")
-        temporary.write_text("".join(json.dumps(done[key]) + "\n" for key in sorted(done)))
-        temporary.replace(results_file)
-
-
 def diagnostics_table(results: list[dict]) -> list[str]:
     """The pgn runs' step diagnostics (diagnostics()), means over seeds, where rows hold them."""
     keys = ("zero_steps", "backtracks", "negative_curvature", "cosine_to_gradient")

@@ -1,0 +1,52 @@
+"""Whether a comparison's runs were still learning when their budget ran out
+(pgn.experiments.compare): per run, the mean training return in the budget's fourth fifth and
+from there to the run's end; per environment and method, their means over seeds and the rise
+between them. A rise well above zero says the final returns are those of runs cut short, not of
+methods at their plateau, so a longer budget could reorder them."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pgn.core.standard_error import mean_and_stderr
+
+WINDOWS = ((0.6, 0.8), (0.8, None))  # fractions of the budget; None: the run's last step
+
+
+def late_returns(curve: list, budget: int) -> list[float] | None:
+    """[mean return in (0.6 b, 0.8 b], mean return in (0.8 b, end]] of a run's learning curve
+    [(steps, return)] (compare's curve.json: for pgn one point an iteration, its episodes'
+    mean; for TRPO and PPO one a training episode), b = budget steps; None if a window holds no
+    point."""
+    if not curve:
+        return None
+    steps, returns = np.array(curve, dtype=float).T
+    means = []
+    for low, high in WINDOWS:
+        inside = (steps > low * budget) & (steps <= (np.inf if high is None else high * budget))
+        if not inside.any():
+            return None
+        means.append(float(returns[inside].mean()))
+    return means
+
+
+def late_table(results: list[dict]) -> list[str]:
+    """The table of late_returns (rows' "late"), means over seeds, where rows hold them."""
+    groups = {}
+    for r in results:
+        if r.get("late") is not None:
+            groups.setdefault((r["env"], r["method"]), []).append(r["late"])
+    if not groups:
+        return []
+    lines = ["", "Still learning at the budget? The mean training return (that of the training "
+             "episodes, not the fresh ones of the final return) in the budget's fourth fifth and "
+             "from there to the run's end, means over seeds, and the rise between them (mean ± "
+             "s.e. over seeds).", "",
+             "| environment | method | seeds | 60-80% of the budget | 80% to the end "
+             "| rise |", "|---|---|---|---|---|---|"]  # fmt: skip
+    for (env_id, method), late in sorted(groups.items()):
+        late = np.array(late)
+        rise, spread = mean_and_stderr(late[:, 1] - late[:, 0])
+        lines.append(f"| {env_id} | {method} | {len(late)} | {late[:, 0].mean():.1f} "
+                     f"| {late[:, 1].mean():.1f} | {rise:+.1f} ± {spread:.1f} |")  # fmt: skip
+    return lines
