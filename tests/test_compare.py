@@ -167,6 +167,8 @@ def test_the_late_table_gives_each_methods_rise_with_its_standard_error():
     results = [{"env": "E", "method": "m", "late": late} for late in ([1.0, 2.0], [1.0, 4.0])]
     assert late_table(results)[-1] == "| E | m | 2 | 1.0 | 3.0 | +2.0 ± 1.0 |"
     assert late_table([{"env": "E", "method": "m"}]) == []  # rows from before: no table
+    ended_none = late_table([*results, {"env": "E", "method": "n"}])  # no episode ended late
+    assert ended_none[-1] == "| E | n | 0 | - | - | - |"
 
 
 def test_rows_written_before_their_fields_get_them_from_the_run_directories(tmp_path):

@@ -31,20 +31,26 @@ def late_returns(curve: list, budget: int) -> list[float] | None:
 
 
 def late_table(results: list[dict]) -> list[str]:
-    """The table of late_returns (rows' "late"), means over seeds, where rows hold them."""
+    """The table of late_returns (rows' "late"), means over the seeds whose rows hold them, for
+    every method of an environment where any row does."""
+    envs = {r["env"] for r in results if r.get("late") is not None}
     groups = {}
     for r in results:
-        if r.get("late") is not None:
-            groups.setdefault((r["env"], r["method"]), []).append(r["late"])
+        if r["env"] in envs:
+            late = groups.setdefault((r["env"], r["method"]), [])
+            late += [r["late"]] if r.get("late") is not None else []
     if not groups:
         return []
     lines = ["", "Still learning at the budget? The mean training return (that of the training "
              "episodes, not the fresh ones of the final return) in the budget's fourth fifth and "
              "from there to the run's end, means over seeds, and the rise between them (mean ± "
-             "s.e. over seeds).", "",
+             "s.e. over seeds); seeds 0 where no training episode ended in a window.", "",
              "| environment | method | seeds | 60-80% of the budget | 80% to the end "
              "| rise |", "|---|---|---|---|---|---|"]  # fmt: skip
     for (env_id, method), late in sorted(groups.items()):
+        if not late:  # no training episode ended in a window
+            lines.append(f"| {env_id} | {method} | 0 | - | - | - |")
+            continue
         late = np.array(late)
         rise, spread = mean_and_stderr(late[:, 1] - late[:, 0])
         lines.append(f"| {env_id} | {method} | {len(late)} | {late[:, 0].mean():.1f} "
