@@ -86,35 +86,41 @@ def test_an_actor_critic_report_regenerates_from_its_committed_rows(name, runs, 
     assert (RESULTS / f"{name}.md").read_text().endswith(text)
 
 
-def _compare_rows():
+def _compare_rows(name: str):
     import json
 
-    data = RESULTS / "data" / "gymnasium.jsonl"
+    data = RESULTS / "data" / f"{name}.jsonl"
     return [json.loads(line) for line in data.read_text().splitlines()]
 
 
-def test_make_compares_report_regenerates_from_its_committed_rows():
-    """docs/results/gymnasium.md's per-method and paired tables from its 200 per-run rows (4
+# make compare's reports: the pre-registered one, and the first run at max_kl 0.01 it superseded
+COMPARE_REPORTS = ("gymnasium", "gymnasium_kl0.01")
+
+
+@pytest.mark.parametrize("name", COMPARE_REPORTS)
+def test_make_compares_report_regenerates_from_its_committed_rows(name):
+    """docs/results/<name>.md's per-method and paired tables from its 200 per-run rows (4
     environments x 5 methods x 10 seeds), the pre-registered targets and wall-time tables too
     (the rliable aggregates, bootstrapped, in the slow test below)."""
     from pgn.experiments import aggregate, compare
 
-    rows, plan = _compare_rows(), aggregate.load_plan(aggregate.PLAN)
+    rows, plan = _compare_rows(name), aggregate.load_plan(aggregate.PLAN)
     assert len(rows) == 200
-    doc = (RESULTS / "gymnasium.md").read_text()
+    doc = (RESULTS / f"{name}.md").read_text()
     assert compare.report(rows, plan["budget"], plan["reference"]) in doc
     for table in (aggregate.targets_table(rows, plan), aggregate.wall_table(rows, plan)):
         assert "\n".join(table) in doc
 
 
 @pytest.mark.slow
-def test_make_compares_aggregates_regenerate_byte_for_byte(tmp_path):
+@pytest.mark.parametrize("name", COMPARE_REPORTS)
+def test_make_compares_aggregates_regenerate_byte_for_byte(name, tmp_path):
     from pgn.experiments import aggregate, compare
 
-    rows, plan = _compare_rows(), aggregate.load_plan(aggregate.PLAN)
+    rows, plan = _compare_rows(name), aggregate.load_plan(aggregate.PLAN)
     text = compare.report(rows, plan["budget"], plan["reference"])
-    tail = aggregate.report(rows, plan, tmp_path / "gymnasium-profiles.png")
-    assert (RESULTS / "gymnasium.md").read_text().endswith(text + "\n" + tail)
+    tail = aggregate.report(rows, plan, tmp_path / f"{name}-profiles.png")
+    assert (RESULTS / f"{name}.md").read_text().endswith(text + "\n" + tail)
 
 
 def test_the_max_kl_choice_regenerates_from_its_committed_rows():
