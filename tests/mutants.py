@@ -281,6 +281,13 @@ MUTANTS = (
            "ranks[(env_id, direction)] = rankdata(-np.array(means))",
            "ranks[(env_id, direction)] = rankdata(np.array(means))",
            ("tests/test_max_kl.py",)),
+    Mutant("the late window ends at the budget (the iteration past it dropped)",
+           "pgn/experiments/learning_at_budget.py",
+           "WINDOWS = ((0.6, 0.8), (0.8, None))", "WINDOWS = ((0.6, 0.8), (0.8, 1.0))",
+           ("tests/test_compare.py",)),
+    Mutant("the late rise taken the wrong way round", "pgn/experiments/learning_at_budget.py",
+           "mean_and_stderr(late[:, 1] - late[:, 0])", "mean_and_stderr(late[:, 0] - late[:, 1])",
+           ("tests/test_compare.py",)),
 )  # fmt: skip
 
 
