@@ -6,7 +6,17 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from pgn.experiments.paired import family, holm, paired_t, sample_size, sign_test, verdict, wilcoxon
+from pgn.experiments.paired import (
+    attainable,
+    family,
+    holm,
+    paired_t,
+    sample_size,
+    seeds_to_attain,
+    sign_test,
+    verdict,
+    wilcoxon,
+)
 
 
 def test_sign_test_counts_censored_pairs_and_matches_the_binomial():
@@ -103,6 +113,29 @@ def test_sample_size_falls_as_the_effect_grows_even_where_scipys_tail_is_nan():
     sizes = [sample_size(1.0, effect, alpha=0.05 / 3) for effect in np.linspace(0.3, 8, 40)]
     assert all(a >= b for a, b in zip(sizes, sizes[1:], strict=False))
     assert sample_size(0.124, math.log(2), alpha=0.05 / 3) == 4
+
+
+@pytest.mark.parametrize(
+    ("sd", "margin", "n"), [(344.0, -150.0, 10), (1.0, -0.5, 6), (3.0, -4.0, 4)]
+)
+def test_attainable_is_how_often_paired_ts_lower_end_clears_the_margin(sd, margin, n):
+    """Against a simulation of n normal differences of mean 0 (200,000 repetitions: s.e. at
+    most 0.0012): the t quantile (not the normal's) and sd in the noncentrality both matter."""
+    rng = np.random.default_rng(7)
+    d = rng.normal(0.0, sd, (200_000, n))
+    lower = d.mean(1) - stats.t.ppf(0.975, n - 1) * d.std(1, ddof=1) / n**0.5
+    assert abs(attainable(sd, margin, n) - (lower > margin).mean()) < 0.005
+
+
+def test_seeds_to_attain_is_the_first_n_that_reaches_the_power():
+    n = seeds_to_attain(344.0, -150.0)
+    assert attainable(344.0, -150.0, n) >= 0.8 > attainable(344.0, -150.0, n - 1)
+    assert attainable(0.0, -25.0, 10) == 1.0 and attainable(0.0, 0.0, 10) == 0.0
+    assert seeds_to_attain(0.0, -25.0) == 2
+    with pytest.raises(ValueError, match="margin=0.0"):
+        seeds_to_attain(1.0, 0.0)
+    with pytest.raises(ValueError, match="sd=-1"):
+        attainable(-1.0, -1.0, 10)
 
 
 def test_a_family_pairs_each_comparison_and_adjusts_across_them():

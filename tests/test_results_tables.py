@@ -108,7 +108,8 @@ def test_make_compares_report_regenerates_from_its_committed_rows(name):
     assert len(rows) == 200
     doc = (RESULTS / f"{name}.md").read_text()
     assert compare.report(rows, plan["budget"], plan["reference"]) in doc
-    for table in (aggregate.targets_table(rows, plan), aggregate.wall_table(rows, plan)):
+    tables = (aggregate.targets_table, aggregate.attainability_table, aggregate.wall_table)
+    for table in (make(rows, plan) for make in tables):
         assert "\n".join(table) in doc
 
 

@@ -25,16 +25,17 @@ from omegaconf import OmegaConf
 
 from pgn.experiments.compare_tables import comparisons, seconds_per_100k
 from pgn.experiments.evaluation import episode_returns
-from pgn.experiments.paired import paired_t
+from pgn.experiments.paired import attainable, paired_t, seeds_to_attain
 
 PLAN = Path(__file__).resolve().parents[2] / "docs/preregistration/gymnasium.yaml"
+NUMBERS = {2: "two", 3: "three", 4: "four", 5: "five"}  # the report's words for small counts
 KEYS = ("environments", "seeds", "budget", "reference", "natural", "peer", "methods", "targets",
         "normalisation", "bootstrap", "alpha")  # fmt: skip
 
 
 def load_plan(path: Path) -> dict:
-    """The pre-registration, checked for the keys this module reads."""
-    plan = OmegaConf.to_container(OmegaConf.load(path))
+    """The pre-registration, checked for the keys this module reads; "file" is its file name."""
+    plan = OmegaConf.to_container(OmegaConf.load(path)) | {"file": Path(path).name}
     missing = [k for k in KEYS if k not in plan]
     missing += [f"normalisation.{e}" for e in plan.get("environments", [])
                 if e not in plan.get("normalisation", {})]  # fmt: skip
@@ -146,6 +147,23 @@ def targets_table(results: list[dict], plan: dict) -> list[str]:
     return lines
 
 
+def attainability_table(results: list[dict], plan: dict) -> list[str]:
+    """Per environment, how attainable its target was (read after the runs, not pre-registered):
+    with the observed standard deviation of the paired differences reference - peer, the
+    probability that a method exactly as good as the peer meets the target at the plan's n, and
+    the seeds at which that probability reaches 0.8 (pgn.experiments.paired.attainable)."""
+    ref, peer, n = plan["reference"], plan["peer"], len(plan["seeds"])
+    lines = [f"| environment | s.d. of the differences | P(met) at n = {n} if as good as {peer} "
+             "| seeds for P(met) = 0.8 |", "|---|---|---|---|"]  # fmt: skip
+    for env_id in plan["environments"]:
+        rows = {(r["method"], r["seed"]): r["return"] for r in results if r["env"] == env_id}
+        sd = float(np.std([rows[(ref, s)] - rows[(peer, s)] for s in plan["seeds"]], ddof=1))
+        target = plan["targets"][env_id]
+        lines.append(f"| {env_id} | {sd:.1f} | {attainable(sd, target, n):.3f} "
+                     f"| {seeds_to_attain(sd, target)} |")  # fmt: skip
+    return lines
+
+
 def natural_table(results: list[dict], plan: dict, poi: dict) -> list[str]:
     """Reference against natural gradient: each environment's verdict (the Holm family of
     compare_tables.report) and the overall probability of improvement (poi: improvements()) with its
@@ -228,14 +246,20 @@ def report(results: list[dict], plan: dict, figure_path: Path | None = None) -> 
     poi = improvements(plan, normalised)
     if figure_path is not None:
         profiles(plan, normalised, figure_path)
+    pairs = len(plan["methods"]) - 1
     bounds = ", ".join(f"{e} [{lo:g}, {hi:g}]" for e, (lo, hi) in plan["normalisation"].items())
     return "\n".join([
-        "## Targets (pre-registered: docs/preregistration/gymnasium.yaml)", "",
+        f"## Targets (pre-registered: docs/preregistration/{plan['file']})", "",
         f"{plan['reference']} - {plan['peer']}, paired on seeds {plan['seeds'][0]}-"
         f"{plan['seeds'][-1]}:", "", *targets_table(results, plan), "",
+        "How attainable each target was (after the runs, not pre-registered): were the paired "
+        "differences as spread as observed, the probability that a method exactly as good as "
+        f"{plan['peer']} meets it (pgn.experiments.paired.attainable):", "",
+        *attainability_table(results, plan), "",
         f"{plan['reference']} against {plan['natural']} on the same estimator (the sign test, "
-        "Holm across the environment's four pairs; the overall probability of improvement on "
-        "normalised scores):", "", *natural_table(results, plan, poi), "",
+        f"Holm across the environment's {NUMBERS.get(pairs, pairs)} pairs; the overall "
+        "probability of improvement on normalised scores):", "",
+        *natural_table(results, plan, poi), "",
         "Training wall time, the reference against TRPO, side by side in this run:", "",
         *wall_table(results, plan), "",
         "## Aggregates across the environments (rliable)", "",

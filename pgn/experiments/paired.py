@@ -10,6 +10,8 @@ same random numbers): the tests the reports use to say whether one beat the othe
     paired_t(d)       mean of paired differences, its t interval and two-sided p (for log scores,
                       whose differences are near normal)
     sample_size(...)  the paired repetitions a t test needs to detect a difference (power)
+    attainable(...)   the probability that a t interval's lower end clears a margin when the
+                      true difference is 0, and seeds_to_attain(...) the pairs that make it likely
 
 Ties: a pair is tied when |a - b| <= resolution (0 unless the caller says otherwise; both inf
 tie). A deterministic outcome that two methods reach alike, e.g. the same optimum of an exact
@@ -176,6 +178,33 @@ def sample_size(sd: float, delta: float, alpha: float = 0.05, power: float = 0.8
         if achieved >= power:
             return n
     raise ValueError(f"sample_size: more than 100,000 pairs for effect {effect:.3g}")
+
+
+def attainable(sd: float, margin: float, n: int, level: float = 0.95) -> float:
+    """P(lower end of the level t interval of n paired differences > margin) when the
+    differences are normal with mean 0 and standard deviation sd: with T = (mean - margin)
+    sqrt(n) / s, noncentral t with n - 1 degrees of freedom and noncentrality -margin sqrt(n)
+    / sd, the interval clears the margin iff T > t_{(1+level)/2, n-1}. How often a method
+    exactly as good as its peer meets a non-inferiority target such as "lower end above -150"
+    (sd 0: certain iff margin < 0)."""
+    if not (sd >= 0 and n >= 2 and 0 < level < 1):
+        raise ValueError(f"attainable: need sd >= 0, n >= 2, level in (0, 1); got sd={sd}, "
+                         f"n={n}, level={level}")  # fmt: skip
+    if sd == 0:
+        return float(margin < 0)
+    critical = stats.t.ppf(0.5 + level / 2, n - 1)
+    return float(stats.nct.sf(critical, n - 1, -margin * n**0.5 / sd))
+
+
+def seeds_to_attain(sd: float, margin: float, power: float = 0.8, level: float = 0.95) -> int:
+    """The fewest pairs n >= 2 at which attainable(sd, margin, n, level) >= power (margin < 0)."""
+    if not (margin < 0 and 0 < power < 1):
+        raise ValueError(f"seeds_to_attain: need margin < 0 and power in (0, 1); got "
+                         f"margin={margin}, power={power}")  # fmt: skip
+    for n in range(2, 100_000):
+        if attainable(sd, margin, n, level) >= power:
+            return n
+    raise ValueError(f"seeds_to_attain: more than 100,000 pairs for sd {sd:.3g}, margin {margin}")
 
 
 @dataclass(frozen=True)
