@@ -109,7 +109,9 @@ REFERENCE = "approximate_newton, actor-critic, Gauss-Newton"  # env=gymnasium's 
 DEFAULT = [REFERENCE, "natural, actor-critic", "steepest, actor-critic", *PEERS]
 SHIFTED = "approximate_newton_cg, rewards >= 0"  # its offset is the environment's FLOORS entry
 VARIANT = ", max_kl "  # "<method>, max_kl <value>": a pgn method with step.max_kl=<value>
-COMMON = ["env=gymnasium",
+# env.final_episodes: the fewest, since a pgn run's own final evaluation is not the comparison's
+# (run_one evaluates every method alike on shared resets); 64 would add 2 to 5 s a run
+COMMON = ["env=gymnasium", "env.final_episodes=2",
           "iterations=100000", "tensorboard=false", "progress=false", "threads=1"]  # fmt: skip
 
 
