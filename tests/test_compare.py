@@ -125,6 +125,26 @@ def test_the_figure_reads_each_methods_curves_from_its_run_directory(tmp_path):
     assert (tmp_path / "curves.png").stat().st_size > 0
 
 
+def test_publish_writes_the_report_its_figure_and_the_rows_it_read(tmp_path, monkeypatch):
+    """--publish DIR: DIR/NAME.md, DIR/NAME.png and DIR/data/NAME.jsonl, the rows of the
+    report in (environment, method, seed) order, whatever order results.jsonl holds them in."""
+    done = [*rows("steepest", [0.5, 0.4]), *rows("approximate_newton_cg", [1.0, 2.0])]
+    out, publish = tmp_path / "out", tmp_path / "docs"
+    for r in done:
+        run_dir = out / "CartPole-v1" / compare.directory_name(r["method"]) / str(r["seed"])
+        run_dir.mkdir(parents=True)
+        (run_dir / "curve.json").write_text(json.dumps([[100, 10.0], [900, 30.0]]))
+    (out / "results.jsonl").write_text("".join(json.dumps(r) + "\n" for r in done))
+    monkeypatch.setattr(compare, "pgn_run", lambda *a: pytest.fail("re-ran a finished run"))
+    compare.main(["--envs", "CartPole-v1", "--seeds", "2", "--budget", "1000", "--methods",
+                  "approximate_newton_cg", "steepest", "--reference", "approximate_newton_cg",
+                  "--out", str(out), "--publish", str(publish), "--name", "x"])  # fmt: skip
+    assert (publish / "x.md").read_text() == (out / "x.md").read_text()
+    assert (publish / "x.png").stat().st_size > 0
+    published = [json.loads(line) for line in (publish / "data/x.jsonl").read_text().splitlines()]
+    assert published == [*done[2:], *done[:2]]
+
+
 def test_a_runs_step_diagnostics_and_their_table(tmp_path):
     from pgn.experiments.run_diagnostics import diagnostics, diagnostics_table
 

@@ -33,7 +33,8 @@ reference against each other method, paired on seeds (pgn.experiments.paired: si
 Wilcoxon on the differences of final return, Holm across the methods; the verdict rule is
 pgn.experiments.paired's).
 Every run has its own directory and a finished run is never re-run, so a killed comparison
-resumes where it was.
+resumes where it was. --publish DIR copies the report and its figures to DIR and the rows it
+read (one a run) to DIR/data/NAME.jsonl, from which the tests regenerate its tables.
 
 PPO and TRPO need stable-baselines3 and sb3-contrib, which `make compare` installs in its own
 virtual environment (they are not pgn dependencies).
@@ -398,7 +399,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--methods", nargs="+", default=DEFAULT)
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--out", type=Path, default=Path("runs/compare"))
-    parser.add_argument("--publish", type=Path, help="also copy the report and figures here")
+    parser.add_argument("--publish", type=Path, help="also copy the report and figures here, "
+                        "and the rows it read to DIR/data/NAME.jsonl")  # fmt: skip
     parser.add_argument("--reference", default=REFERENCE, help="the method paired with the others")
     parser.add_argument("--title", default="pgn against TRPO and PPO on Gymnasium")
     parser.add_argument("--holm", choices=("methods", "environments"), default="methods",
@@ -412,10 +414,14 @@ def main(argv: list[str] | None = None) -> None:
         raise SystemExit(f"compare: unknown methods {unknown}; known: {[*PGN, *PEERS]}")
     if args.jobs < 1:
         raise SystemExit(f"compare: --jobs must be >= 1, got {args.jobs}")
-    begun, sections, written = time.perf_counter(), [], []
+    begun, sections, written, data = time.perf_counter(), [], [], []
     for i, (envs, seeds, budget) in enumerate(blocks(args)):
         results = run(envs, seeds, budget, args.methods, args.episodes, args.out, args.jobs)
         name = args.name if i == 0 else f"{args.name}-{budget // 1000}k"
+        rows_file = args.out / "data" / f"{name}.jsonl"  # what the report reads, to commit
+        rows_file.parent.mkdir(exist_ok=True)
+        rows_file.write_text("".join(json.dumps(row) + "\n" for row in results))
+        data.append(rows_file)
         figure(results, args.out, budget, args.out / f"{name}.png")
         written.append(args.out / f"{name}.png")
         sections.append(f"Return against steps: [{name}.png]({name}.png).\n\n"
@@ -440,6 +446,7 @@ def main(argv: list[str] | None = None) -> None:
     )
     (args.out / f"{args.name}.md").write_text(text)
     copy_out([args.out / f"{args.name}.md", *written], args.publish)
+    copy_out(data, args.publish and args.publish / "data")
     print(text)
 
 
