@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 
-from pgn.core.standard_error import mean_and_stderr
+from pgn.core.standard_error import mean_and_stderr, plus_minus
 
 
 def test_the_standard_error_is_the_sample_deviation_over_root_n():
@@ -28,3 +28,8 @@ def test_along_an_axis_and_for_one_sample():
     assert math.isnan(mean_and_stderr([3.0])[1])
     assert mean_and_stderr(curves[:1], single=0.0)[1].tolist() == [0.0, 0.0, 0.0]
     assert torch.isnan(mean_and_stderr(torch.ones(1, 2))[1]).all()
+
+
+def test_a_single_samples_mean_is_shown_without_a_spread():
+    assert plus_minus(*mean_and_stderr([1.0, 3.0])) == "2.0 ± 1.0"
+    assert plus_minus(*mean_and_stderr([-137.7]), "+.1f") == "-137.7"

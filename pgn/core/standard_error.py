@@ -3,6 +3,7 @@
 For n samples x_1..x_n, mean = sum x_i / n and stderr = s / sqrt(n), with s the sample standard
 deviation (denominator n - 1, ddof 1). A single sample has no spread to estimate: its stderr is
 `single` (nan unless the caller, a plot's band for instance, asks for another value).
+plus_minus formats the pair for a table.
 """
 
 from __future__ import annotations
@@ -27,3 +28,9 @@ def mean_and_stderr(values, axis: int = 0, single: float = math.nan):
     if x.ndim == 1:
         return float(mean), float(spread)
     return mean, spread
+
+
+def plus_minus(mean: float, stderr: float, spec: str = ".1f") -> str:
+    """A table's "mean ± s.e." (the mean formatted by spec, the s.e. to one decimal), or the
+    mean alone where the s.e. is nan (a single sample)."""
+    return f"{mean:{spec}}" if math.isnan(stderr) else f"{mean:{spec}} ± {stderr:.1f}"

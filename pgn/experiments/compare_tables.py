@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pgn.core.standard_error import mean_and_stderr
+from pgn.core.standard_error import mean_and_stderr, plus_minus
 from pgn.experiments.learning_at_budget import late_table
 from pgn.experiments.paired import family, paired_t
 from pgn.experiments.run_diagnostics import diagnostics_table
@@ -89,7 +89,7 @@ def report(results: list[dict], budget: int, reference: str, holm: str = "method
             mean, spread = mean_and_stderr(values)
             steps = np.mean([r["steps"] for r in runs.values()])
             lines.append(
-                f"| {env_id} | {method} | {len(values)} | {mean:.1f} ± {spread:.1f} "
+                f"| {env_id} | {method} | {len(values)} | {plus_minus(mean, spread)} "
                 f"| {min(values):.1f} .. {max(values):.1f} | {steps:,.0f} "
                 f"| {seconds_per_100k(runs.values()):,.0f} |"
             )

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pgn.core.standard_error import mean_and_stderr
+from pgn.core.standard_error import mean_and_stderr, plus_minus
 
 WINDOWS = ((0.6, 0.8), (0.8, None))  # fractions of the budget; None: the run's last step
 
@@ -52,7 +52,7 @@ def late_table(results: list[dict]) -> list[str]:
             lines.append(f"| {env_id} | {method} | 0 | - | - | - |")
             continue
         late = np.array(late)
-        rise, spread = mean_and_stderr(late[:, 1] - late[:, 0])
+        rise = plus_minus(*mean_and_stderr(late[:, 1] - late[:, 0]), "+.1f")
         lines.append(f"| {env_id} | {method} | {len(late)} | {late[:, 0].mean():.1f} "
-                     f"| {late[:, 1].mean():.1f} | {rise:+.1f} ± {spread:.1f} |")  # fmt: skip
+                     f"| {late[:, 1].mean():.1f} | {rise} |")  # fmt: skip
     return lines
