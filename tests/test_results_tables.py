@@ -63,26 +63,29 @@ def test_a_stale_include_is_named_and_refreshed(tmp_path):
     assert includes.stale(doc) == [] and includes.refresh([doc]) == []
 
 
+GAUSS_NEWTON = "approximate_newton, actor-critic, Gauss-Newton"
+
+
 @pytest.mark.parametrize(
-    ("name", "runs", "reference", "holm"),
-    [("gymnasium_actor_critic", 40, "approximate_newton, actor-critic", "environments"),
-     ("gymnasium_gauss_newton", 15, "approximate_newton, actor-critic, Gauss-Newton", "methods"),
-     ("gymnasium_trpo", 30, "approximate_newton, actor-critic, Gauss-Newton", "methods"),
-     ("gymnasium_walltime", 4, "approximate_newton, actor-critic, Gauss-Newton", "methods"),
-     ("gymnasium_orthogonal", 20, "approximate_newton, actor-critic, Gauss-Newton", "methods"),
-     ("gymnasium_trpo10", 40, "approximate_newton, actor-critic, Gauss-Newton", "methods")],
+    ("name", "runs", "reference", "holm", "budget"),
+    [("gymnasium_actor_critic", 40, "approximate_newton, actor-critic", "environments", 100_000),
+     ("gymnasium_gauss_newton", 15, GAUSS_NEWTON, "methods", 100_000),
+     ("gymnasium_trpo", 30, GAUSS_NEWTON, "methods", 100_000),
+     ("gymnasium_walltime", 4, GAUSS_NEWTON, "methods", 100_000),
+     ("gymnasium_orthogonal", 20, GAUSS_NEWTON, "methods", 100_000),
+     ("gymnasium_trpo10", 40, GAUSS_NEWTON, "methods", 100_000),
+     ("gymnasium_hopper_seed0", 5, GAUSS_NEWTON, "methods", 1_000_000)],
 )  # fmt: skip
-def test_an_actor_critic_report_regenerates_from_its_committed_rows(name, runs, reference, holm):
+def test_an_actor_critic_report_regenerates_from_its_committed_rows(
+    name, runs, reference, holm, budget
+):
     """The report's tables and verdicts from the per-run rows in docs/results/data/ alone (the
     learning curves need the runs)."""
-    import json
-
     from pgn.experiments import compare
 
-    data = RESULTS / "data" / f"{name}.jsonl"
-    rows = [json.loads(line) for line in data.read_text().splitlines()]
+    rows = _compare_rows(name)
     assert len(rows) == runs
-    text = compare.report(rows, 100_000, reference, holm)
+    text = compare.report(rows, budget, reference, holm)
     assert (RESULTS / f"{name}.md").read_text().endswith(text)
 
 
@@ -93,19 +96,31 @@ def _compare_rows(name: str):
     return [json.loads(line) for line in data.read_text().splitlines()]
 
 
-# make compare's reports: the pre-registered one, and the first run at max_kl 0.01 it superseded
-COMPARE_REPORTS = ("gymnasium", "gymnasium_kl0.01")
+# the pre-registered comparisons' reports, each with its plan and its count of runs: make
+# compare's, the first run at max_kl 0.01 it superseded, and Pendulum-v1 at 300,000 steps
+COMPARE_REPORTS = {
+    "gymnasium": ("gymnasium.yaml", 200),
+    "gymnasium_kl0.01": ("gymnasium.yaml", 200),
+    "gymnasium_pendulum_300k": ("pendulum_300k.yaml", 30),
+}
+
+
+def _plan(name: str):
+    from pgn.experiments import aggregate
+
+    return aggregate.load_plan(ROOT / "docs/preregistration" / COMPARE_REPORTS[name][0])
 
 
 @pytest.mark.parametrize("name", COMPARE_REPORTS)
-def test_make_compares_report_regenerates_from_its_committed_rows(name):
-    """docs/results/<name>.md's per-method and paired tables from its 200 per-run rows (4
-    environments x 5 methods x 10 seeds), the pre-registered targets and wall-time tables too
-    (the rliable aggregates, bootstrapped, in the slow test below)."""
+def test_a_pre_registered_report_regenerates_from_its_committed_rows(name):
+    """docs/results/<name>.md's per-method and paired tables from its per-run rows (every
+    environment, method and seed of its plan), the pre-registered targets, their attainability
+    and the wall-time tables too (the rliable aggregates, bootstrapped, in the slow test below)."""
     from pgn.experiments import aggregate, compare
 
-    rows, plan = _compare_rows(name), aggregate.load_plan(aggregate.PLAN)
-    assert len(rows) == 200
+    rows, plan = _compare_rows(name), _plan(name)
+    assert len(rows) == COMPARE_REPORTS[name][1]
+    assert len(rows) == len(plan["environments"]) * len(plan["methods"]) * len(plan["seeds"])
     doc = (RESULTS / f"{name}.md").read_text()
     assert compare.report(rows, plan["budget"], plan["reference"]) in doc
     tables = (aggregate.targets_table, aggregate.attainability_table, aggregate.wall_table)
@@ -115,10 +130,10 @@ def test_make_compares_report_regenerates_from_its_committed_rows(name):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", COMPARE_REPORTS)
-def test_make_compares_aggregates_regenerate_byte_for_byte(name, tmp_path):
+def test_a_pre_registered_reports_aggregates_regenerate_byte_for_byte(name, tmp_path):
     from pgn.experiments import aggregate, compare
 
-    rows, plan = _compare_rows(name), aggregate.load_plan(aggregate.PLAN)
+    rows, plan = _compare_rows(name), _plan(name)
     text = compare.report(rows, plan["budget"], plan["reference"])
     tail = aggregate.report(rows, plan, tmp_path / f"{name}-profiles.png")
     assert (RESULTS / f"{name}.md").read_text().endswith(text + "\n" + tail)
