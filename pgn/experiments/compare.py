@@ -101,6 +101,12 @@ PGN = {
         "optimiser=approximate_newton_network", "optimiser.curvature=gauss_newton",
         "policy.init=orthogonal",
     ],
+    # the same batch of 2,048 steps from 2 sub-environments of 1,024: an episode of up to 1,000
+    # steps (Hopper-v5's) fits inside a batch, which restarts its episodes (step_batches.collect)
+    "approximate_newton, actor-critic, Gauss-Newton, 2 x 1024 steps": [
+        "optimiser=approximate_newton_network", "optimiser.curvature=gauss_newton",
+        "env.num_envs=2", "env.n_steps=1024",
+    ],
     "natural, actor-critic": ["optimiser=natural_network"],
     "steepest, actor-critic": ["optimiser=steepest"],
 }  # fmt: skip
