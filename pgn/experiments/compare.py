@@ -395,7 +395,8 @@ def blocks(args) -> list[tuple]:
     return [(args.envs or envs, range(args.first_seed, args.first_seed + n), args.budget or budget)]
 
 
-def main(argv: list[str] | None = None) -> None:
+def arguments() -> argparse.ArgumentParser:
+    """The command line (module docstring)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scale", choices=sorted(SCALES), default="small")
     parser.add_argument("--envs", nargs="+", help="default: the scale's")
@@ -415,7 +416,11 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--name", default="gymnasium", help="the report's file name, NAME.md")
     parser.add_argument("--plan", type=Path, help="a pre-registration (aggregate.load_plan) whose "
                         "targets and aggregate the report adds")  # fmt: skip
-    args = parser.parse_args(argv)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = arguments().parse_args(argv)
     unknown = [m for m in args.methods if pgn_overrides(m) is None and m not in PEERS]
     if unknown:
         raise SystemExit(f"compare: unknown methods {unknown}; known: {[*PGN, *PEERS]}")
