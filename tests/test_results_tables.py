@@ -74,7 +74,8 @@ GAUSS_NEWTON = "approximate_newton, actor-critic, Gauss-Newton"
      ("gymnasium_walltime", 4, GAUSS_NEWTON, "methods", 100_000),
      ("gymnasium_orthogonal", 20, GAUSS_NEWTON, "methods", 100_000),
      ("gymnasium_trpo10", 40, GAUSS_NEWTON, "methods", 100_000),
-     ("gymnasium_hopper_seed0", 5, GAUSS_NEWTON, "methods", 1_000_000)],
+     ("gymnasium_hopper_seed0", 5, GAUSS_NEWTON, "methods", 1_000_000),
+     ("gymnasium_hopper_batches", 4, GAUSS_NEWTON, "methods", 1_000_000)],
 )  # fmt: skip
 def test_an_actor_critic_report_regenerates_from_its_committed_rows(
     name, runs, reference, holm, budget

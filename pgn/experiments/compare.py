@@ -375,7 +375,8 @@ def figure(results: list[dict], out: Path, budget: int, path: Path) -> None:
             ax.fill_between(grid, mean - spread, mean + spread, alpha=0.2, color=colours[method])
         ax.set(title=env_id, xlabel="environment steps", ylabel="training episodes' return")
     handles = {h.get_label(): h for ax in axes[0] for h in ax.get_lines()}
-    columns = min(len(order), 2 * len(envs))  # two labels fit beneath a 5-inch panel
+    inches = 0.042 * max(map(len, order)) + 0.4  # a label's width at fontsize 7, its line too
+    columns = max(1, min(len(order), int(5 * len(envs) / inches)))  # beneath 5-inch panels
     fig.legend([handles[m] for m in order], order, loc="lower center", ncol=columns,
                fontsize=7)  # fmt: skip
     fig.tight_layout(rect=(0, 0.08 * math.ceil(len(order) / columns), 1, 1))
