@@ -8,6 +8,7 @@ import pytest
 import torch
 
 from pgn.estimators.advantages import gae
+from pgn.estimators.episode_stream import EpisodeStream
 from pgn.estimators.episodes import Episodes, EpisodeSampling
 from pgn.estimators.step_batches import StepBatch, StepSampling, collect
 from pgn.steps.trust_region import TrustRegion
@@ -77,7 +78,7 @@ def cartpole(num_envs=3):
 def test_a_batch_masks_its_reset_steps_and_counts_its_episodes():
     env = cartpole()
     policy = small_policy(0, n_obs=4)
-    batch = collect(env, policy, policy.initial(), 7, 80)
+    batch, _ = collect(env, policy, policy.initial(), 7, 80)
     ended = (batch.terminated | batch.truncated) & batch.valid
     assert ended.any()
     after = torch.zeros_like(ended)
@@ -114,7 +115,7 @@ def test_the_kl_is_torch_distributions_kl(discrete):
 def estimate(**options):
     env = cartpole()
     policy = small_policy(0, n_obs=4)
-    sampling = StepSampling(env, policy, None, 64, **options)
+    sampling = StepSampling(EpisodeStream(env, "restart"), policy, None, 64, **options)
     return policy, sampling(policy.initial(), 11), env
 
 
@@ -137,7 +138,8 @@ def test_rescaling_the_rewards_rescales_gradient_and_h2_alike():
     batch = StepBatch(torch.zeros(*shape, 4, dtype=f64), torch.zeros(shape, dtype=torch.long),
                       torch.rand(shape, generator=g, dtype=f64), torch.zeros(*shape, 4, dtype=f64),
                       flags([False] * 5 + [True], [False] * 6), flags([False] * 6, [False] * 6),
-                      flags([True] * 6, [True] * 6), torch.arange(6).expand(2, 6))  # fmt: skip
+                      flags([True] * 6, [True] * 6), torch.arange(6).expand(2, 6),
+                      torch.zeros(2, dtype=f64))  # fmt: skip
     scaled = StepBatch(**{**vars(batch), "rewards": 3.0 * batch.rewards})
     for weights in ("q", "q_shift", "reward_to_go"):
         plain = StepSampling(None, None, None, 6, normalize_advantage=False, h2_weights=weights)
@@ -150,7 +152,9 @@ def test_rescaling_the_rewards_rescales_gradient_and_h2_alike():
 
 
 def test_q_shift_weights_are_non_negative_and_q_is_v_plus_a():
-    batch = collect(cartpole(), small_policy(0, n_obs=4), small_policy(0, n_obs=4).initial(), 3, 40)
+    batch, _ = collect(
+        cartpole(), small_policy(0, n_obs=4), small_policy(0, n_obs=4).initial(), 3, 40
+    )
     shifted = StepSampling(None, None, None, 40).weights(batch)
     assert (shifted["h2"] >= 0).all() and (shifted["h2"][batch.valid] == 0).any()
     q = StepSampling(None, None, None, 40, h2_weights="q").weights(batch)
@@ -269,7 +273,8 @@ def test_each_curvature_weight_is_its_own_quantity():
     rewards = torch.tensor([[1.0, 2.0, 4.0]], dtype=f64)
     batch = StepBatch(torch.zeros(1, 3, 4, dtype=f64), torch.zeros(1, 3, dtype=torch.long),
                       rewards, torch.zeros(1, 3, 4, dtype=f64), flags([False, False, True]),
-                      flags([False] * 3), flags([True] * 3), torch.arange(3)[None])  # fmt: skip
+                      flags([False] * 3), flags([True] * 3), torch.arange(3)[None],
+                      torch.zeros(1, dtype=f64))  # fmt: skip
     weights = lambda kind: StepSampling(None, None, None, 3, gamma=0.5, gae_lambda=0.5,  # noqa: E731
                                         h2_weights=kind).weights(batch)["h2"] * 3  # fmt: skip
     to_go = [1 + 0.5 * 2 + 0.25 * 4, 2 + 0.5 * 4, 4.0]

@@ -8,13 +8,17 @@ terminated or truncated. After its end a sub-environment resets itself at the ne
 (Gymnasium's next-step autoreset); pgn.estimators.episodes masks those steps out.
 
 Observations must be a Box (any shape); actions Discrete (long tensors) or a 1-D Box (float
-vectors, clipped to the space's bounds before they are sent).
+vectors, clipped to the space's bounds before they are sent). `state()` and `restore(state)`
+write the sub-environments as plain values (pgn.envs.simulator_state), for episodes that go on
+across a checkpoint; `unsaveable()` says why they cannot be.
 """
 
 from __future__ import annotations
 
 import numpy as np
 import torch
+
+from pgn.envs import simulator_state
 
 VECTORIZATIONS = ("sync", "async")
 
@@ -78,6 +82,30 @@ class GymnasiumVector:
             torch.as_tensor(np.asarray(terminated)),
             torch.as_tensor(np.asarray(truncated)),
         )
+
+    def unsaveable(self) -> str | None:
+        """Why `state` cannot describe these sub-environments, or None."""
+        if not hasattr(self.env, "envs"):
+            return "its sub-environments run in their own processes (vectorization=async)"
+        return simulator_state.unsupported(self.env.envs[0])
+
+    def state(self) -> dict:
+        """Each sub-environment's state, and which reset at their next step: {"envs": [dict]
+        (N), "resetting": (N,) bool}."""
+        return {
+            "envs": [simulator_state.save(env) for env in self.env.envs],
+            "resetting": torch.from_numpy(self.env._autoreset_envs.copy()),
+        }
+
+    def restore(self, state: dict) -> None:
+        """Put back what `state` gave, into sub-environments made by the same id and N."""
+        if len(state["envs"]) != self.num_envs:
+            raise ValueError(
+                f"restore: {len(state['envs'])} saved sub-environments, {self.num_envs} here"
+            )
+        for env, saved in zip(self.env.envs, state["envs"], strict=True):
+            simulator_state.restore(env, saved)
+        self.env._autoreset_envs = state["resetting"].numpy().copy()
 
     def close(self) -> None:
         self.env.close()

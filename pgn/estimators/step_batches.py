@@ -1,12 +1,12 @@
 """An actor-critic estimator on batches of steps (issue 23): one estimate feeds every direction,
 so directions differ only in curvature.
 
-Each direction estimate resets N sub-environments (its seeds from the iteration's) and takes
-n_steps steps in each, episodes ending and restarting inside the batch (Gymnasium's next-step
-autoreset; the reset steps are no transitions and are masked out). Episodes do not continue
-across iterations: a resumed run then needs no simulator state, which Gymnasium cannot save,
-to stay bitwise equal to an uninterrupted one; the cost is that every batch starts its
-sub-environments afresh, so states late in long episodes are sampled less than on-policy.
+Each direction estimate takes n_steps steps in each of N sub-environments, episodes ending and
+restarting inside the batch (Gymnasium's next-step autoreset; the reset steps are no transitions
+and are masked out). With env.episodes=restart every batch first resets its sub-environments
+(their seeds from the iteration's): states late in episodes longer than n_steps are then never
+sampled. With env.episodes=continue (pgn.estimators.episode_stream) a batch goes on from where
+the last one stopped, as SB3's rollouts do, and the checkpoint holds the simulators' state.
 
 From the batch's M valid steps, with advantages A_t and TD(lambda) returns R_t = V(s_t) + A_t
 (pgn.estimators.advantages; V = 0 without a critic), state weights rho_t = 1 (`uniform`, what
@@ -58,7 +58,8 @@ STATE_WEIGHTINGS = ("uniform", "discounted")
 class StepBatch:
     """N sub-environments' T steps: obs and next_obs (N, T, *obs_shape), actions (N, T, ...),
     rewards (N, T) float64, terminated, truncated and valid (N, T) bool, age (N, T) long (steps
-    since the episode's first)."""
+    since the episode's first), before (N,) float64 (the undiscounted rewards each
+    sub-environment's episode had gathered before the batch: 0 after a reset)."""
 
     obs: torch.Tensor
     actions: torch.Tensor
@@ -68,32 +69,52 @@ class StepBatch:
     truncated: torch.Tensor
     valid: torch.Tensor
     age: torch.Tensor
+    before: torch.Tensor
 
     def returns(self) -> torch.Tensor:
-        """The undiscounted returns of the episodes that ended inside the batch (every episode
-        starts inside it, the batch beginning with a reset): (E,)."""
+        """The undiscounted returns of the episodes that ended inside the batch, those begun
+        before it included: (E,)."""
         ends = (self.terminated | self.truncated) & self.valid
         running = torch.cumsum(self.rewards, 1)
         totals = []
         for n, t in ends.nonzero().tolist():
             start = t - int(self.age[n, t])
-            totals.append(running[n, t] - (running[n, start - 1] if start > 0 else 0.0))
+            earlier = running[n, start - 1] if start > 0 else -self.before[n]  # begun before
+            totals.append(running[n, t] - earlier)
         return torch.stack(totals) if totals else torch.zeros(0, dtype=torch.float64)
 
 
-def collect(env, policy: TorchPolicy, params: torch.Tensor, seed: int, n_steps: int) -> StepBatch:
+@dataclass(frozen=True)
+class Carry:
+    """Where N sub-environments stand after a batch, for the next to go on from: observation
+    (N, *obs_shape) float64, valid (N,) bool (False: the next step is the reset after an end),
+    age (N,) long (the next step's age), sums (N,) float64 (the undiscounted rewards of each
+    current episode so far)."""
+
+    observation: torch.Tensor
+    valid: torch.Tensor
+    age: torch.Tensor
+    sums: torch.Tensor
+
+
+def collect(
+    env, policy: TorchPolicy, params: torch.Tensor, seed: int, n_steps: int,
+    carry: Carry | None = None,
+) -> tuple[StepBatch, Carry]:  # fmt: skip
     """n_steps steps of each sub-environment of env (pgn.envs.gymnasium_env.GymnasiumVector),
-    reset first with seeds spawned from `seed` (numpy SeedSequence), the actions sampled from a
-    torch.Generator spawned from it too. Every batch starts from resets, where SB3 carries its
-    episodes across rollouts: a Gymnasium environment's state cannot in general be written into
-    a checkpoint, and a resumed run must equal an uninterrupted one bit for bit. The price: an
-    episode longer than n_steps is cut at the batch's end (bootstrapped by V there), so states
-    late in long episodes are seen less than under SB3's rollouts."""
+    the actions sampled from a torch.Generator spawned from `seed` (numpy SeedSequence). Without
+    a carry the sub-environments are first reset, with seeds spawned from `seed` too; with one
+    they go on from it (the episodes' observations, ages and sums), as env left them. Returns
+    the batch and where it stopped."""
     resets, actions_seed = np.random.SeedSequence(int(seed)).spawn(2)
     sampler = generator(int(actions_seed.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1)))
-    observation = env.reset(resets.generate_state(env.num_envs).tolist())
-    valid = torch.ones(env.num_envs, dtype=torch.bool)
-    age = torch.zeros(env.num_envs, dtype=torch.long)
+    if carry is None:
+        observation = env.reset(resets.generate_state(env.num_envs).tolist())
+        zeros = torch.zeros(env.num_envs, dtype=torch.float64)
+        carry = Carry(observation, torch.ones(env.num_envs, dtype=torch.bool),
+                      torch.zeros(env.num_envs, dtype=torch.long), zeros)  # fmt: skip
+    observation, valid, age = carry.observation, carry.valid, carry.age
+    before = sums = torch.where(valid, carry.sums, 0.0)
     rows = {k: [] for k in ("obs", "actions", "rewards", "next_obs", "terminated", "truncated")}
     rows.update(valid=[], age=[])
     for _ in range(n_steps):
@@ -111,19 +132,21 @@ def collect(env, policy: TorchPolicy, params: torch.Tensor, seed: int, n_steps: 
         ):
             rows[key].append(value)  # fmt: skip
         ended = (terminated | truncated) & valid
+        sums = torch.where(valid, sums + reward, 0.0)
         age = torch.where(ended | ~valid, 0, age + 1)
         valid = ~ended  # the step after an end is the reset
         observation = following
     stacked = {key: torch.stack(value, 1) for key, value in rows.items()}
     stacked["rewards"] = torch.where(stacked["valid"], stacked["rewards"], 0.0)
-    return StepBatch(**stacked)
+    return StepBatch(**stacked, before=before), Carry(observation, valid, age, sums)
 
 
 @dataclass(frozen=True)
 class StepSampling:
-    """Statistics from `collect`'s batches (module docstring), with a critic or without."""
+    """Statistics from a stream's batches (module docstring; stream: a
+    pgn.estimators.episode_stream.EpisodeStream), with a critic or without."""
 
-    env: object
+    stream: object
     policy: TorchPolicy
     critic: Critic | None
     n_steps: int
@@ -178,7 +201,7 @@ class StepSampling:
     def __call__(self, params: torch.Tensor, seed: int) -> Statistics:
         self.policy.check_params(params)
         batch_seed, critic_seed = np.random.SeedSequence(int(seed)).generate_state(2).tolist()
-        batch = collect(self.env, self.policy, params, batch_seed, self.n_steps)
+        batch = self.stream.batch(self.policy, params, batch_seed, self.n_steps)
         w = self.weights(batch)
         N = batch.rewards.shape[0]
         per_env = vmap(grad(self.policy.weighted_log_likelihood), in_dims=(None, 0, 0, 0))(

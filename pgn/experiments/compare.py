@@ -18,8 +18,9 @@ The other PGN entries are earlier configurations, kept so that their reports can
 paper's episodic estimator (whole episodes, reward-to-go weights) with a KL radius (MAX_KL of
 the discounted per-episode KL, chosen in issue 10 from {0.01, 0.1, 1} on seed 1000), with the
 mean baseline or rewards shifted to >= 0 (`env.reward_offset` = FLOORS), and actor-critic
-variants (full curvature, orthogonal initialisation). "<method>, max_kl <value>" runs a pgn
-method at step.max_kl = value (pgn.experiments.max_kl).
+variants (full curvature, orthogonal initialisation, whole episodes in a batch, episodes that
+continue across batches). "<method>, max_kl <value>" runs a pgn method at step.max_kl = value
+(pgn.experiments.max_kl).
 
 Budget: a pgn run ends at the first iteration past it (`samples_budget`); PPO and TRPO learn for
 `total_timesteps` in whole rollouts of 2,048 steps. Final return, the same for every method: the
@@ -106,6 +107,11 @@ PGN = {
     "approximate_newton, actor-critic, Gauss-Newton, 2 x 1024 steps": [
         "optimiser=approximate_newton_network", "optimiser.curvature=gauss_newton",
         "env.num_envs=2", "env.n_steps=1024",
+    ],
+    # episodes going on across batches, as SB3's do (pgn.estimators.episode_stream)
+    "approximate_newton, actor-critic, Gauss-Newton, episodes continue": [
+        "optimiser=approximate_newton_network", "optimiser.curvature=gauss_newton",
+        "env.episodes=continue",
     ],
     "natural, actor-critic": ["optimiser=natural_network"],
     "steepest, actor-critic": ["optimiser=steepest"],

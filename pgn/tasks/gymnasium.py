@@ -15,6 +15,7 @@ from pgn.core.seeds import generator
 from pgn.core.standard_error import mean_and_stderr
 from pgn.envs.gymnasium_env import GymnasiumVector
 from pgn.estimators.critic import Critic
+from pgn.estimators.episode_stream import EPISODES, EpisodeStream
 from pgn.estimators.episodes import EpisodeSampling
 from pgn.estimators.step_batches import H2_WEIGHTS, STATE_WEIGHTINGS, StepSampling
 from pgn.policies.mlp import INITS, mlp
@@ -44,6 +45,10 @@ class GymnasiumEnvConfig:
     # sub-environment, GAE advantages, a critic if asked, the curvature weights h2_weights)
     rollout: str = "episodes"
     n_steps: int = 512  # rollout=steps: steps of each sub-environment a direction
+    # rollout=steps: restart (every batch resets its sub-environments) | continue (episodes go on
+    # across batches, as in SB3; the checkpoint holds the simulators: sync, classic control and
+    # MuJoCo; pgn.estimators.episode_stream)
+    episodes: str = "restart"
     state_weighting: str = "uniform"  # rollout=steps: uniform (TRPO, PPO) | discounted (eq. 4)
     critic: str = "none"  # rollout=steps: none (V = 0) | mlp (pgn.estimators.critic)
     critic_hidden: list[int] = field(default_factory=lambda: [64, 64])
@@ -54,9 +59,9 @@ class GymnasiumEnvConfig:
     normalize_advantage: bool = True  # rollout=steps: the gradient's advantages, per batch
     h2_weights: str = "q_shift"  # rollout=steps: q | q_shift | advantage | reward_to_go
 
-    ADDED: ClassVar = ("rollout", "n_steps", "state_weighting", "critic", "critic_hidden",
-                       "critic_lr", "critic_epochs", "critic_minibatch", "gae_lambda",
-                       "normalize_advantage", "h2_weights")  # fmt: skip
+    ADDED: ClassVar = ("rollout", "n_steps", "episodes", "state_weighting", "critic",
+                       "critic_hidden", "critic_lr", "critic_epochs", "critic_minibatch",
+                       "gae_lambda", "normalize_advantage", "h2_weights")  # fmt: skip
 
 
 CONFIG = GymnasiumEnvConfig
@@ -99,7 +104,18 @@ def check(env: GymnasiumEnvConfig, cfg, checks) -> None:
     checks.require("env.critic_minibatch", env.critic_minibatch >= 1, "must be >= 1")
     checks.require("env.gae_lambda", 0 <= env.gae_lambda <= 1, "must lie in [0, 1]")
     checks.require("env.h2_weights", env.h2_weights in H2_WEIGHTS, f"one of {H2_WEIGHTS}")
-    steps_only = ("state_weighting", "critic", "gae_lambda", "normalize_advantage", "h2_weights")
+    checks.require("env.episodes", env.episodes in EPISODES, f"one of {EPISODES}")
+    continuing = env.episodes != "continue" or env.vectorization == "sync"
+    checks.require("env.episodes", continuing, "continue needs env.vectorization=sync (pgn "
+                   "saves the simulators' state from this process)")  # fmt: skip
+    steps_only = (
+        "episodes",
+        "state_weighting",
+        "critic",
+        "gae_lambda",
+        "normalize_advantage",
+        "h2_weights",
+    )
     if env.rollout == "episodes":
         for key in steps_only:  # the episodic estimator reads none of them
             default = getattr(GymnasiumEnvConfig, key)
@@ -155,16 +171,9 @@ def task(env: GymnasiumEnvConfig, context: TaskContext) -> Task:
     sampling = EpisodeSampling(
         vector, policy, env.max_steps, env.gamma, env.baseline, env.reward_offset
     )
-    estimate, critic = lambda params, seed: sampling(params, seed), None  # noqa: E731
+    estimate, critic, stream = lambda params, seed: sampling(params, seed), None, None  # noqa: E731
     if env.rollout == "steps":
-        if env.critic == "mlp":
-            seed = int(np.random.SeedSequence([context.init_seed, 1]).generate_state(1)[0])
-            critic = Critic(vector.obs_shape, list(env.critic_hidden), env.critic_lr,
-                            env.critic_epochs, env.critic_minibatch, seed)  # fmt: skip
-        estimate = StepSampling(
-            vector, policy, critic, env.n_steps, env.gamma, env.gae_lambda,
-            env.state_weighting, env.h2_weights, env.normalize_advantage,
-        )  # fmt: skip
+        estimate, critic, stream = _step_estimator(env, vector, policy, context.init_seed)
 
     def returns(params, seed, episodes):  # `episodes` fresh ones, num_envs at a time
         """(discounted, undiscounted) returns (episodes,) each, and the samples drawn."""
@@ -186,13 +195,55 @@ def task(env: GymnasiumEnvConfig, context: TaskContext) -> Task:
                 "undiscounted_return": plain.item(),
                 "undiscounted_return_stderr": plain_stderr.item()}  # fmt: skip
 
+    def state():  # the critic's keys, and the running episodes' under "episodes"
+        return {**(critic.state() if critic else {}), "episodes": stream.state()}
+
+    def restore(saved):
+        if critic:
+            critic.restore(saved)
+        stream.restore(saved.get("episodes"))
+
+    def close():
+        vector.close()
+        if stream is not None and stream.env is not vector:
+            stream.env.close()
+
+    learns = critic is not None or env.episodes == "continue"
     return Task(
         initial=policy.initial(),
         estimate=estimate,
         evaluate=evaluate,
         exact=None,
         final=final,
-        close=vector.close,
-        state=critic.state if critic else None,
-        restore=critic.restore if critic else None,
+        close=close,
+        state=state if learns else None,
+        restore=restore if learns else None,
     )
+
+
+def _step_estimator(env: GymnasiumEnvConfig, vector, policy, init_seed: int):
+    """rollout=steps: (StepSampling, its Critic or None, its EpisodeStream)."""
+    critic = None
+    if env.critic == "mlp":
+        seed = int(np.random.SeedSequence([init_seed, 1]).generate_state(1)[0])
+        critic = Critic(vector.obs_shape, list(env.critic_hidden), env.critic_lr,
+                        env.critic_epochs, env.critic_minibatch, seed)  # fmt: skip
+    stream = _stream(env, vector)
+    estimate = StepSampling(
+        stream, policy, critic, env.n_steps, env.gamma, env.gae_lambda,
+        env.state_weighting, env.h2_weights, env.normalize_advantage,
+    )  # fmt: skip
+    return estimate, critic, stream
+
+
+def _stream(env: GymnasiumEnvConfig, vector: GymnasiumVector) -> EpisodeStream:
+    """The step estimator's sub-environments: the evaluation's with `restart`, their own with
+    `continue` (evaluating would reset the running episodes)."""
+    if env.episodes == "restart":
+        return EpisodeStream(vector, "restart")
+    own = GymnasiumVector(env.id, env.num_envs, "sync")
+    try:
+        return EpisodeStream(own, "continue")
+    except ValueError as error:
+        own.close()
+        raise ConfigError(f"config: {error}") from None
