@@ -1,6 +1,7 @@
-"""A Gymnasium sub-environment's state as plain values (tensors, numbers, strings, lists and
-dicts of them), so that a checkpoint read with torch.load(weights_only=True) can hold episodes
-that continue across batches, and a resumed run steps on exactly as an uninterrupted one.
+"""A Gymnasium sub-environment's state as plain values (numbers, strings, bytes, lists and
+dicts of them; an array is its bytes, dtype and shape, which a checkpoint copies cheaply), so
+that a checkpoint read with torch.load(weights_only=True) can hold episodes that continue across
+batches, and a resumed run steps on exactly as an uninterrupted one.
 
 A sub-environment (gymnasium.make's wrapper chain: TimeLimit, OrderEnforcing, PassiveEnvChecker,
 then the environment) is its state once these are written down:
@@ -19,10 +20,9 @@ an environment of unknown make, whose hidden objects would be lost without an er
 from __future__ import annotations
 
 import numpy as np
-import torch
 
 FAMILIES = ("gymnasium.envs.classic_control", "gymnasium.envs.mujoco")
-_NUMERIC = "biuf"  # numpy dtype kinds a tensor can hold
+_NUMERIC = "biuf"  # numpy dtype kinds whose arrays are their bytes
 
 
 def unsupported(env) -> str | None:
@@ -82,7 +82,7 @@ def _encode(value):
     if isinstance(value, np.ndarray):
         if value.dtype.kind not in _NUMERIC:
             return _SKIP
-        return {"array": torch.from_numpy(value.copy()), "dtype": value.dtype.str}
+        return {"array": value.tobytes(), "dtype": value.dtype.str, "shape": list(value.shape)}
     if isinstance(value, np.generic):  # before float: np.float64 is a float
         return (
             {"scalar": value.item(), "dtype": value.dtype.str}
@@ -103,7 +103,8 @@ def _decode(value):
     if not isinstance(value, dict):
         return value
     if "array" in value:
-        return value["array"].numpy().astype(np.dtype(value["dtype"]), copy=True)
+        flat = np.frombuffer(value["array"], dtype=np.dtype(value["dtype"]))
+        return flat.reshape(value["shape"]).copy()
     if "scalar" in value:
         return np.dtype(value["dtype"]).type(value["scalar"])
     items = [_decode(item) for item in value.get("tuple", value.get("list"))]
@@ -124,7 +125,7 @@ def _save_mujoco(model, data) -> dict:
             continue
         if value.shape == getattr(fresh, name).shape and value.dtype.kind in _NUMERIC:
             arrays[name] = _encode(value)
-    return {"integration": torch.from_numpy(integration), "arrays": arrays}
+    return {"integration": _encode(integration), "arrays": arrays}
 
 
 def _restore_mujoco(model, data, state: dict) -> None:
@@ -132,5 +133,5 @@ def _restore_mujoco(model, data, state: dict) -> None:
 
     for name, value in state["arrays"].items():
         getattr(data, name)[...] = _decode(value)
-    integration = state["integration"].numpy()
+    integration = _decode(state["integration"])
     mujoco.mj_setState(model, data, integration, mujoco.mjtState.mjSTATE_INTEGRATION)
