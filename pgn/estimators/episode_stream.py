@@ -38,10 +38,6 @@ class EpisodeStream:
             )
         self.env, self.episodes, self.carry = env, episodes, None
 
-    @property
-    def num_envs(self) -> int:
-        return self.env.num_envs
-
     def batch(
         self, policy: TorchPolicy, params: torch.Tensor, seed: int, n_steps: int
     ) -> StepBatch:
