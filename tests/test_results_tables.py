@@ -75,7 +75,9 @@ GAUSS_NEWTON = "approximate_newton, actor-critic, Gauss-Newton"
      ("gymnasium_orthogonal", 20, GAUSS_NEWTON, "methods", 100_000),
      ("gymnasium_trpo10", 40, GAUSS_NEWTON, "methods", 100_000),
      ("gymnasium_hopper_seed0", 5, GAUSS_NEWTON, "methods", 1_000_000),
-     ("gymnasium_hopper_batches", 4, GAUSS_NEWTON, "methods", 1_000_000)],
+     ("gymnasium_hopper_batches", 4, GAUSS_NEWTON, "methods", 1_000_000),
+     ("gymnasium_hopper_episodes", 12, f"{GAUSS_NEWTON}, episodes continue", "methods",
+      1_000_000)],
 )  # fmt: skip
 def test_an_actor_critic_report_regenerates_from_its_committed_rows(
     name, runs, reference, holm, budget
@@ -199,3 +201,19 @@ def test_every_reports_tables_regenerate_from_its_committed_records():
     }
     for name, text in texts.items():
         assert (RESULTS / f"{name}.md").read_text().split("\n\n", 1)[1] == text, name
+
+
+def test_the_hopper_episodes_verdict_follows_from_its_rows():
+    """docs/preregistration/hopper_episodes.yaml's primary test, the paired t interval of
+    continue - restart, recomputed from the committed rows: it straddles 0 (inconclusive), as
+    docs/claims.md says, with the figures it gives."""
+    from pgn.experiments.paired import paired_t
+
+    rows = _compare_rows("gymnasium_hopper_episodes")
+    final = {(r["method"], r["seed"]): r["return"] for r in rows}
+    seeds = range(20, 26)
+    d = [final[(f"{GAUSS_NEWTON}, episodes continue", s)] - final[(GAUSS_NEWTON, s)] for s in seeds]
+    t = paired_t(d)
+    assert t.low < 0 < t.high
+    claim = f"{t.mean:.1f} [{t.low:+.1f}, {t.high:+.1f}] (paired t, p {t.p:.3f}"
+    assert claim in (ROOT / "docs" / "claims.md").read_text()
