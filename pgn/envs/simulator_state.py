@@ -78,7 +78,7 @@ _SKIP = object()  # a value that is not plain (a space, a renderer, the MuJoCo m
 
 
 def _encode(value):
-    """A plain value as tensors, numbers and strings, or _SKIP."""
+    """A plain value as numbers, strings, bytes, lists and dicts, or _SKIP."""
     if isinstance(value, np.ndarray):
         if value.dtype.kind not in _NUMERIC:
             return _SKIP

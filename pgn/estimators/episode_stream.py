@@ -55,6 +55,7 @@ class EpisodeStream:
         return {"carry": asdict(self.carry), "simulators": self.env.state()}
 
     def restore(self, state: dict | None) -> None:
+        """Go on from a state that `state` gave (None: from resets, at the next batch)."""
         if state is None:
             return
         self.env.restore(state["simulators"])
