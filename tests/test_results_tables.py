@@ -77,7 +77,8 @@ GAUSS_NEWTON = "approximate_newton, actor-critic, Gauss-Newton"
      ("gymnasium_hopper_seed0", 5, GAUSS_NEWTON, "methods", 1_000_000),
      ("gymnasium_hopper_batches", 4, GAUSS_NEWTON, "methods", 1_000_000),
      ("gymnasium_hopper_episodes", 12, f"{GAUSS_NEWTON}, episodes continue", "methods",
-      1_000_000)],
+      1_000_000),
+     ("gymnasium_hopper_trpo", 18, GAUSS_NEWTON, "methods", 1_000_000)],
 )  # fmt: skip
 def test_an_actor_critic_report_regenerates_from_its_committed_rows(
     name, runs, reference, holm, budget
