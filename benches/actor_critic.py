@@ -85,7 +85,8 @@ def _one(env_id: str) -> tuple[int, dict[str, float]]:
 
 
 def _cell(found: dict[str, float], part: str) -> str:
-    return f"{found[part] * 1e3:.0f} ms ({found[part] / found['bare']:.1f}x)"
+    ratio = found[part] / found["bare"]
+    return f"{found[part] * 1e3:.0f} ms ({ratio:.{2 if ratio < 0.1 else 1}f}x)"
 
 
 def run() -> list[str]:
