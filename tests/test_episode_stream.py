@@ -98,17 +98,22 @@ def test_continue_needs_sync_and_the_step_estimator(tmp_path):
 
 
 def test_an_episode_spanning_batches_returns_its_hand_summed_rewards():
-    """Pendulum's episodes are 200 steps: batches of 150 and 100 steps from one reset end each
-    episode at step 49 of the second batch, with the return of all 200 rewards; restarted, the
-    second batch ends no episode."""
+    """Pendulum's episodes are 200 steps: batches of 150, 100 and 200 steps from one reset end
+    the first episodes at step 49 of the second batch and the next (begun at its step 51, after
+    the reset step) at step 150 of the third, each with the return of its own 200 rewards;
+    restarted, the second batch ends no episode."""
     env = GymnasiumVector("Pendulum-v1", 2, "sync")
     policy = small_policy(0, n_obs=3, discrete=False)
     w = policy.initial()
     first, carry = collect(env, policy, w, 1, 150)
-    second, _ = collect(env, policy, w, 2, 100, carry)
+    second, carry = collect(env, policy, w, 2, 100, carry)
+    third, _ = collect(env, policy, w, 3, 200, carry)
     assert (second.age[:, 0] == 150).all() and second.truncated[:, 49].all()
     by_hand = first.rewards.sum(1) + second.rewards[:, :50].sum(1)
     assert torch.allclose(second.returns(), by_hand, atol=1e-9, rtol=0)
+    assert third.truncated[:, 150].all() and second.valid[:, 51:].all()
+    by_hand = second.rewards[:, 51:].sum(1) + third.rewards[:, :151].sum(1)
+    assert torch.allclose(third.returns(), by_hand, atol=1e-9, rtol=0)
     assert len(collect(env, policy, w, 2, 100)[0].returns()) == 0
     env.close()
 
