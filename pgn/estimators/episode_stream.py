@@ -30,11 +30,11 @@ class EpisodeStream:
         """env: a pgn.envs.gymnasium_env.GymnasiumVector; episodes: one of EPISODES."""
         if episodes not in EPISODES:
             raise ValueError(f"EpisodeStream: episodes must be one of {EPISODES}, got {episodes!r}")
-        if episodes == "continue" and env.unsaveable():
+        problem = env.unsaveable() if episodes == "continue" else None
+        if problem:
             raise ValueError(
                 f"env.episodes='continue' needs the simulators' state in the checkpoint, and "
-                f"env.id={env.env_id!r} cannot give it: {env.unsaveable()}; use "
-                "env.episodes=restart"
+                f"env.id={env.env_id!r} cannot give it: {problem}; use env.episodes=restart"
             )
         self.env, self.episodes, self.carry = env, episodes, None
 
