@@ -22,7 +22,7 @@ budget: 1000000  # environment steps a run
 episodes: 32  # final return: mean undiscounted return of 32 fresh episodes of the stochastic
   # policy, their resets shared by every method (pgn.experiments.compare.episode_returns)
 reference: approximate_newton, actor-critic, Gauss-Newton  # env=gymnasium's default
-pairs: [TRPO, natural, actor-critic]  # the reference against each: the family of the primary
+pairs: [TRPO, "natural, actor-critic"]  # the reference against each: the family of the primary
 methods:
   - approximate_newton, actor-critic, Gauss-Newton
   - natural, actor-critic
