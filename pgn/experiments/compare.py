@@ -11,8 +11,9 @@ and steepest ascent on env=gymnasium's one estimate (the actor-critic estimator 
 steps, conf/env/gymnasium.yaml) and its trust-region step, so that they differ only in their
 curvature, and TRPO and PPO. Scales (SCALES): small is 10 seeds x 100,000 steps on CartPole-v1,
 Acrobot-v1, Pendulum-v1 and InvertedPendulum-v5; full adds Hopper-v5 at 1,000,000 steps on 5
-seeds. With --plan, the report adds the pre-registered targets, the overall test and rliable's
-aggregates (pgn.experiments.aggregate) for the first block.
+seeds. With --plan, the report adds the first block's pre-registered section (planned()): the
+targets, the overall test and rliable's aggregates (pgn.experiments.aggregate), or a family of
+paired t tests on one environment (pgn.experiments.paired_family).
 
 The other PGN entries are earlier configurations, kept so that their reports can be rerun: the
 paper's episodic estimator (whole episodes, reward-to-go weights) with a KL radius (MAX_KL of
@@ -61,6 +62,7 @@ import torch
 from pgn.core.seeds import SeedPlan, generator
 from pgn.core.standard_error import mean_and_stderr
 from pgn.envs.gymnasium_env import GymnasiumVector
+from pgn.experiments import paired_family
 from pgn.experiments.compare_tables import report
 from pgn.experiments.evaluation import episode_returns
 from pgn.experiments.learning_at_budget import late_returns
@@ -402,6 +404,18 @@ def blocks(args) -> list[tuple]:
     return [(args.envs or envs, range(args.first_seed, args.first_seed + n), args.budget or budget)]
 
 
+def planned(path: Path, results: list[dict], profiles: Path) -> tuple[str, list[Path]]:
+    """The pre-registered section of the report and the figures it drew: a family of paired t
+    tests on one environment (pgn.experiments.paired_family, a plan that names `pairs`), or make
+    compare's targets and rliable aggregates across environments (pgn.experiments.aggregate,
+    which draws the performance profiles to `profiles`)."""
+    if paired_family.is_plan(path):
+        return paired_family.report(results, paired_family.load_plan(path)), []
+    from pgn.experiments import aggregate
+
+    return aggregate.report(results, aggregate.load_plan(path), profiles), [profiles]
+
+
 def arguments() -> argparse.ArgumentParser:
     """The command line (module docstring)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -421,8 +435,8 @@ def arguments() -> argparse.ArgumentParser:
     parser.add_argument("--holm", choices=("methods", "environments"), default="methods",
                         help="the family of the Holm correction")  # fmt: skip
     parser.add_argument("--name", default="gymnasium", help="the report's file name, NAME.md")
-    parser.add_argument("--plan", type=Path, help="a pre-registration (aggregate.load_plan) whose "
-                        "targets and aggregate the report adds")  # fmt: skip
+    parser.add_argument("--plan", type=Path, help="a pre-registration whose tests the report "
+                        "adds (planned())")  # fmt: skip
     return parser
 
 
@@ -446,11 +460,9 @@ def main(argv: list[str] | None = None) -> None:
         sections.append(f"Return against steps: [{name}.png]({name}.png).\n\n"
                         + report(results, budget, args.reference, args.holm))  # fmt: skip
         if args.plan is not None and i == 0:
-            from pgn.experiments import aggregate
-
-            plan = aggregate.load_plan(args.plan)
-            sections.append(aggregate.report(results, plan, args.out / f"{name}-profiles.png"))
-            written.append(args.out / f"{name}-profiles.png")
+            section, figures = planned(args.plan, results, args.out / f"{name}-profiles.png")
+            sections.append(section)
+            written += figures
     # the wall time of every invocation that worked on this directory, resumed ones included
     clock = args.out / "wall_seconds.json"
     wall = json.loads(clock.read_text()) if clock.exists() else 0.0
