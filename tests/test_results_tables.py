@@ -143,6 +143,44 @@ def test_a_pre_registered_reports_aggregates_regenerate_byte_for_byte(name, tmp_
     assert (RESULTS / f"{name}.md").read_text().endswith(text + "\n" + tail)
 
 
+def test_the_hopper_block_regenerates_with_its_pre_registered_test():
+    """docs/results/gymnasium-1000k.md (make compare SCALE=full's Hopper-v5 block) from its
+    per-run rows: compare's tables, then docs/preregistration/hopper_full.yaml's paired t family
+    (compare.planned)."""
+    from pgn.experiments import compare, paired_family
+
+    rows = _compare_rows("gymnasium-1000k")
+    plan = paired_family.load_plan(ROOT / "docs" / "preregistration" / "hopper_full.yaml")
+    methods = {r["method"] for r in rows}
+    assert {plan["reference"], *plan["pairs"]} <= methods <= set(plan["methods"])
+    assert len(rows) == len(methods) * len(plan["seeds"])
+    text = compare.report(rows, plan["budget"], plan["reference"])
+    planned, figures = compare.planned(ROOT / "docs" / "preregistration" / "hopper_full.yaml",
+                                       rows, RESULTS / "unused.png")  # fmt: skip
+    assert figures == [] and planned == paired_family.report(rows, plan)
+    assert (RESULTS / "gymnasium-1000k.md").read_text().endswith(text + "\n" + planned)
+
+
+def test_the_hopper_blocks_figures_in_claims_follow_from_its_rows():
+    """docs/claims.md's figures for docs/preregistration/hopper_full.yaml: the primary paired t
+    intervals (both straddle 0) and the pooled secondary over seeds 0-4 and 20-25 (below 0),
+    recomputed from the committed rows of both reports."""
+    from pgn.experiments.paired import paired_t
+
+    claims = " ".join((ROOT / "docs" / "claims.md").read_text().split())  # lines unwrapped
+    final = {(r["method"], r["seed"]): r["return"]
+             for name in ("gymnasium-1000k", "gymnasium_hopper_trpo")
+             for r in _compare_rows(name)}  # fmt: skip
+    for other in ("TRPO", "natural, actor-critic"):
+        t = paired_t([final[(GAUSS_NEWTON, s)] - final[(other, s)] for s in range(5)])
+        assert t.low < 0 < t.high
+        assert f"{t.mean:.1f} [{t.low:.1f}, {t.high:+.1f}] (t p {t.p:.3g}" in claims
+    pooled = [*range(5), *range(20, 26)]
+    t = paired_t([final[(GAUSS_NEWTON, s)] - final[("TRPO", s)] for s in pooled])
+    assert t.high < 0
+    assert f"**{t.mean:.1f} [{t.low:.1f}, {t.high:.1f}]** (t p {t.p:.2g}" in claims
+
+
 def test_the_max_kl_choice_regenerates_from_its_committed_rows():
     """docs/results/gymnasium_max_kl.md's table and choice from its 72 per-run rows."""
     import json
