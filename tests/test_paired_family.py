@@ -38,6 +38,9 @@ def test_the_verdicts_follow_holm_over_the_family_and_the_sign_of_the_mean():
     assert "| ref - C | 5 | -3.0 [-5.0, -1.0] | 1.6 | 0.0132 | 0.0397 | not supported |" in text
     assert "| ref - D | 5 | +0.0 [-2.0, +2.0] | 1.6 | 1 | 1 | inconclusive |" in text
     assert "Holm over the 3" in text and "seeds 3-7 (n = 5)" in text
+    scattered = {**PLAN, "seeds": [3, 5, 7]}
+    rows = [r for r in _rows() if r["seed"] in (3, 5, 7)]
+    assert "seeds 3, 5, 7 (n = 3)" in paired_family.report(rows, scattered)
 
 
 def test_a_run_the_plan_needs_and_the_rows_lack_is_named():

@@ -53,13 +53,14 @@ def report(results: list[dict], plan: dict) -> str:
     tests = {m: paired_t(d) for m, d in differences(results, plan).items()}
     adjusted = holm([t.p for t in tests.values()])
     seeds = plan["seeds"]
+    contiguous = seeds == list(range(seeds[0], seeds[0] + len(seeds)))
+    span = f"{seeds[0]}-{seeds[-1]}" if contiguous else ", ".join(map(str, seeds))
     lines = [
         f"## Pre-registered test (docs/preregistration/{plan['file']})", "",
-        f"{plan['environment']}, seeds {seeds[0]}-{seeds[-1]} (n = {len(seeds)}): "
-        f"{plan['reference']} against each of {len(tests)} methods, d = reference - other in "
-        f"final return; paired "
-        f"t, two-sided, Holm over the {len(tests)}; verdict on '{plan['reference']} returns "
-        f"more' at alpha {plan['alpha']:g}.", "",
+        f"{plan['environment']}, seeds {span} (n = {len(seeds)}): {plan['reference']} against "
+        f"each of {len(tests)} methods, d = reference - other in final return; paired t, "
+        f"two-sided, Holm over the {len(tests)}; verdict on '{plan['reference']} returns more' "
+        f"at alpha {plan['alpha']:g}.", "",
         "| paired difference | seeds | mean [95% t interval] | s.d. | t p | Holm p | verdict |",
         "|---|---|---|---|---|---|---|",
     ]  # fmt: skip
