@@ -59,3 +59,15 @@ def test_a_plan_is_told_apart_from_make_compares_and_checked_for_its_keys(tmp_pa
     partial.write_text("environment: Hopper-v5\npairs: [TRPO]\n")
     with pytest.raises(SystemExit, match="lacks seeds, reference, alpha"):
         paired_family.load_plan(partial)
+
+
+def test_a_plan_the_report_cannot_use_stops_compare_before_any_run(tmp_path):
+    from pgn.experiments import compare
+
+    partial = tmp_path / "partial.yaml"
+    partial.write_text("environment: Hopper-v5\npairs: [TRPO]\n")
+    out = tmp_path / "out"
+    with pytest.raises(SystemExit, match="lacks seeds, reference, alpha"):
+        compare.main(["--envs", "CartPole-v1", "--seeds", "1", "--methods", "steepest, "
+                      "actor-critic", "--out", str(out), "--plan", str(partial)])  # fmt: skip
+    assert not out.exists()

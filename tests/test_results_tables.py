@@ -155,8 +155,8 @@ def test_the_hopper_block_regenerates_with_its_pre_registered_test():
     assert {plan["reference"], *plan["pairs"]} <= methods <= set(plan["methods"])
     assert len(rows) == len(methods) * len(plan["seeds"])
     text = compare.report(rows, plan["budget"], plan["reference"])
-    planned, figures = compare.planned(ROOT / "docs" / "preregistration" / "hopper_full.yaml",
-                                       rows, RESULTS / "unused.png")  # fmt: skip
+    loaded = compare.load_plan(ROOT / "docs" / "preregistration" / "hopper_full.yaml")
+    planned, figures = compare.planned(loaded, rows, RESULTS / "unused.png")
     assert figures == [] and planned == paired_family.report(rows, plan)
     assert (RESULTS / "gymnasium-1000k.md").read_text().endswith(text + "\n" + planned)
 

@@ -404,16 +404,26 @@ def blocks(args) -> list[tuple]:
     return [(args.envs or envs, range(args.first_seed, args.first_seed + n), args.budget or budget)]
 
 
-def planned(path: Path, results: list[dict], profiles: Path) -> tuple[str, list[Path]]:
-    """The pre-registered section of the report and the figures it drew: a family of paired t
-    tests on one environment (pgn.experiments.paired_family, a plan that names `pairs`), or make
-    compare's targets and rliable aggregates across environments (pgn.experiments.aggregate,
-    which draws the performance profiles to `profiles`)."""
+def load_plan(path: Path) -> dict:
+    """A pre-registration, checked by the module that reports it: a family of paired t tests on
+    one environment (pgn.experiments.paired_family, a plan that names `pairs`) or make compare's
+    targets and aggregates (pgn.experiments.aggregate). Read before any run, so that a plan the
+    report cannot use stops the comparison at its start, not after hours of runs."""
     if paired_family.is_plan(path):
-        return paired_family.report(results, paired_family.load_plan(path)), []
+        return paired_family.load_plan(path)
     from pgn.experiments import aggregate
 
-    return aggregate.report(results, aggregate.load_plan(path), profiles), [profiles]
+    return aggregate.load_plan(path)
+
+
+def planned(plan: dict, results: list[dict], profiles: Path) -> tuple[str, list[Path]]:
+    """The pre-registered section of the report and the figures it drew (load_plan's two
+    kinds; aggregate draws the performance profiles to `profiles`)."""
+    if "pairs" in plan:
+        return paired_family.report(results, plan), []
+    from pgn.experiments import aggregate
+
+    return aggregate.report(results, plan, profiles), [profiles]
 
 
 def arguments() -> argparse.ArgumentParser:
@@ -447,6 +457,7 @@ def main(argv: list[str] | None = None) -> None:
         raise SystemExit(f"compare: unknown methods {unknown}; known: {[*PGN, *PEERS]}")
     if args.jobs < 1:
         raise SystemExit(f"compare: --jobs must be >= 1, got {args.jobs}")
+    plan = None if args.plan is None else load_plan(args.plan)
     begun, sections, written, data = time.perf_counter(), [], [], []
     for i, (envs, seeds, budget) in enumerate(blocks(args)):
         results = run(envs, seeds, budget, args.methods, args.episodes, args.out, args.jobs)
@@ -459,8 +470,8 @@ def main(argv: list[str] | None = None) -> None:
         written.append(args.out / f"{name}.png")
         sections.append(f"Return against steps: [{name}.png]({name}.png).\n\n"
                         + report(results, budget, args.reference, args.holm))  # fmt: skip
-        if args.plan is not None and i == 0:
-            section, figures = planned(args.plan, results, args.out / f"{name}-profiles.png")
+        if plan is not None and i == 0:
+            section, figures = planned(plan, results, args.out / f"{name}-profiles.png")
             sections.append(section)
             written += figures
     # the wall time of every invocation that worked on this directory, resumed ones included
