@@ -108,6 +108,35 @@ def test_a_failed_run_is_named_after_the_others_ran(tmp_path, monkeypatch):
     assert [json.loads(line)["seed"] for line in kept] == [1]
 
 
+def test_every_invocations_wall_time_is_kept_a_failed_ones_too(tmp_path, monkeypatch):
+    """wall_seconds.json sums the invocations that worked on a directory: written after each
+    finished run (so a killed invocation keeps its time up to its last run) and when the
+    invocation ends, however it ends; the next invocation adds its own."""
+    clock = tmp_path / "wall_seconds.json"
+    seen = []
+
+    def one(env_id, method, seed, budget, episodes, out):
+        if seed == 1:
+            seen.append(json.loads(clock.read_text()))  # written after seed 0's row
+            if len(seen) == 1:
+                raise SystemExit("compare: the pgn run failed: pgn ...")
+        row = rows(method, [0.0, 1.0])[seed]
+        run_dir = out / env_id / compare.directory_name(method) / str(seed)
+        run_dir.mkdir(parents=True, exist_ok=True)
+        (run_dir / "curve.json").write_text(json.dumps([[100, 10.0], [900, 30.0]]))
+        return row
+
+    monkeypatch.setattr(compare, "run_one", one)
+    args = ["--envs", "CartPole-v1", "--seeds", "2", "--budget", "1000", "--jobs", "1",
+            "--methods", "steepest", "--reference", "steepest", "--out", str(tmp_path)]  # fmt: skip
+    with pytest.raises(SystemExit, match="1 runs failed"):
+        compare.main(args)
+    first = json.loads(clock.read_text())
+    assert 0 < seen[0] < first  # and again at the failure
+    compare.main(args)  # seed 1 runs now, before this invocation has written the clock
+    assert seen[1] == first and json.loads(clock.read_text()) > first
+
+
 def test_every_methods_directory_is_a_name_hydra_accepts():
     names = [compare.directory_name(m) for m in [*compare.PGN, *compare.PEERS]]
     assert all(set(name) <= set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_.-")

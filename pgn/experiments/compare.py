@@ -288,10 +288,12 @@ def backfill(done: dict, out: Path, results_file: Path, budget: int) -> None:
         temporary.replace(results_file)
 
 
-def run(envs, seeds, budget: int, methods, episodes: int, out: Path, jobs: int = 1):
+def run(envs, seeds, budget: int, methods, episodes: int, out: Path, jobs: int = 1,
+        kept=lambda row: None):  # fmt: skip
     """Every (environment, method, seed in seeds), evaluated, `jobs` at a time (processes of one
-    thread each); results.jsonl keeps each row as it comes, and a row there is never run again.
-    Returns the rows asked for (results.jsonl may hold others)."""
+    thread each); results.jsonl keeps each row as it comes, and a row there is never run again;
+    kept(row) is called after each is written. Returns the rows asked for (results.jsonl may
+    hold others)."""
     out.mkdir(parents=True, exist_ok=True)
     results_file = out / "results.jsonl"
     done = {}
@@ -307,6 +309,7 @@ def run(envs, seeds, budget: int, methods, episodes: int, out: Path, jobs: int =
         with results_file.open("a") as handle:
             handle.write(json.dumps(row) + "\n")
         done[(row["env"], row["method"], row["seed"])] = row
+        kept(row)
 
     failed = []
     if jobs == 1:
@@ -426,6 +429,27 @@ def planned(plan: dict, results: list[dict], profiles: Path) -> tuple[str, list[
     return aggregate.report(results, plan, profiles), [profiles]
 
 
+class WallClock:
+    """The wall time of every invocation that worked on a comparison's directory, resumed ones
+    included, kept in `path` (seconds, JSON): what earlier invocations wrote plus this one's
+    time since the clock was made. write() is called after each finished run and when the
+    invocation ends, however it ends, so a killed, failed or interrupted invocation keeps its
+    time up to its last finished run at least."""
+
+    def __init__(self, path: Path):
+        self.path, self.begun = path, time.perf_counter()
+        self.before = json.loads(path.read_text()) if path.exists() else 0.0
+
+    def write(self) -> float:
+        """Write the total so far (atomically) and return it."""
+        total = self.before + time.perf_counter() - self.begun
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        temporary = self.path.with_name(self.path.name + ".tmp")
+        temporary.write_text(json.dumps(total))
+        temporary.replace(self.path)
+        return total
+
+
 def arguments() -> argparse.ArgumentParser:
     """The command line (module docstring)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -458,27 +482,27 @@ def main(argv: list[str] | None = None) -> None:
     if args.jobs < 1:
         raise SystemExit(f"compare: --jobs must be >= 1, got {args.jobs}")
     plan = None if args.plan is None else load_plan(args.plan)
-    begun, sections, written, data = time.perf_counter(), [], [], []
-    for i, (envs, seeds, budget) in enumerate(blocks(args)):
-        results = run(envs, seeds, budget, args.methods, args.episodes, args.out, args.jobs)
-        name = args.name if i == 0 else f"{args.name}-{budget // 1000}k"
-        rows_file = args.out / "data" / f"{name}.jsonl"  # what the report reads, to commit
-        rows_file.parent.mkdir(exist_ok=True)
-        rows_file.write_text("".join(json.dumps(row) + "\n" for row in results))
-        data.append(rows_file)
-        figure(results, args.out, budget, args.out / f"{name}.png")
-        written.append(args.out / f"{name}.png")
-        sections.append(f"Return against steps: [{name}.png]({name}.png).\n\n"
-                        + report(results, budget, args.reference, args.holm))  # fmt: skip
-        if plan is not None and i == 0:
-            section, figures = planned(plan, results, args.out / f"{name}-profiles.png")
-            sections.append(section)
-            written += figures
-    # the wall time of every invocation that worked on this directory, resumed ones included
-    clock = args.out / "wall_seconds.json"
-    wall = json.loads(clock.read_text()) if clock.exists() else 0.0
-    wall += time.perf_counter() - begun
-    clock.write_text(json.dumps(wall))
+    clock = WallClock(args.out / "wall_seconds.json")
+    sections, written, data = [], [], []
+    try:
+        for i, (envs, seeds, budget) in enumerate(blocks(args)):
+            results = run(envs, seeds, budget, args.methods, args.episodes, args.out, args.jobs,
+                          kept=lambda row: clock.write())  # fmt: skip
+            name = args.name if i == 0 else f"{args.name}-{budget // 1000}k"
+            rows_file = args.out / "data" / f"{name}.jsonl"  # what the report reads, to commit
+            rows_file.parent.mkdir(exist_ok=True)
+            rows_file.write_text("".join(json.dumps(row) + "\n" for row in results))
+            data.append(rows_file)
+            figure(results, args.out, budget, args.out / f"{name}.png")
+            written.append(args.out / f"{name}.png")
+            sections.append(f"Return against steps: [{name}.png]({name}.png).\n\n"
+                            + report(results, budget, args.reference, args.holm))  # fmt: skip
+            if plan is not None and i == 0:
+                section, figures = planned(plan, results, args.out / f"{name}-profiles.png")
+                sections.append(section)
+                written += figures
+    finally:  # a failed or interrupted invocation keeps the time it spent
+        wall = clock.write()
     command = " ".join(shlex.quote(a) for a in (sys.argv[1:] if argv is None else argv))
     text = (
         f"# {args.title}\n\n"
