@@ -81,11 +81,11 @@ def test_lanes_beyond_the_seed_matrix_are_refused():
 _ADVANCE = pgn.trainer.loop._advance
 
 
-def stall_lane_0(run, state, stats, direction, held, step, times, k):
+def stall_lane_0(run, state, stats, direction, held, step, times, k, *shadowed):
     """pgn.trainer.loop._advance, with lane 0's search unable to move w from iteration 3 on."""
     if run.cfg.seeds.repetition == 0 and k >= 3:
         step = dataclasses.replace(step, size=0.0, objective=None, reason="no_progress")
-    return _ADVANCE(run, state, stats, direction, held, step, times, k)
+    return _ADVANCE(run, state, stats, direction, held, step, times, k, *shadowed)
 
 
 def test_lanes_that_stop_early_wait_for_the_rest(tmp_path, monkeypatch):

@@ -68,7 +68,8 @@ class Config:
     """The root. env, optimiser and step are typed by the option their group selects (its
     component's dataclass, stored as that option in Hydra's ConfigStore by store_schemas)."""
 
-    RUN_ONLY: ClassVar = ("resume", "progress", "sweeps")  # not part of a run's identity
+    # not part of a run's identity (shadow: adds logged keys, changes no number)
+    RUN_ONLY: ClassVar = ("resume", "progress", "sweeps", "shadow")
     # change no number: may differ between a run and its resumption (`iterations` may grow too,
     # except under a schedule of the run's length)
     HARMLESS: ClassVar = ("tensorboard", "threads", "checkpoint_every", "history")
@@ -101,6 +102,9 @@ class Config:
     # presets; no effect on a single run): nonlinear {optimiser: {step: rule, alpha: [scales]}},
     # arm {tuning_iterations: n, optimisers: [the line-search optimisers]}
     sweeps: dict[str, Any] = field(default_factory=dict)
+    # directions computed from each iteration's statistics and sized by the run's step rule,
+    # logged as shadow/<name>/* but never taken (pgn.trainer.shadow): {name: optimiser config}
+    shadow: dict[str, Any] = field(default_factory=dict)
 
 
 def flat_keys(tree: dict, prefix: str = "") -> dict:
@@ -138,22 +142,24 @@ def _names(group: str) -> list[str]:
     return sorted(ENVIRONMENTS if group == "env" else REGISTRIES[group])
 
 
-def typed(cfg: DictConfig, group: str):
-    """cfg[group] validated against the dataclass of the component its `name` selects, checked
+def typed(cfg: DictConfig, group: str, kind: str | None = None):
+    """cfg[group] (a dotted path) validated against the dataclass of the component its `name`
+    selects among `kind`'s (default: group's own; shadow.<name> is an optimiser), checked
     (Options.check), as that dataclass's instance: a misspelt key or a wrong type fails with the
     key's name."""
-    name = OmegaConf.select(cfg, f"{group}.name")
-    if name not in _names(group):
-        _fail(f"{group}.name", name, f"must be one of {_names(group)}")
-    known = {item.name for item in fields(schema(group, name))}
-    for key in cfg[group]:  # Hydra's `+env.key=...` appends to a typed node
+    kind = kind or group
+    node, name = OmegaConf.select(cfg, group), OmegaConf.select(cfg, f"{group}.name")
+    if name not in _names(kind):
+        _fail(f"{group}.name", name, f"must be one of {_names(kind)}")
+    known = {item.name for item in fields(schema(kind, name))}
+    for key in node:  # Hydra's `+env.key=...` appends to a typed node
         if key not in known:
             raise ConfigError(
                 f"config: {group}.{key} is invalid: Key {key!r} not in "
-                f"{schema(group, name).__name__!r} (its keys: {sorted(known)})"
+                f"{schema(kind, name).__name__!r} (its keys: {sorted(known)})"
             )
     try:
-        merged = OmegaConf.merge(OmegaConf.structured(schema(group, name)), cfg[group])
+        merged = OmegaConf.merge(OmegaConf.structured(schema(kind, name)), node)
     except OmegaConfBaseException as error:
         reason = error.msg.splitlines()[0]
         key = f"{group}.{error.full_key}" if error.full_key else group

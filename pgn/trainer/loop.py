@@ -26,6 +26,7 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -42,6 +43,7 @@ from pgn.steps import registry as step_rules
 from pgn.tasks import build_batch, build_task
 from pgn.tasks.batch import Batch
 from pgn.tasks.task import Task, TaskContext
+from pgn.trainer import shadow
 from pgn.trainer.callbacks import Callback, TensorBoard, hparams
 from pgn.trainer.checkpoint import load_checkpoint, save_checkpoint
 from pgn.trainer.config import ConfigError, RunError, typed, validate
@@ -110,6 +112,7 @@ class _Run:
     iterations: int
     history_kind: str
     checkpoint_every: int
+    shadows: dict  # name -> (stats, params, held) -> Direction (pgn.trainer.shadow)
 
     @property
     def checkpoint(self) -> Path:
@@ -130,6 +133,8 @@ def _bind(lanes: list[tuple[DictConfig, Path]], env) -> tuple[list[_Run], Batch]
     plan = SeedPlan(cfg.seeds.master, cfg.seeds.n_experiments, cfg.iterations)
     # what the direction reads, and what the step rule reads (kl_radius: the Fisher)
     needs = directions.needs(typed(cfg, "optimiser")) | step_rules.STEPS[cfg.step.name].needs
+    shadows, shadows_read = shadow.build(cfg)
+    needs |= shadows_read
     direction_seeds, step_seeds = plan.matrix("direction"), plan.matrix("step_search")
     problem_seeds, init_seeds = plan.per_experiment("problem"), plan.per_experiment("init")
     evaluation_seeds = plan.per_experiment("evaluation")
@@ -160,6 +165,7 @@ def _bind(lanes: list[tuple[DictConfig, Path]], env) -> tuple[list[_Run], Batch]
                 lane.iterations,
                 lane.history,
                 lane.checkpoint_every,
+                shadows,
             )
         )
     rule = runs[0].step_rule
@@ -239,7 +245,13 @@ def _iteration(runs: list[_Run], batch: Batch, lanes: list[int], states: list[di
         chosen, steps, step_times, strict=True
     ):
         times = {"estimate": share, "direction": direction_time, "step": step_time}
-        out[j] = _advance(runs[j], states[j], all_stats[j], direction, held, step, times, k)
+        run, stats = runs[j], all_stats[j]
+        shadowed = {}
+        if run.shadows:
+            size = partial(_sized, run, params[j], stats, states[j], k)
+            shadowed = shadow.row(run.shadows, stats, params[j], held, direction, size,
+                                  _metric(run, stats))  # fmt: skip
+        out[j] = _advance(run, states[j], stats, direction, held, step, times, k, shadowed)
     return out
 
 
@@ -252,30 +264,9 @@ def _steps(runs, batch, lanes, params, all_stats, chosen, states, k):
         return [], []
     if not isinstance(rule, LineSearch):
         steps, times = [], []
-        rule_name = runs[0].cfg.step.name
-        reads = step_rules.STEPS[rule_name].needs
         for j, direction, _, _ in chosen:
             begun = time.perf_counter()
-            metric = {}
-            if reads:  # kl_radius, trust_region: this lane's estimate, its KL's product
-                hint = ("use step.kl=fisher (the estimator's Fisher)" if rule.kl == "states"
-                        else "choose another step rule")  # fmt: skip
-                metric["metric"] = all_stats[j].operator(
-                    rule.metric, f"step={rule_name} with step.kl={rule.kl}", hint
-                )
-                metric["stats"] = all_stats[j]
-            steps.append(
-                rule(
-                    params[j],
-                    direction,
-                    runs[j].task.evaluate,
-                    iteration=k,
-                    previous=states[j]["previous_step"],
-                    seed=int(runs[j].step_seeds[k - 1]),
-                    start=all_stats[j].objective.item() if deterministic else None,
-                    **metric,
-                )
-            )
+            steps.append(_sized(runs[j], params[j], all_stats[j], states[j], k, direction))
             times.append(time.perf_counter() - begun)
         return steps, times
     rows = [j for j, *_ in chosen]
@@ -295,8 +286,38 @@ def _steps(runs, batch, lanes, params, all_stats, chosen, states, k):
     return steps, [seconds * step.evaluations / used for step in steps]
 
 
-def _advance(run: _Run, state: dict, stats, direction, held, step, times: dict, k: int) -> dict:
-    """One lane's state after iteration k's step: the update, its checks and its history row."""
+def _metric(run: _Run, stats) -> Callable | None:
+    """v -> M v, the product a rule that reads the estimate sizes its steps by (kl_radius,
+    trust_region: this lane's estimate, its KL's), else None."""
+    rule, name = run.step_rule, run.cfg.step.name
+    if not step_rules.STEPS[name].needs:
+        return None
+    hint = ("use step.kl=fisher (the estimator's Fisher)" if rule.kl == "states"
+            else "choose another step rule")  # fmt: skip
+    return stats.operator(rule.metric, f"step={name} with step.kl={rule.kl}", hint)
+
+
+def _sized(run: _Run, params, stats, state: dict, k: int, direction):
+    """The step a rule that draws no line-search trials in lockstep gives `direction` at
+    iteration k of this lane (the run's own direction, or a shadow's)."""
+    metric = _metric(run, stats)
+    return run.step_rule(
+        params,
+        direction,
+        run.task.evaluate,
+        iteration=k,
+        previous=state["previous_step"],
+        seed=int(run.step_seeds[k - 1]),
+        start=stats.objective.item() if run.task.deterministic else None,
+        **({} if metric is None else {"metric": metric, "stats": stats}),
+    )
+
+
+def _advance(
+    run: _Run, state: dict, stats, direction, held, step, times: dict, k: int, shadowed: dict
+) -> dict:
+    """One lane's state after iteration k's step: the update, its checks and its history row
+    (with the shadows' entries, `shadowed`)."""
     task, params = run.task, state["params"] + step.size * direction.vector
     samples = state["samples"] + stats.samples + step.samples
     if task.deterministic and step.objective is not None:
@@ -330,6 +351,7 @@ def _advance(run: _Run, state: dict, stats, direction, held, step, times: dict, 
         "params": params.tolist(),
         **record(stats, direction, step, exact_value, times, samples),
         **agreeing,
+        **shadowed,
         **({"stopped": reason} if stopped else {}),
     }
     if run.history_kind == "compact":
