@@ -330,6 +330,19 @@ MUTANTS = (
            "        getattr(data, name)[...] = _decode(value)\n",
            "        getattr(data, name)[...] = getattr(data, name)\n",
            ("tests/test_episode_stream.py",)),
+    Mutant("a shadow's metric cosine in the Euclidean inner product, not the rule's metric",
+           "pgn/trainer/shadow.py", "mp, mq = metric(p), metric(v)", "mp, mq = p, v",
+           ("tests/test_shadow.py",)),
+    Mutant("a shadow's first-order gain without its step size", "pgn/trainer/shadow.py",
+           'key + "gain_linear": step.size * q.slope', 'key + "gain_linear": q.slope',
+           ("tests/test_shadow.py",)),
+    Mutant("on natural gradient's path, its own gains read as approximate Newton's",
+           "pgn/experiments/same_batch.py",
+           "g_an, g_nat = (own, shadow) if ours else (shadow, own)",
+           "g_an, g_nat = (own, shadow)", ("tests/test_same_batch.py",)),
+    Mutant("a zero step credited with its last trial's surrogate", "pgn/experiments/same_batch.py",
+           'r["step/surrogate_gain"] if r["step/size"] > 0 else 0.0', 'r["step/surrogate_gain"]',
+           ("tests/test_same_batch.py",)),
 )  # fmt: skip
 
 

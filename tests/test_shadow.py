@@ -5,7 +5,11 @@ import json
 import math
 
 import pytest
+import torch
 
+from pgn.core.statistics import Direction
+from pgn.steps.base import Step
+from pgn.trainer import shadow
 from pgn.trainer.config import ConfigError
 from pgn.trainer.loop import train
 from tests.test_step_batches import STEPS, rows
@@ -66,3 +70,20 @@ def test_a_shadow_needs_a_rule_that_draws_no_samples_and_known_keys(tmp_path):
         train(config(*STEPS, "+shadow={n: {name: natural_cg, cg_dampin: 0.1}}"), tmp_path / "b")
     with pytest.raises(ConfigError, match="shadow.n.name='nat' is invalid: must be one of"):
         train(config(*STEPS, "+shadow={n: {name: nat}}"), tmp_path / "c")
+
+
+def test_the_metric_cosine_is_taken_in_the_rules_metric():
+    """p = (1, 0), q = (1, 1), M = diag(1, 9): q.Mp / sqrt(q.Mq p.Mp) = 1 / sqrt(10), where the
+    Euclidean cosine is 1 / sqrt(2) and the angle 45 degrees; the first-order gain is the
+    shadow's step size times its slope."""
+    p, q = torch.tensor([1.0, 0.0], dtype=torch.float64), torch.tensor([1.0, 1.0]).double()
+    metric = lambda v: torch.tensor([1.0, 9.0], dtype=torch.float64) * v  # noqa: E731
+    choose = lambda stats, params, held: Direction(q, 0.5, "q", {})  # noqa: E731
+    size = lambda direction: Step(2.0, info={"kl": 0.01}, reason="accepted")  # noqa: E731
+    out = shadow.row({"q": choose}, None, None, None, Direction(p, 1.0, "p", {}), size, metric)
+    assert out["shadow/q/metric_cosine"] == pytest.approx(1 / math.sqrt(10), abs=1e-12)
+    assert out["shadow/q/angle"] == pytest.approx(45.0, abs=1e-9)
+    assert (out["shadow/q/gain_linear"], out["shadow/q/kl"]) == (1.0, 0.01)
+    assert "shadow/q/metric_cosine" not in shadow.row(
+        {"q": choose}, None, None, None, Direction(p, 1.0, "p", {}), size, None
+    )
