@@ -181,6 +181,48 @@ def test_the_hopper_blocks_figures_in_claims_follow_from_its_rows():
     assert f"**{t.mean:.1f} [{t.low:.1f}, {t.high:.1f}]** (t p {t.p:.2g}" in claims
 
 
+def _same_batch():
+    import json
+
+    from pgn.experiments import same_batch
+
+    data = RESULTS / "data" / "gymnasium_hopper_same_batch.jsonl"
+    records = [json.loads(line) for line in data.read_text().splitlines()]
+    plan = same_batch.load_plan(ROOT / "docs" / "preregistration" / "hopper_same_batch.yaml")
+    return records, plan
+
+
+def test_the_same_batch_report_regenerates_from_its_records():
+    """docs/results/gymnasium_hopper_same_batch.md from its 10 records (5 seeds x 2 paths) and
+    docs/preregistration/hopper_same_batch.yaml."""
+    from pgn.experiments import same_batch
+
+    records, plan = _same_batch()
+    assert sorted((r["path"], r["seed"]) for r in records) == sorted(
+        (path, seed) for path in plan["paths"] for seed in plan["seeds"]
+    )
+    text = (RESULTS / "gymnasium_hopper_same_batch.md").read_text()
+    assert text.endswith(same_batch.report(records, plan))
+
+
+def test_the_same_batch_figures_in_claims_follow_from_its_records():
+    """docs/claims.md's geometric-mean R with its interval, the p and the range of the mean
+    cosines, recomputed from the records."""
+    import math
+
+    from pgn.experiments import same_batch
+    from pgn.experiments.paired import paired_t
+
+    records, _ = _same_batch()
+    claims = " ".join((ROOT / "docs" / "claims.md").read_text().split())  # lines unwrapped
+    found = [same_batch.ratios(r) for r in records]
+    t = paired_t([math.log(f["R"]) for f in found])
+    assert (f"{math.exp(t.mean):.3f} [{math.exp(t.low):.3f}, {math.exp(t.high):.3f}] "
+            f"(t p {t.p:.3g}") in claims  # fmt: skip
+    cosines = [f["cosine"] for f in found]
+    assert f"{min(cosines):.4f}-{max(cosines):.4f}" in claims
+
+
 def test_the_max_kl_choice_regenerates_from_its_committed_rows():
     """docs/results/gymnasium_max_kl.md's table and choice from its 72 per-run rows."""
     import json

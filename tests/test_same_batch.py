@@ -93,3 +93,27 @@ def test_the_plans_test_is_a_one_sample_t_on_log_r():
                                        "alpha": 0.05})  # fmt: skip
     assert "| -0.2000 [-1.4706, +1.0706] | 0.819 [0.230, 2.917] | 0.295 | inconclusive |" in text
     assert f"| {AN} | 0 | 1 | 0.9048 | 1.0000 | 0.5000 | 0.000 | 1 |" in text
+
+
+def test_the_study_publishes_its_report_records_and_time_and_resumes(originals, tmp_path):
+    """main: both paths of seed 0 replayed in a spawned process, the report, its figure and
+    its records published, wall_seconds.json written; a second invocation replays nothing and
+    adds its time."""
+    plan = tmp_path / "plan.yaml"
+    plan.write_text("environment: CartPole-v1\nseeds: [0]\nalpha: 0.05\n")
+    out, docs = tmp_path / "out", tmp_path / "docs"
+    args = ["--runs", str(originals), "--seeds", "0", "--jobs", "1", "--out", str(out),
+            "--publish", str(docs), "--plan", str(plan), "--name", "x"]  # fmt: skip
+    same_batch.main(args)
+    records = [json.loads(line) for line in (docs / "data" / "x.jsonl").read_text().splitlines()]
+    assert [(r["path"], r["seed"]) for r in records] == [(AN, 0), (NAT, 0)]
+    assert (
+        (docs / "x.md")
+        .read_text()
+        .endswith(same_batch.report(records, {**same_batch.load_plan(plan)}))
+    )
+    assert (docs / "x.png").stat().st_size > 0
+    first = json.loads((out / "wall_seconds.json").read_text())
+    (out / directory_name(AN) / "0" / "history.jsonl").unlink()  # a replay would need it
+    same_batch.main(args)
+    assert json.loads((out / "wall_seconds.json").read_text()) > first

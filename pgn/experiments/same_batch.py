@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 from omegaconf import OmegaConf
 
-from pgn.experiments.compare import directory_name
+from pgn.experiments.compare import WallClock, directory_name
 from pgn.experiments.paired import paired_t, verdict_mean
 from pgn.experiments.runs import copy_out
 
@@ -133,11 +133,21 @@ def ratios(record: dict) -> dict[str, float]:
     iterations where approximate Newton's exact gain is the larger, of a record."""
     t = totals(record)
     return {
-        "R": t["g_an"] / t["g_nat"],
-        "R_linear": t["linear_an"] / t["linear_nat"],
-        "cosine": t["cosine"] / t["count"],
-        "an_larger": t["an_larger"] / t["count"],
+        "R": _ratio(t["g_an"], t["g_nat"]),
+        "R_linear": _ratio(t["linear_an"], t["linear_nat"]),
+        "cosine": _ratio(t["cosine"], t["count"]),
+        "an_larger": _ratio(t["an_larger"], t["count"]),
     }
+
+
+def _ratio(a: float, b: float) -> float:
+    """a / b, nan where b is 0 (an empty bin, or a run whose steps gained nothing)."""
+    return a / b if b != 0 else math.nan
+
+
+def load_plan(path: Path) -> dict:
+    """The pre-registration, with "file" its file name (the report names it)."""
+    return OmegaConf.to_container(OmegaConf.load(path)) | {"file": Path(path).name}
 
 
 def report(records: list[dict], plan: dict) -> str:
@@ -182,7 +192,7 @@ def figure(records: list[dict], path: Path) -> None:
     colours = {APPROXIMATE_NEWTON: "tab:blue", NATURAL: "tab:orange"}
     for record in records:
         x = np.arange(1, len(record["bins"]) + 1)
-        y = [b["g_an"] / b["g_nat"] for b in record["bins"]]
+        y = [_ratio(b["g_an"], b["g_nat"]) for b in record["bins"]]
         label = f"on {record['path']}'s paths" if record["seed"] == 0 else None
         ax.plot(x, y, "o-", ms=3, lw=1, color=colours[record["path"]], label=label)
     ax.axhline(1.0, color="grey", lw=0.8)
@@ -222,16 +232,20 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--plan", type=Path, required=True, help="the pre-registration")
     parser.add_argument("--name", default="gymnasium_hopper_same_batch")
     args = parser.parse_args(argv)
-    plan = OmegaConf.to_container(OmegaConf.load(args.plan)) | {"file": args.plan.name}
-    begun = time.perf_counter()
-    records = run(args.runs, args.seeds, args.out, args.jobs)
+    plan = load_plan(args.plan)
+    clock = WallClock(args.out / "wall_seconds.json")
+    try:
+        records = run(args.runs, args.seeds, args.out, args.jobs)
+    finally:  # a failed or interrupted invocation keeps the time it spent
+        wall = clock.write()
     data = args.out / "data" / f"{args.name}.jsonl"
     data.parent.mkdir(exist_ok=True)
     data.write_text("".join(json.dumps(r) + "\n" for r in records))
     figure(records, args.out / f"{args.name}.png")
     text = (f"# Approximate Newton against natural gradient on the same batches\n\n"
-            f"Replays of {args.runs}'s runs ({time.perf_counter() - begun:,.0f} s of wall time "
-            f"for this invocation); figure: [{args.name}.png]({args.name}.png).\n\n"
+            f"Replays of {args.runs}'s runs: {wall / 60:,.0f} minutes of wall time on this "
+            f"machine, summed over the invocations that ran them, {args.jobs} at a time; "
+            f"figure: [{args.name}.png]({args.name}.png).\n\n"
             + report(records, plan))  # fmt: skip
     (args.out / f"{args.name}.md").write_text(text)
     copy_out([args.out / f"{args.name}.md", args.out / f"{args.name}.png"], args.publish)
