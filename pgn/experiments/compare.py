@@ -68,6 +68,7 @@ from pgn.experiments.evaluation import episode_returns
 from pgn.experiments.learning_at_budget import late_returns
 from pgn.experiments.run_diagnostics import diagnostics
 from pgn.experiments.runs import copy_out
+from pgn.experiments.wall_clock import WallClock
 
 ENVS = ("CartPole-v1", "Acrobot-v1", "Pendulum-v1", "InvertedPendulum-v5")
 # each scale: blocks of (environments, seeds, budget), run and reported one after the other
@@ -427,27 +428,6 @@ def planned(plan: dict, results: list[dict], profiles: Path) -> tuple[str, list[
     from pgn.experiments import aggregate
 
     return aggregate.report(results, plan, profiles), [profiles]
-
-
-class WallClock:
-    """The wall time of every invocation that worked on a comparison's directory, resumed ones
-    included, kept in `path` (seconds, JSON): what earlier invocations wrote plus this one's
-    time since the clock was made. write() is called after each finished run and when the
-    invocation ends, however it ends, so a killed, failed or interrupted invocation keeps its
-    time up to its last finished run at least."""
-
-    def __init__(self, path: Path):
-        self.path, self.begun = path, time.perf_counter()
-        self.before = json.loads(path.read_text()) if path.exists() else 0.0
-
-    def write(self) -> float:
-        """Write the total so far (atomically) and return it."""
-        total = self.before + time.perf_counter() - self.begun
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        temporary = self.path.with_name(self.path.name + ".tmp")
-        temporary.write_text(json.dumps(total))
-        temporary.replace(self.path)
-        return total
 
 
 def arguments() -> argparse.ArgumentParser:

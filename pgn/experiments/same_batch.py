@@ -34,9 +34,10 @@ from pathlib import Path
 import numpy as np
 from omegaconf import OmegaConf
 
-from pgn.experiments.compare import WallClock, directory_name
+from pgn.experiments.compare import directory_name
 from pgn.experiments.paired import paired_t, verdict_mean
 from pgn.experiments.runs import copy_out
+from pgn.experiments.wall_clock import WallClock
 
 APPROXIMATE_NEWTON = "approximate_newton, actor-critic, Gauss-Newton"
 NATURAL = "natural, actor-critic"

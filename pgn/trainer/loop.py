@@ -43,7 +43,7 @@ from pgn.steps import registry as step_rules
 from pgn.tasks import build_batch, build_task
 from pgn.tasks.batch import Batch
 from pgn.tasks.task import Task, TaskContext
-from pgn.trainer import shadow
+from pgn.trainer import shadow, stopping
 from pgn.trainer.callbacks import Callback, TensorBoard, hparams
 from pgn.trainer.checkpoint import load_checkpoint, save_checkpoint
 from pgn.trainer.config import ConfigError, RunError, typed, validate
@@ -51,13 +51,6 @@ from pgn.trainer.interrupt import Interrupt
 from pgn.trainer.provenance import provenance
 from pgn.trainer.row import COMPACT, is_finite, record
 from pgn.trainer.run_dir import check_resumable, history_rows, hold, identity, restore_history
-
-# a deterministic search that stopped for one of these with alpha = 0 would repeat itself exactly
-_STALLED = ("no_progress", "best_found", "not_ascent", "not_finite_start")
-
-
-def _same(a: torch.Tensor | None, b: torch.Tensor | None) -> bool:
-    return (a is None and b is None) or (a is not None and b is not None and torch.equal(a, b))
 
 
 def train(cfg: DictConfig, run_dir: Path, callbacks: Sequence[Callback] = ()) -> dict | list[dict]:
@@ -331,18 +324,9 @@ def _advance(
             f"iteration {k} was written, and {run.checkpoint} holds iteration {k - 1}"
         )
     times["iteration"] = times["estimate"] + times["direction"] + times["step"]
-    # a deterministic run whose search cannot move w would repeat this iteration exactly, unless
-    # the held parameters change later (two_phase): then it stops here
-    last_held = task.frozen(run.iterations) if task.frozen else None
-    stalled = task.deterministic and step.size == 0 and step.reason in _STALLED
-    # and one whose objective has not risen for `patience` iterations stops too (if asked)
-    flat, anchor = _flatness(state, task, stats, exact_value, run.cfg.patience_tolerance)
-    patience, budget = run.cfg.patience, run.cfg.samples_budget
-    impatient = patience is not None and flat >= patience
-    reason = step.reason if stalled else "patience"
-    stopped = (stalled or impatient) and _same(held, last_held)
-    if not stopped and budget is not None and samples >= budget:  # any run: its samples are spent
-        stopped, reason = True, "samples_budget"
+    reason, flat, anchor = stopping.stop(
+        run.cfg, task, state, stats, step, exact_value, samples, held, run.iterations
+    )
     agreeing = {f"agreement/{t}": v for t, v in agreement(stats).items()} if task.diagnose else {}
     row = {
         "iteration": k,
@@ -352,7 +336,7 @@ def _advance(
         **record(stats, direction, step, exact_value, times, samples),
         **agreeing,
         **shadowed,
-        **({"stopped": reason} if stopped else {}),
+        **({"stopped": reason} if reason else {}),
     }
     if run.history_kind == "compact":
         row = {t: v for t, v in row.items() if t in COMPACT}
@@ -365,25 +349,12 @@ def _advance(
         else state["previous_step"],
         "samples": samples,
         "seconds": state["seconds"] + times["iteration"],
-        "stopped": {"iteration": k, "reason": reason} if stopped else None,
+        "stopped": {"iteration": k, "reason": reason} if reason else None,
         "flat": flat,  # iterations since U last rose by more than patience_tolerance
         "anchor": anchor,  # U then
         "task": copy.deepcopy(task.state()) if task.state else None,  # what the task learnt
         "last_row": {t: v if is_finite(v) else None for t, v in row.items()},  # condition inf
     }
-
-
-def _flatness(state: dict, task: Task, stats, value, tolerance: float) -> tuple[int, float | None]:
-    """(flat, anchor) after an iteration that ends at U = value: anchor is U where it last rose
-    by more than tolerance x |anchor| (relative; 0: any rise), flat the iterations since. An
-    estimated objective never counts as flat (patience is for deterministic runs)."""
-    if not task.deterministic:
-        return 0, None
-    anchor = state.get("anchor")
-    anchor = stats.objective.item() if anchor is None else anchor
-    if value - anchor > tolerance * abs(anchor):
-        return 0, value
-    return state.get("flat", 0) + 1, anchor
 
 
 def _finish(run: _Run, state: dict) -> dict:
