@@ -7,6 +7,7 @@ import math
 import pytest
 import torch
 
+from pgn.core.linalg import NonFiniteCurvature
 from pgn.core.statistics import Direction
 from pgn.steps.base import Step
 from pgn.trainer import shadow
@@ -87,3 +88,12 @@ def test_the_metric_cosine_is_taken_in_the_rules_metric():
     assert "shadow/q/metric_cosine" not in shadow.row(
         {"q": choose}, None, None, None, Direction(p, 1.0, "p", {}), size, None
     )
+
+
+def test_a_shadow_without_a_finite_curvature_is_logged_and_the_run_goes_on():
+    def choose(stats, params, held):
+        raise NonFiniteCurvature("H2 holds inf")
+
+    p = torch.tensor([1.0, 0.0], dtype=torch.float64)
+    out = shadow.row({"q": choose}, None, None, None, Direction(p, 1.0, "p", {}), None, None)
+    assert out == {"shadow/q/reason": "curvature_not_finite"}

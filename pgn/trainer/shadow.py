@@ -3,7 +3,7 @@ statistics and sized by the run's own step rule on the same estimate, logged bes
 step but never taken, so that directions are compared on the same samples along one run's path
 (the paper's principle: one estimate feeds every direction; they differ only in curvature).
 
-    pgn ... '+shadow={natural: {name: natural_cg, cg_damping: 0.1, cg_iterations: 10}}'
+    pgn ... '+shadow.natural={name: natural_cg, cg_damping: 0.1, cg_iterations: 10}'
 
 For each shadow s with direction q (from the statistics the run's direction p came from) and the
 rule's step beta q, the row gets shadow/s/{size, reason, slope, ...the rule's info} and
@@ -19,7 +19,9 @@ curvature gives up, and its exact surrogate gain (trust_region's surrogate_gain)
 
 Only step rules that draw no samples take shadows (kl_radius, trust_region, fixed and the
 schedules): a shadow must not spend the run's random numbers or environment steps. A shadow
-changes no number of the run (tested: its rows are the unshadowed run's plus shadow/*).
+changes no number of the run (tested: its rows are the unshadowed run's plus shadow/*), and its
+time is in no time/* entry. A shadow whose curvature is not finite at an iteration logs
+shadow/<name>/reason = curvature_not_finite there, and the run goes on.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from collections.abc import Callable
 
 from omegaconf import DictConfig, OmegaConf
 
+from pgn.core.linalg import NonFiniteCurvature
 from pgn.directions import registry as directions
 from pgn.directions.agreement import angle
 from pgn.trainer.config import ConfigError, typed
@@ -60,9 +63,13 @@ def row(shadows: dict[str, Callable], stats, params, held, direction, size, metr
     to it as it was to `direction`, and metric: v (d,) -> M v, the rule's product, or None."""
     out = {}
     for name, choose in shadows.items():
-        q = choose(stats, params, held)
-        step = size(q)
         key = f"shadow/{name}/"
+        try:
+            q = choose(stats, params, held)
+        except NonFiniteCurvature:  # the run goes on; this shadow has no step this iteration
+            out[key + "reason"] = "curvature_not_finite"
+            continue
+        step = size(q)
         out.update({key + "size": step.size, key + "reason": step.reason,
                     key + "slope": q.slope, key + "gain_linear": step.size * q.slope,
                     key + "angle": angle(q.vector, direction.vector),
