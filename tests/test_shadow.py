@@ -69,6 +69,8 @@ def test_a_shadow_needs_a_rule_that_draws_no_samples_and_known_keys(tmp_path):
         train(config("optimiser=natural", "+shadow={n: {name: natural}}"), tmp_path / "a")
     with pytest.raises(ConfigError, match="shadow.n.cg_dampin is invalid"):
         train(config(*STEPS, "+shadow={n: {name: natural_cg, cg_dampin: 0.1}}"), tmp_path / "b")
+    with pytest.raises(ConfigError, match=r"shadow.n='natural_cg' is invalid: .*\{name: natu"):
+        train(config(*STEPS, "+shadow.n=natural_cg"), tmp_path / "d")
     with pytest.raises(ConfigError, match="shadow.n.name='nat' is invalid: must be one of"):
         train(config(*STEPS, "+shadow={n: {name: nat}}"), tmp_path / "c")
 

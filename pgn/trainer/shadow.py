@@ -50,7 +50,12 @@ def build(cfg: DictConfig) -> tuple[dict[str, Callable], frozenset]:
             "spend the run's samples on the shadows' steps"
         )
     chosen, needs = {}, frozenset()
-    for name in cfg.shadow:
+    for name, node in cfg.shadow.items():
+        if not isinstance(node, DictConfig):
+            raise ConfigError(
+                f"config: shadow.{name}={node!r} is invalid: must be an optimiser's config, "
+                f"e.g. '+shadow.{name}={{name: {node}}}'"
+            )
         options = typed(cfg, f"shadow.{name}", kind="optimiser")
         chosen[str(name)] = directions.build(options)
         needs |= directions.needs(options)
