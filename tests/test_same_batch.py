@@ -117,3 +117,9 @@ def test_the_study_publishes_its_report_records_and_time_and_resumes(originals, 
     (out / directory_name(AN) / "0" / "history.jsonl").unlink()  # a replay would need it
     same_batch.main(args)
     assert json.loads((out / "wall_seconds.json").read_text()) > first
+
+
+def test_runs_the_originals_lack_are_named_before_any_replay(tmp_path):
+    with pytest.raises(SystemExit, match=r"no finished run to replay in .*approximate_newton"):
+        same_batch.run(tmp_path / "nothing", [0], tmp_path / "out", 1)
+    assert not (tmp_path / "out").exists()

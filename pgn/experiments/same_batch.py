@@ -205,20 +205,27 @@ def figure(records: list[dict], path: Path) -> None:
     plt.close(fig)
 
 
-def run(runs: Path, seeds, out: Path, jobs: int) -> list[dict]:
+def run(runs: Path, seeds, out: Path, jobs: int, kept=lambda: None) -> list[dict]:
     """Every replay (both paths, each seed), `jobs` at a time; records/ keeps each as it comes
-    and a replay with a record is not run again."""
-    kept = out / "records"
-    kept.mkdir(parents=True, exist_ok=True)
+    (then kept() is called) and a replay with a record is not run again. Runs the originals
+    lack (a history or a config) are named before any replay starts."""
+    records = out / "records"
     wanted = [(method, seed) for seed in seeds for method in SHADOWS]
-    file = lambda method, seed: kept / f"{directory_name(method)}-{seed}.json"  # noqa: E731
+    file = lambda method, seed: records / f"{directory_name(method)}-{seed}.json"  # noqa: E731
     pending = [key for key in wanted if not file(*key).exists()]
+    lacking = [str(runs / directory_name(method) / str(seed)) for method, seed in pending
+               if not all((runs / directory_name(method) / str(seed) / name).is_file()
+                          for name in ("config.yaml", "history.jsonl"))]  # fmt: skip
+    if lacking:
+        raise SystemExit(f"same_batch: no finished run to replay in {', '.join(lacking)}")
+    records.mkdir(parents=True, exist_ok=True)
     context = multiprocessing.get_context("spawn")  # not forked: torch's threads
     with ProcessPoolExecutor(jobs, mp_context=context) as pool:
         futures = {pool.submit(replay, runs, method, seed, out): (method, seed)
                    for method, seed in pending}  # fmt: skip
         for future in as_completed(futures):
             file(*futures[future]).write_text(json.dumps(future.result()))
+            kept()
     return [json.loads(file(*key).read_text()) for key in wanted]
 
 
@@ -233,10 +240,12 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--plan", type=Path, required=True, help="the pre-registration")
     parser.add_argument("--name", default="gymnasium_hopper_same_batch")
     args = parser.parse_args(argv)
+    if args.jobs < 1:
+        raise SystemExit(f"same_batch: --jobs must be >= 1, got {args.jobs}")
     plan = load_plan(args.plan)
     clock = WallClock(args.out / "wall_seconds.json")
     try:
-        records = run(args.runs, args.seeds, args.out, args.jobs)
+        records = run(args.runs, args.seeds, args.out, args.jobs, kept=clock.write)
     finally:  # a failed or interrupted invocation keeps the time it spent
         wall = clock.write()
     data = args.out / "data" / f"{args.name}.jsonl"
