@@ -42,8 +42,10 @@ from pgn.experiments.wall_clock import WallClock
 APPROXIMATE_NEWTON = "approximate_newton, actor-critic, Gauss-Newton"
 NATURAL = "natural, actor-critic"
 # each path's method -> (the shadow's name in its rows, the method whose optimiser it shadows)
-SHADOWS = {APPROXIMATE_NEWTON: ("natural", NATURAL), NATURAL: ("approximate_newton",
-                                                                APPROXIMATE_NEWTON)}  # fmt: skip
+SHADOWS = {
+    APPROXIMATE_NEWTON: ("natural", NATURAL),
+    NATURAL: ("approximate_newton", APPROXIMATE_NEWTON),
+}
 BINS = 10
 MEASURES = ("g_an", "g_nat", "linear_an", "linear_nat", "cosine", "an_larger")
 
