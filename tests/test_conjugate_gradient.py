@@ -122,3 +122,26 @@ def test_damped_cg_solves_the_damped_system_whatever_the_scale_of_a():
     assert report["damping_lambda"] == pytest.approx(lam, rel=1e-12)
     scaled, _ = conjugate_gradient(lambda v: 1e4 * (A @ v), b, tolerance=1e-13, damping=0.3)
     torch.testing.assert_close(scaled * 1e4, x, rtol=1e-8, atol=0)
+
+
+def test_absolute_damping_tolerance_and_a_start_are_trpos():
+    """damping_scale=absolute: x = (A + 0.3 I)^-1 b, so A scaled by 1e4 no longer gives x / 1e4;
+    tolerance_scale=absolute stops once |r|^2 < tolerance, where the relative rule goes on; a
+    start x_0 is the first iterate (the solution itself needs no product more)."""
+    A = spd(20, seed=2)
+    b = torch.randn(20, generator=torch.Generator().manual_seed(3), dtype=f64)
+    trpo = {"damping": 0.3, "damping_scale": "absolute", "tolerance_scale": "absolute",
+            "max_iterations": 200}  # fmt: skip
+    x, report = conjugate_gradient(lambda v: A @ v, b, tolerance=1e-26, **trpo)
+    exact_x = torch.linalg.solve(A + 0.3 * torch.eye(20, dtype=f64), b)
+    assert (x - exact_x).norm() / exact_x.norm() < 1e-8 and report["damping_lambda"] == 0.3
+    scaled, _ = conjugate_gradient(lambda v: 1e4 * (A @ v), b, tolerance=1e-26, **trpo)
+    assert (scaled * 1e4 - x).norm() / x.norm() > 0.1
+    tiny = 1e-6 * b / b.norm()  # |b|^2 = 1e-12 < 1e-10
+    x, report = conjugate_gradient(lambda v: A @ v, tiny, tolerance_scale="absolute")
+    assert report["cg_iterations"] == 0 and not x.any()
+    assert conjugate_gradient(lambda v: A @ v, tiny)[1]["cg_iterations"] > 0
+    x, report = conjugate_gradient(lambda v: A @ v, b, start=exact_x, **trpo)
+    assert report["cg_iterations"] == 0 and torch.equal(x, exact_x)
+    with pytest.raises(ValueError, match="a start needs damping_scale='absolute'"):
+        conjugate_gradient(lambda v: A @ v, b, start=exact_x)

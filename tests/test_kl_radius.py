@@ -124,7 +124,7 @@ def test_the_trainer_hands_the_step_the_kl_it_is_told(tmp_path, kl, realised):
     backtracking allowed): with step.kl=states it is max_kl to second order, with step.kl=fisher
     (the discounted sum over episodes of up to 60 steps, a larger number) far from it."""
     cfg = config(*NETWORK, "step=trust_region", "step.max_kl=0.001", f"step.kl={kl}",
-                 "step.max_backtracks=0")  # fmt: skip
+                 "step.max_backtracks=0", "step.damping=0")  # fmt: skip
     train(cfg, tmp_path)
     first = history(tmp_path)[1]
     assert (first["step/kl"] == pytest.approx(0.001, rel=0.05)) is realised

@@ -173,8 +173,8 @@ def test_a_trust_region_step_keeps_its_kl_and_improves_the_surrogate():
     metric = stats.operator("fisher", "test")
     step = rule(w, Direction(stats.gradient), None, iteration=1, metric=metric, stats=stats)
     assert step.reason == "accepted" and step.size > 0
-    gain, kl = stats.surrogate(w + step.size * stats.gradient)
-    assert kl <= 0.005 and gain > 0
+    gain, kl = stats.surrogate(w + step.size * stats.gradient, rule.kl_order)
+    assert kl < 0.005 and gain > 0
     assert step.info["kl"] == kl and step.info["surrogate_gain"] == gain
     backwards = rule(w, Direction(-stats.gradient), None, iteration=1, metric=metric, stats=stats)
     assert (backwards.size, backwards.reason) == (0.0, "no_improvement")  # no ascent: no step
@@ -252,13 +252,14 @@ class Quadratic:
     def __init__(self, curvature):
         self.curvature = curvature
 
-    def surrogate(self, params):
+    def surrogate(self, params, order="old_new"):
         alpha = params.norm().item()
         return alpha, 1.5 * 0.5 * alpha**2 * self.curvature
 
 
 def test_the_trust_region_backtracks_until_the_exact_kl_fits():
-    rule, p = TrustRegion(max_kl=0.01, shrink=0.9), torch.tensor([1.0, 0.0], dtype=f64)
+    rule = TrustRegion(max_kl=0.01, shrink=0.9, damping=0.0)
+    p = torch.tensor([1.0, 0.0], dtype=f64)
     stats = Quadratic(4.0)
     step = rule(torch.zeros(2, dtype=f64), Direction(p), None, iteration=1,
                 metric=lambda v: 4.0 * v, stats=stats)  # fmt: skip
@@ -283,3 +284,51 @@ def test_each_curvature_weight_is_its_own_quantity():
     assert q == pytest.approx([1.75, 3.0, 4.0])
     advantage = StepSampling(None, None, None, 3, h2_weights="advantage").weights(batch)
     assert torch.equal(advantage["h2"], advantage["gradient"])
+
+
+class Fixed:
+    """A surrogate of gain 1 whose KL is `kl` at every trial, recording the order asked for."""
+
+    def __init__(self, kl):
+        self.kl, self.orders = kl, []
+
+    def surrogate(self, params, order="old_new"):
+        self.orders.append(order)
+        return 1.0, self.kl
+
+
+def test_trpos_first_trial_is_sized_by_the_damped_metric_and_its_kl_must_stay_below():
+    """alpha_0 = sqrt(2 max_kl / (p^T K p + damping |p|^2)); the KL asked for is KL(new || old)
+    (sb3-contrib's); a trial whose KL equals max_kl is refused, as TRPO's `kl < target_kl`."""
+    p = torch.tensor([1.0, 0.0], dtype=f64)
+    rule, inside = TrustRegion(max_kl=0.01, damping=0.5, max_backtracks=0), Fixed(0.001)
+    step = rule(torch.zeros(2, dtype=f64), Direction(p), None, iteration=1,
+                metric=lambda v: 4.0 * v, stats=inside)  # fmt: skip
+    assert step.size == pytest.approx((2 * 0.01 / 4.5) ** 0.5, rel=1e-14)
+    assert inside.orders == ["new_old"]
+    edge = rule(torch.zeros(2, dtype=f64), Direction(p), None, iteration=1,
+                metric=lambda v: 4.0 * v, stats=Fixed(0.01))  # fmt: skip
+    assert (edge.size, edge.reason) == (0.0, "no_improvement")
+    assert TrustRegion().max_backtracks + 1 == 10  # TRPO's line_search_max_iter
+
+
+def test_the_kl_averaged_over_action_dimensions_halves_a_2d_gaussians():
+    """action_kl=mean divides G, K and the surrogate's KL by n_actions = 2 (sb3-contrib's TRPO
+    averages its KL over the Gaussian's dimensions), and leaves the gradient and H2 alone."""
+    from pgn.envs.gymnasium_env import GymnasiumVector
+    from pgn.policies.mlp import mlp
+    from pgn.policies.torch_policy import TorchPolicy
+
+    env = GymnasiumVector("Reacher-v5", 2, "sync")
+    policy = TorchPolicy(mlp([10, 8, 2], "tanh", 0), "gaussian", 2)
+    w = policy.initial()
+    stats = {kl: StepSampling(EpisodeStream(env, "restart"), policy, None, 16, action_kl=kl)(w, 3)
+             for kl in ("sum", "mean")}  # fmt: skip
+    v = torch.randn(len(w), generator=torch.Generator().manual_seed(0), dtype=f64)
+    total, mean = stats["sum"], stats["mean"]
+    torch.testing.assert_close(mean.gradient, total.gradient, rtol=0, atol=0)
+    for product in ("kl_product", "fisher_product"):
+        torch.testing.assert_close(2 * getattr(mean, product)(v), getattr(total, product)(v))
+    torch.testing.assert_close(mean.h2_product(v), total.h2_product(v), rtol=0, atol=0)
+    assert 2 * mean.surrogate(w + 0.01 * v)[1] == pytest.approx(total.surrogate(w + 0.01 * v)[1])
+    env.close()

@@ -87,36 +87,55 @@ def conjugate_gradient(
     tolerance: float = 1e-10,
     max_iterations: int | None = None,
     damping: float = 0.0,
+    damping_scale: str = "relative",
+    tolerance_scale: str = "relative",
+    start: torch.Tensor | None = None,
 ) -> tuple[torch.Tensor, dict]:
     """x ~ A^-1 b by conjugate gradients on the products v -> A v (A symmetric, never formed;
     Nocedal & Wright 2006, alg. 5.2), for A expected positive definite: G, or -H2 for a
     neural policy, where it need not be. Safeguard (Steihaug 1983): at the first search
     direction p with p^T A p <= 0 the iteration stops and returns the iterate so far, or b
     itself if that is still 0; every iterate of CG on the positive definite part keeps b^T x >
-    0, so the result is an ascent direction for b = grad U. Stops when |r| <= tolerance |b| or
-    after max_iterations (default len(b)) products. Never NaN: a non-finite product raises
+    0, so the result is an ascent direction for b = grad U. Stops when |r| <= tolerance |b|
+    (tolerance_scale "relative") or |r|^2 < tolerance ("absolute", sb3-contrib's residual_tol),
+    or after max_iterations (default len(b)) products. Never NaN: a non-finite product raises
     NonFiniteCurvature. Damping (Tikhonov, as TRPO's cg_damping and Martens 2010's lambda, but
-    relative so that rescaling A leaves x's direction alone): CG runs on A + lambda I with lambda =
-    damping x b^T A b / b^T b, A's curvature along b, read off the first product. Diagnostics:
-    cg_iterations, cg_residual (|r| / |b|, of the damped system), negative_curvature,
-    safeguarded, damping_lambda."""
+    damping_scale "relative", so that rescaling A leaves x's direction alone): CG runs on A +
+    lambda I with lambda = damping x b^T A b / b^T b, A's curvature along b, read off the first
+    product; "absolute": lambda = damping, as sb3-contrib's TRPO adds cg_damping x v to each
+    product. start: the first iterate x_0 (default 0; absolute damping only, whose lambda is known
+    before the first product), r_0 = b - (A + lambda I) x_0, as sb3-contrib's solver starts from
+    1e-4 N(0, I). Diagnostics: cg_iterations, cg_residual (|r| / |b|, of the damped system),
+    negative_curvature, safeguarded, damping_lambda."""
     if not torch.isfinite(b).all():
         raise NonFiniteCurvature("conjugate_gradient: the right-hand side is not finite")
+    for name, value in (("damping_scale", damping_scale), ("tolerance_scale", tolerance_scale)):
+        if value not in SCALES:
+            raise ValueError(f"conjugate_gradient: {name} must be one of {SCALES}, got {value!r}")
+    if start is not None and damping_scale != "absolute":
+        raise ValueError("conjugate_gradient: a start needs damping_scale='absolute'")
     limit = len(b) if max_iterations is None else max_iterations
+    relative = damping_scale == "relative"
+    lam = 0.0 if relative else damping
     x, r = torch.zeros_like(b), b.clone()
+    if start is not None:
+        x = start.clone()
+        r = b - _finite(product(x)) - lam * x
     p, squared = r.clone(), (r @ r).item()
-    scale = squared**0.5
+    scale = (b @ b).item() ** 0.5
     report = {"cg_iterations": 0, "cg_residual": 0.0, "negative_curvature": False}
-    lam = 0.0
     if scale == 0:
         return x, {**report, "safeguarded": False, "damping_lambda": lam}
+    converged = (
+        (lambda rr: rr**0.5 <= tolerance * scale)
+        if tolerance_scale == "relative"
+        else (lambda rr: rr < tolerance)
+    )
     for iteration in range(limit):
-        if squared**0.5 <= tolerance * scale:
+        if converged(squared):
             break
-        Ap = product(p)
-        if not torch.isfinite(Ap).all():
-            raise NonFiniteCurvature("conjugate_gradient: a curvature product is not finite")
-        if iteration == 0:  # p = b: A's curvature along b sets the damping
+        Ap = _finite(product(p))
+        if iteration == 0 and relative:  # p = b: A's curvature along b sets the damping
             lam = max(damping * (p @ Ap).item() / squared, 0.0)
         Ap = Ap + lam * p
         curvature = (p @ Ap).item()
@@ -132,3 +151,12 @@ def conjugate_gradient(
         report["cg_iterations"] = iteration + 1
     report["cg_residual"] = squared**0.5 / scale
     return x, {**report, "safeguarded": report["negative_curvature"], "damping_lambda": lam}
+
+
+SCALES = ("relative", "absolute")  # of the damping and of the tolerance
+
+
+def _finite(product: torch.Tensor) -> torch.Tensor:
+    if not torch.isfinite(product).all():
+        raise NonFiniteCurvature("conjugate_gradient: a curvature product is not finite")
+    return product

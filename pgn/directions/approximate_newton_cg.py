@@ -21,6 +21,8 @@ def approximate_newton_cg(
     tolerance: float = 1e-10,
     max_iterations: int | None = None,
     damping: float = 0.0,
+    damping_scale: str = "absolute",
+    tolerance_scale: str = "absolute",
     curvature: str = "full",
 ) -> Direction:
     h2 = stats.operator(CURVATURE[curvature], "approximate_newton_cg")
@@ -30,6 +32,8 @@ def approximate_newton_cg(
         tolerance=tolerance,
         max_iterations=max_iterations,
         damping=damping,
+        damping_scale=damping_scale,
+        tolerance_scale=tolerance_scale,
     )
     return Direction(p, (stats.gradient @ p).item(), "approximate_newton_cg", diagnostics)
 

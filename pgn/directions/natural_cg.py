@@ -14,10 +14,18 @@ def natural_cg(
     tolerance: float = 1e-10,
     max_iterations: int | None = None,
     damping: float = 0.0,
+    damping_scale: str = "absolute",
+    tolerance_scale: str = "absolute",
 ) -> Direction:
     fisher = stats.operator("fisher", "natural_cg")
     p, diagnostics = conjugate_gradient(
-        fisher, stats.gradient, tolerance=tolerance, max_iterations=max_iterations, damping=damping
+        fisher,
+        stats.gradient,
+        tolerance=tolerance,
+        max_iterations=max_iterations,
+        damping=damping,
+        damping_scale=damping_scale,
+        tolerance_scale=tolerance_scale,
     )
     return Direction(p, (stats.gradient @ p).item(), "natural_cg", diagnostics)
 

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import torch
 
+from pgn.core.linalg import SCALES
 from pgn.core.options import Options
 from pgn.core.statistics import Direction, Statistics
 from pgn.directions.held import held_fixed
@@ -47,25 +48,35 @@ class Floor(DirectionOptions):
 @dataclass
 class ConjugateGradient(DirectionOptions):
     """The Hessian-free directions' stopping rule and damping (pgn.core.linalg.conjugate_gradient):
-    CG on A + lambda I, lambda = cg_damping x A's curvature along grad U, stops at |residual| <=
-    cg_tolerance x |grad U| or after cg_iterations products (0: d)."""
+    CG on A + lambda I, lambda = cg_damping (cg_damping_scale absolute, sb3-contrib TRPO's) or
+    cg_damping x A's curvature along grad U (relative), stops at |residual|^2 < cg_tolerance
+    (cg_tolerance_scale absolute, TRPO's residual_tol) or |residual| <= cg_tolerance x |grad U|
+    (relative), or after cg_iterations products (0: d). The absolute scales are TRPO's; runs
+    written before these keys used the relative ones."""
 
     ADDED = ("cg_tolerance", "cg_iterations", "cg_damping")
+    FORMER = {"cg_damping_scale": "relative", "cg_tolerance_scale": "relative"}
 
     cg_tolerance: float = 1e-10
     cg_iterations: int = 0
     cg_damping: float = 0.0
+    cg_damping_scale: str = "absolute"
+    cg_tolerance_scale: str = "absolute"
 
     def check(self) -> None:
         self.require("cg_tolerance", 0 < self.cg_tolerance < 1, "must lie in (0, 1)")
         self.require("cg_iterations", self.cg_iterations >= 0, "must be >= 0")
         self.require("cg_damping", self.cg_damping >= 0, "must be >= 0")
+        for key in ("cg_damping_scale", "cg_tolerance_scale"):
+            self.require(key, getattr(self, key) in SCALES, f"one of {SCALES}")
 
     def arguments(self) -> dict:
         return {
             "tolerance": self.cg_tolerance,
             "max_iterations": self.cg_iterations or None,
             "damping": self.cg_damping,
+            "damping_scale": self.cg_damping_scale,
+            "tolerance_scale": self.cg_tolerance_scale,
         }
 
 

@@ -1,11 +1,11 @@
 """A learned state-value function V(s) for the step estimator (pgn.estimators.step_batches).
 
 An MLP s -> V(s) (tanh hidden layers, float64, initial weights from its own seed), fitted each
-iteration to the batch's TD(lambda) returns R_t (pgn.estimators.advantages) by Adam on the mean
-squared error: `epochs` passes over the batch in shuffled minibatches, the shuffles drawn from a
-torch.Generator seeded by the iteration's seed. The critic's weights and Adam's moments are its
-`state`, written into the run's checkpoint, so a resumed run fits the same critic as an
-uninterrupted one, bit for bit.
+iteration to the batch's TD(lambda) returns R_t (pgn.estimators.advantages) by Adam (eps 1e-5)
+on the mean squared error: `epochs` passes over the batch in shuffled minibatches, the shuffles
+drawn from a torch.Generator seeded by the iteration's seed. The critic's weights and Adam's
+moments are its `state`, written into the run's checkpoint, so a resumed run fits the same
+critic as an uninterrupted one, bit for bit.
 """
 
 from __future__ import annotations
@@ -35,7 +35,8 @@ class Critic:
         self.obs_shape, self.epochs, self.minibatch = tuple(obs_shape), epochs, minibatch
         network = mlp([math.prod(obs_shape), *hidden, 1], "tanh", init_seed)
         self.module = torch.nn.Sequential(torch.nn.Flatten(), network)
-        self.optimiser = torch.optim.Adam(self.module.parameters(), lr=lr)
+        # eps 1e-5, as Stable-Baselines3's actor-critic policies set Adam's
+        self.optimiser = torch.optim.Adam(self.module.parameters(), lr=lr, eps=1e-5)
 
     def values(self, obs: torch.Tensor) -> torch.Tensor:
         """V(s) for observations (..., *obs_shape): (...)."""
@@ -44,13 +45,21 @@ class Critic:
             flat = self.module(obs.reshape(-1, *self.obs_shape))
         return flat.reshape(lead)
 
-    def fit(self, obs: torch.Tensor, targets: torch.Tensor, seed: int) -> dict[str, float]:
+    def fit(
+        self, obs: torch.Tensor, targets: torch.Tensor, seed: int, orders: list | None = None
+    ) -> dict[str, float]:
         """Adam on mean (V(s) - target)^2 over obs (M, *obs_shape), targets (M,); returns the
-        loss before and after."""
+        loss before and after. orders: each epoch's permutation of the M rows (epochs (M,) long
+        tensors; default drawn from `seed`), for replaying another library's minibatches."""
         before = torch.mean((self.values(obs) - targets) ** 2).item()
         shuffle = generator(seed)
-        for _ in range(self.epochs):
-            order = torch.randperm(len(targets), generator=shuffle)
+        if orders is not None and len(orders) != self.epochs:
+            raise ValueError(f"Critic.fit: {len(orders)} orders for {self.epochs} epochs")
+        for epoch in range(self.epochs):
+            if orders is None:
+                order = torch.randperm(len(targets), generator=shuffle)
+            else:
+                order = torch.as_tensor(orders[epoch])
             for first in range(0, len(targets), self.minibatch):
                 rows = order[first : first + self.minibatch]
                 predicted = self.module(obs[rows]).reshape(-1)

@@ -16,6 +16,8 @@ episode's start), and A'_t the advantages normalised over the batch (optional):
     H2 v       (1/M) sum_t rho_t W_t grad grad^T log pi(a_t|s_t) v               eq. (9)
     G v        (1/M) sum_t rho_t F(s_t) v,  the Fisher of the mean per-state KL when uniform
     K v        (1/M) sum_t F(s_t) v,  the mean per-state KL's Hessian whatever rho
+(G, K and the surrogate's KL divided by a Gaussian head's n_actions under action_kl=mean: the KL
+averaged over the action's dimensions, as sb3-contrib's TRPO takes it)
     surrogate  w' -> ((1/M) sum_t rho_t A'_t (pi_w'/pi_w - 1), mean_t KL(pi_w || pi_w'))
     objective  the mean undiscounted return of the episodes that ended in the batch (the return
                libraries report), or the mean of the sub-environments' reward sums if none did
@@ -51,6 +53,7 @@ from pgn.estimators.critic import Critic
 from pgn.policies.torch_policy import TorchPolicy
 
 H2_WEIGHTS = ("q", "q_shift", "advantage", "reward_to_go")
+ACTION_KLS = ("sum", "mean")
 STATE_WEIGHTINGS = ("uniform", "discounted")
 
 
@@ -155,8 +158,11 @@ class StepSampling:
     state_weighting: str = "uniform"
     h2_weights: str = "q_shift"
     normalize_advantage: bool = True
+    action_kl: str = "sum"
 
     def __post_init__(self):
+        if self.action_kl not in ACTION_KLS:
+            raise ValueError(f"StepSampling: action_kl must be one of {ACTION_KLS}")
         if self.state_weighting not in STATE_WEIGHTINGS:
             raise ValueError(f"StepSampling: state_weighting must be one of {STATE_WEIGHTINGS}")
         if self.h2_weights not in H2_WEIGHTS:
@@ -211,8 +217,10 @@ class StepSampling:
         flat = lambda x: x.reshape(-1, *x.shape[2:])[batch.valid.reshape(-1)]  # noqa: E731
         obs, actions = flat(batch.obs), flat(batch.actions)
         c, h, f = flat(w["gradient"]), flat(w["h2"]), flat(w["fisher"])
-        uniform = torch.full_like(f, 1.0 / len(f))  # the mean per-state KL's weights
         policy = self.policy
+        per = self._kl_scale()
+        f = f * per
+        uniform = torch.full_like(f, per / len(f))  # the mean per-state KL's weights
 
         returns = batch.returns()
         info = {"episodes": float(len(returns)), "steps": float(len(obs))}
@@ -231,5 +239,10 @@ class StepSampling:
             fisher_product=lambda v: policy.fisher_vector_product(params, obs, f, v),
             kl_product=lambda v: policy.fisher_vector_product(params, obs, uniform, v),
             h2_gn_product=lambda v: policy.likelihood_gn_product(params, obs, actions, h, v),
-            surrogate=policy.surrogate(params, obs, actions, c),
+            surrogate=policy.surrogate(params, obs, actions, c, kl_scale=per),
         )
+
+    def _kl_scale(self) -> float:
+        """1 / n_actions for a Gaussian head under action_kl=mean, else 1."""
+        gaussian = self.policy.head == "gaussian"
+        return 1.0 / self.policy.n_actions if gaussian and self.action_kl == "mean" else 1.0

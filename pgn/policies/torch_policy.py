@@ -150,15 +150,19 @@ class TorchPolicy(Policy):
         shift = (mean - mean_q) ** 2 * torch.exp(-2 * log_std_q)
         return (log_std_q - log_std + 0.5 * (ratio + shift) - 0.5).sum(-1)
 
-    def surrogate(self, params, obs, actions, weights):
-        """w' -> (sum_n weights_n (pi(a_n|s_n; w') / pi(a_n|s_n; w) - 1), mean_n KL(pi_w(.|s_n) ||
-        pi_w'(.|s_n))): the importance-weighted surrogate's change from w and TRPO's mean
-        per-state KL, on these samples (Statistics.surrogate), as floats."""
+    def surrogate(self, params, obs, actions, weights, kl_scale: float = 1.0):
+        """(w', order="old_new") -> (sum_n weights_n (pi(a_n|s_n; w') / pi(a_n|s_n; w) - 1),
+        mean_n KL(pi_w(.|s_n) || pi_w'(.|s_n))): the importance-weighted surrogate's change from
+        w and TRPO's mean per-state KL, on these samples (Statistics.surrogate), as floats;
+        order="new_old" takes KL(pi_w' || pi_w), the order sb3-contrib's TRPO checks; the KL is
+        multiplied by kl_scale."""
         old = self.log_probs(params, obs, actions).detach()
 
-        def at(other):
+        def at(other, order="old_new"):
             ratio = torch.exp(self.log_probs(other, obs, actions) - old)
-            return (weights * (ratio - 1)).sum().item(), self.kl(params, other, obs).mean().item()
+            pair = (params, other) if order == "old_new" else (other, params)
+            kl = kl_scale * self.kl(*pair, obs).mean()
+            return (weights * (ratio - 1)).sum().item(), kl.item()
 
         return at
 

@@ -1,4 +1,6 @@
-"""A step to a fixed radius of the policy's KL divergence: alpha = sqrt(2 delta / p^T M p).
+"""A step to a fixed radius of the policy's KL divergence: alpha = sqrt(2 delta / p^T M p), or
+sqrt(2 delta / p^T (M + damping I) p) with `damping` (sb3-contrib's TRPO sizes its step by the
+damped product its conjugate gradient solved with, cg_damping 0.1).
 
 Near w, a KL(pi_w || pi_{w + alpha p}) over the estimate's states is (alpha^2 / 2) p^T M p to
 second order, M its Hessian, so this alpha moves the policy by about delta whatever the
@@ -27,11 +29,14 @@ KLS = {"states": "kl", "fisher": "fisher"}  # step.kl -> the Statistics product 
 class KLRadius:
     max_kl: float = 0.01
     kl: str = "states"
+    damping: float = 0.0
     needs = frozenset({"fisher"})
 
     def __post_init__(self):
         if not self.max_kl > 0:
             raise ValueError(f"KLRadius: max_kl must be > 0, got {self.max_kl}")
+        if not self.damping >= 0:
+            raise ValueError(f"{type(self).__name__}: damping must be >= 0, got {self.damping}")
         if self.kl not in KLS:
             raise ValueError(f"KLRadius: kl must be one of {sorted(KLS)}, got {self.kl!r}")
 
@@ -57,7 +62,7 @@ class KLRadius:
         if metric is None:
             raise ValueError(f"KLRadius: needs the estimate's {self.metric} product (metric)")
         p = direction.vector
-        curvature = (p @ metric(p)).item()
+        curvature = (p @ metric(p)).item() + self.damping * (p @ p).item()
         if not curvature > 0:  # p in G's null space (or p = 0): no KL to measure it by
             return Step(0.0, info={"kl_curvature": curvature}, reason="flat_metric")
         return Step((2 * self.max_kl / curvature) ** 0.5, info={"kl_curvature": curvature})
@@ -66,8 +71,9 @@ class KLRadius:
 KLRadiusOptions = registry.options_for(
     KLRadius,
     "max_kl: the KL divergence a step moves by; kl: which KL (states: the mean per-state KL, "
-    "fisher: weighted as the estimator's Fisher weights states).",
-    added=("max_kl",),  # its checkpoints once lacked it (the shared step config's last key)
+    "fisher: weighted as the estimator's Fisher weights states); damping: lambda of M + lambda I.",
+    # its checkpoints once lacked max_kl (the shared step config's last key), and damping
+    added=("max_kl", "damping"),
     former={"kl": "fisher"},  # checkpoints without `kl` were sized by the estimator's Fisher
 )
 registry.register("kl_radius", KLRadiusOptions, needs=KLRadius.needs)

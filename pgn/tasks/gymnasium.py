@@ -17,7 +17,7 @@ from pgn.envs.gymnasium_env import GymnasiumVector
 from pgn.estimators.critic import Critic
 from pgn.estimators.episode_stream import EPISODES, EpisodeStream
 from pgn.estimators.episodes import EpisodeSampling
-from pgn.estimators.step_batches import H2_WEIGHTS, STATE_WEIGHTINGS, StepSampling
+from pgn.estimators.step_batches import ACTION_KLS, H2_WEIGHTS, STATE_WEIGHTINGS, StepSampling
 from pgn.policies.mlp import INITS, mlp
 from pgn.policies.torch_policy import TorchPolicy
 from pgn.steps.base import sampled
@@ -58,10 +58,14 @@ class GymnasiumEnvConfig:
     gae_lambda: float = 0.95  # rollout=steps: GAE's lambda (1: Monte Carlo with bootstrap)
     normalize_advantage: bool = True  # rollout=steps: the gradient's advantages, per batch
     h2_weights: str = "q_shift"  # rollout=steps: q | q_shift | advantage | reward_to_go
+    # rollout=steps: a Gaussian head's KL (the trust region's, and natural gradient's Fisher)
+    # over its action dimensions: mean (sb3-contrib's TRPO) | sum (the joint distribution's)
+    action_kl: str = "mean"
 
     ADDED: ClassVar = ("rollout", "n_steps", "episodes", "state_weighting", "critic",
                        "critic_hidden", "critic_lr", "critic_epochs", "critic_minibatch",
                        "gae_lambda", "normalize_advantage", "h2_weights")  # fmt: skip
+    FORMER: ClassVar = {"action_kl": "sum"}  # runs written before the key took the sum
 
 
 CONFIG = GymnasiumEnvConfig
@@ -104,12 +108,14 @@ def check(env: GymnasiumEnvConfig, cfg, checks) -> None:
     checks.require("env.critic_minibatch", env.critic_minibatch >= 1, "must be >= 1")
     checks.require("env.gae_lambda", 0 <= env.gae_lambda <= 1, "must lie in [0, 1]")
     checks.require("env.h2_weights", env.h2_weights in H2_WEIGHTS, f"one of {H2_WEIGHTS}")
+    checks.require("env.action_kl", env.action_kl in ACTION_KLS, f"one of {ACTION_KLS}")
     checks.require("env.episodes", env.episodes in EPISODES, f"one of {EPISODES}")
     continuing = env.episodes != "continue" or env.vectorization == "sync"
     checks.require("env.episodes", continuing, "continue needs env.vectorization=sync (pgn "
                    "saves the simulators' state from this process)")  # fmt: skip
     steps_only = (
         "episodes",
+        "action_kl",
         "state_weighting",
         "critic",
         "gae_lambda",
@@ -231,7 +237,7 @@ def _step_estimator(env: GymnasiumEnvConfig, vector, policy, init_seed: int):
     stream = _stream(env, vector)
     estimate = StepSampling(
         stream, policy, critic, env.n_steps, env.gamma, env.gae_lambda,
-        env.state_weighting, env.h2_weights, env.normalize_advantage,
+        env.state_weighting, env.h2_weights, env.normalize_advantage, env.action_kl,
     )  # fmt: skip
     return estimate, critic, stream
 

@@ -1,0 +1,277 @@
+"""pgn's natural gradient with its trust region against sb3-contrib's TRPO on the same batch,
+stage by stage.
+
+    python -m pgn.experiments.trpo_parity --env Hopper-v5 [--iterations 3] [--seed 0]
+        [pgn overrides ...]     e.g. env.n_steps=1024 step.damping=0 (the TRPO side follows them)
+
+sb3-contrib's TRPO is built from pgn's config (`env=gymnasium optimiser=natural_network
+step=trust_region` and the overrides: TRPO_KEYS maps each key to TRPO's argument), collects its
+rollouts and trains on them with its own code, in float64 (its policy cast to double, a rollout
+buffer of float64, observations rounded to float32 as its policies read them). pgn reads each
+rollout as a pgn.estimators.step_batches.StepBatch with the same weights and computes every
+stage with its own code; each stage's relative difference |pgn - sb3| / |sb3| (Euclidean norms)
+must be at most TOLERANCE:
+    values        V(s_t) of the batch's states, from the critic both hold
+    bootstrap     r_t + gamma V(s'_t) at the truncated steps (TRPO adds it to the reward)
+    advantages    GAE(lambda) advantages, then normalised over the batch
+    gradient      the surrogate's gradient (the right-hand side of TRPO's CG)
+    fisher        the damped Fisher-vector product, along the gradient and along a random vector
+    direction     CG's direction at TRPO's iterations, from TRPO's start x_0 = 1e-4 N(0, I)
+    scale         the step to the KL radius, sqrt(2 max_kl / s^T (F + lambda I) s)
+    step          the line search's accepted step (0 if it accepts none)
+    critic        the value network after its update (TRPO's minibatch orders replayed)
+One row more, not a stage: how far pgn's own direction, CG from x_0 = 0, lies from TRPO's.
+Iterations after the first compare again on the next batch, TRPO's policy having taken its
+step and pgn's critic its own updates (its Adam state carried).
+
+Needs stable-baselines3 and sb3-contrib (the compare and dev extras).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import numpy as np
+import torch
+
+from pgn.core.linalg import conjugate_gradient
+from pgn.core.statistics import Direction
+from pgn.estimators.critic import Critic
+from pgn.estimators.step_batches import StepBatch, StepSampling
+from pgn.experiments.trpo_recorded import (
+    batch_of,
+    flat,
+    named,
+    sb3_model,
+    sb3_stages,
+)
+from pgn.policies.mlp import mlp
+from pgn.policies.torch_policy import TorchPolicy
+from pgn.steps.trust_region import TrustRegion
+from pgn.trainer.config import typed
+
+TOLERANCE = 1e-6
+BASE = ("env=gymnasium", "optimiser=natural_network", "step=trust_region")
+
+
+class _Replay:
+    """A stream whose every batch is the one it holds."""
+
+    def __init__(self, batch: StepBatch):
+        self.held = batch
+
+    def batch(self, policy, params, seed, n_steps):
+        return self.held
+
+
+class _ReplayedCritic(Critic):
+    """pgn's critic, fitting with the minibatch orders it is handed (TRPO's)."""
+
+    orders: list | None = None
+
+    def fit(self, obs, targets, seed, orders=None):
+        return super().fit(obs, targets, seed, self.orders)
+
+
+def pgn_parts(model, cfg) -> tuple[TorchPolicy, _ReplayedCritic]:
+    """pgn's policy and critic with the architecture of TRPO's (weights loaded per iteration)."""
+    space, obs_dim = model.action_space, int(np.prod(model.observation_space.shape))
+    discrete = space.__class__.__name__ == "Discrete"
+    n_actions = int(space.n) if discrete else int(space.shape[0])
+    module = mlp([obs_dim, *cfg.policy.hidden, n_actions], cfg.policy.activation, 0)
+    policy = TorchPolicy(module, "categorical" if discrete else "gaussian", n_actions)
+    env = cfg.env
+    critic = _ReplayedCritic(
+        model.observation_space.shape,
+        list(env.critic_hidden),
+        env.critic_lr,
+        env.critic_epochs,
+        env.critic_minibatch,
+        0,
+    )
+    torch.nn.utils.vector_to_parameters(flat(named(model, True)), critic.module.parameters())
+    return policy, critic
+
+
+def relative(ours: torch.Tensor, theirs: torch.Tensor) -> float:
+    """|ours - theirs| / |theirs| (Euclidean norms; 0 where both vanish)."""
+    ours, theirs = torch.as_tensor(ours, dtype=torch.float64), torch.as_tensor(theirs).double()
+    size = theirs.norm().item()
+    gap = (ours - theirs).norm().item()
+    return 0.0 if gap == 0 else gap / size if size > 0 else float("inf")
+
+
+def pgn_stages(model, cfg, policy, critic, batch, orders, record, probe) -> dict:
+    """Every stage from pgn's own code on the batch, TRPO's policy weights and pgn's critic."""
+    env, optimiser, step_cfg = cfg.env, typed(cfg, "optimiser"), typed(cfg, "step")
+    params = record["actor"]  # the weights the batch was drawn by, in pgn's order
+    sampling = StepSampling(
+        _Replay(batch),
+        policy,
+        critic,
+        batch.rewards.shape[1],
+        env.gamma,
+        env.gae_lambda,
+        env.state_weighting,
+        env.h2_weights,
+        env.normalize_advantage,
+        env.action_kl,
+    )
+    values = critic.values(batch.obs)
+    weights = sampling.weights(batch)
+    following = critic.values(batch.next_obs)
+    ours = {"values": values, "bootstrap": (batch.rewards + env.gamma * following)[batch.truncated]}
+    ours["advantages"] = weights["returns"] - values
+    M = batch.valid.sum()
+    ours["normalised"] = weights["gradient"] * M
+    critic.orders = orders
+    stats = sampling(params, 0)
+    lam = optimiser.cg_damping if optimiser.cg_damping_scale == "absolute" else float("nan")
+    fisher = stats.operator("fisher", "trpo_parity")
+    ours["gradient"] = stats.gradient
+    ours["fisher_b"] = fisher(record["gradient"]) + lam * record["gradient"]
+    ours["fisher_probe"] = fisher(probe) + lam * probe
+    solve = {
+        "tolerance": optimiser.cg_tolerance,
+        "max_iterations": optimiser.cg_iterations,
+        "damping": optimiser.cg_damping,
+        "damping_scale": optimiser.cg_damping_scale,
+        "tolerance_scale": optimiser.cg_tolerance_scale,
+    }
+    start = record["start"] if optimiser.cg_damping_scale == "absolute" else None
+    ours["direction"], _ = conjugate_gradient(fisher, stats.gradient, start=start, **solve)
+    ours["own_direction"], _ = conjugate_gradient(fisher, stats.gradient, **solve)
+    rule: TrustRegion = step_cfg.build(1)
+    direction = Direction(ours["direction"], 0.0, "natural_cg", {})
+    metric = stats.operator(rule.metric, "trpo_parity")
+    first = super(TrustRegion, rule).__call__(params, direction, None, iteration=1, metric=metric)
+    taken = rule(params, direction, None, iteration=1, metric=metric, stats=stats)
+    ours["scale"], ours["step"] = first.size, taken.size * ours["direction"]
+    ours["critic"] = flat(critic.module.parameters())
+    return ours
+
+
+def theirs_of(record: dict, batch: StepBatch, normalize: bool) -> dict:
+    """TRPO's stages in pgn's terms (the normalised advantages by TRPO's own formula)."""
+    advantages = record["advantages"]
+    normalised = advantages
+    if normalize:
+        normalised = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
+    return {
+        "values": record["values"],
+        "bootstrap": record["rewards"][batch.truncated],
+        "advantages": advantages,
+        "normalised": normalised,
+        **{
+            k: record[k]
+            for k in (
+                "gradient",
+                "fisher_b",
+                "fisher_probe",
+                "direction",
+                "scale",
+                "step",
+                "critic",
+            )
+        },
+        "own_direction": record["direction"],
+    }
+
+
+STAGES = (
+    ("values", "values V(s_t)"),
+    ("bootstrap", "bootstrap at truncation"),
+    ("advantages", "GAE advantages"),
+    ("normalised", "advantages, normalised"),
+    ("gradient", "policy gradient"),
+    ("fisher_b", "Fisher-vector product (damped), along g"),
+    ("fisher_probe", "Fisher-vector product (damped), random v"),
+    ("direction", "CG direction (TRPO's x_0)"),
+    ("scale", "step scale"),
+    ("step", "accepted step"),
+    ("critic", "critic after its update"),
+)
+
+
+def compare(env_id: str, overrides: list[str], iterations: int, seed: int) -> list[dict]:
+    """Each iteration's rows: stage, relative difference, within TOLERANCE; the last row per
+    iteration is pgn's own direction (from x_0 = 0), informative."""
+    from pgn.trainer.cli import compose
+
+    cfg = compose(*BASE, f"env.id={env_id}", *overrides)
+    torch.manual_seed(seed)  # TRPO's sampling reads the global RNG, as sb3-contrib's always does
+    model, venv = sb3_model(env_id, cfg, seed)
+    policy, critic = pgn_parts(model, cfg)
+    _, callback = model._setup_learn(iterations * model.n_steps * model.n_envs, None)
+    rows = []
+    for k in range(iterations):
+        model.collect_rollouts(model.env, callback, model.rollout_buffer, model.n_steps)
+        batch = batch_of(model, venv.steps)
+        probe = torch.randn(
+            len(flat(named(model, False))),
+            dtype=torch.float64,
+            generator=torch.Generator().manual_seed(seed + k),
+        )
+        record, orders = sb3_stages(model, seed + k, probe)
+        ours = pgn_stages(model, cfg, policy, critic, batch, orders, record, probe)
+        theirs = theirs_of(record, batch, model.normalize_advantage)
+        for key, label in STAGES:
+            size = torch.as_tensor(theirs[key]).numel()
+            gap = relative(ours[key], theirs[key]) if size else 0.0
+            rows.append(
+                {
+                    "iteration": k + 1,
+                    "stage": label,
+                    "relative": gap,
+                    "ok": gap <= TOLERANCE,
+                    "size": size,
+                }
+            )
+        gap = relative(ours["own_direction"], theirs["own_direction"])
+        rows.append(
+            {
+                "iteration": k + 1,
+                "stage": "pgn's own CG direction (x_0 = 0)",
+                "relative": gap,
+                "ok": None,
+                "size": int(theirs["direction"].numel()),
+            }
+        )
+    venv.close()
+    return rows
+
+
+def table(rows: list[dict]) -> str:
+    lines = [
+        f"| iteration | stage | relative difference | within {TOLERANCE:g} |",
+        "|---|---|---|---|",
+    ]
+    for row in rows:
+        verdict = "-" if row["ok"] is None else "yes" if row["ok"] else "**no**"
+        lines.append(f"| {row['iteration']} | {row['stage']} | {row['relative']:.2e} | {verdict} |")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m pgn.experiments.trpo_parity", description=__doc__.split("\n\n")[0]
+    )
+    parser.add_argument("--env", required=True, help="a Gymnasium id (Box observations)")
+    parser.add_argument("--iterations", type=int, default=3)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("overrides", nargs="*", help="pgn config overrides (key=value)")
+    args = parser.parse_args(argv)
+    torch.set_num_threads(1)
+    rows = compare(args.env, args.overrides, args.iterations, args.seed)
+    print(table(rows))
+    failed = [row for row in rows if row["ok"] is False]
+    print(
+        f"\n{len(failed)} of {sum(row['ok'] is not None for row in rows)} stage comparisons "
+        f"beyond {TOLERANCE:g}"
+    )
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
