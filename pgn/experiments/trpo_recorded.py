@@ -2,8 +2,8 @@
 pgn.experiments.trpo_parity).
 
 TRPO is built from a pgn config (TRPO_KEYS maps each pgn key to TRPO's argument) with its policy
-cast to double, a feature extractor that reads SB3's float32 observations as float64 and a
-rollout buffer of float64, so that its own code runs in pgn's precision. A recording vector keeps
+cast to double, a feature extractor that reads SB3's float32 observations as float64, a rollout
+buffer and the vector's rewards in float64, so that its own code runs in pgn's precision. A recording vector keeps
 each step's rewards before TRPO adds a truncation's bootstrap to them; a recording conjugate-
 gradient solver keeps TRPO's right-hand side, its damped products, its random start and its
 result. Needs stable-baselines3 and sb3-contrib (the compare and dev extras).
@@ -67,7 +67,8 @@ def _sb3():
             return observations.flatten(1).double()
 
     class Float64Buffer(RolloutBuffer):
-        """SB3's rollout buffer with float64 actions, rewards, values and advantages."""
+        """SB3's rollout buffer with float64 actions, rewards, values and advantages (its
+        samples' actions too)."""
 
         def reset(self) -> None:
             super().reset()
@@ -81,6 +82,11 @@ def _sb3():
                 "advantages",
             ):
                 setattr(self, key, getattr(self, key).astype(np.float64))
+
+        def _get_samples(self, batch_inds, env=None):
+            """As SB3's, without its cast of the actions to float32."""
+            samples = super()._get_samples(batch_inds, env)
+            return samples._replace(actions=self.to_torch(self.actions[batch_inds]))
 
     class Recorder(VecEnvWrapper):
         """Each step's rewards, ends and infos as the vector returns them, before TRPO adds a
@@ -109,7 +115,9 @@ def sb3_model(env_id: str, cfg, seed: int):
 
     features, buffer, recorder = _sb3()
     arguments = trpo_arguments(cfg)
-    venv = recorder(make_vec_env(env_id, n_envs=arguments.pop("n_envs"), seed=seed))
+    vector = make_vec_env(env_id, n_envs=arguments.pop("n_envs"), seed=seed)
+    vector.buf_rews = vector.buf_rews.astype(np.float64)  # DummyVecEnv's rewards, else float32
+    venv = recorder(vector)
     policy_kwargs = {
         "features_extractor_class": features,
         "net_arch": {"pi": list(cfg.policy.hidden), "vf": list(cfg.env.critic_hidden)},
