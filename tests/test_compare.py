@@ -6,6 +6,7 @@ import json
 import pytest
 
 from pgn.experiments import compare
+from pgn.trainer.provenance import code
 
 
 def rows(method, returns, env="CartPole-v1"):
@@ -71,6 +72,9 @@ def test_the_pgn_side_runs_to_its_budget_two_at_a_time_and_is_evaluated(tmp_path
         steps = [point[0] for point in curve]
         assert steps[-1] == row["steps"] and steps == sorted(set(steps))
     assert results[0]["return"] != results[1]["return"]  # the seeds differ
+    for row in results:  # each record names the code that trained it
+        assert row["commit"] == code()["commit"] and row["commits"] == [row["commit"]]
+        assert row["dirty"] == code()["dirty"]
     compare.figure(results, tmp_path, 1500, tmp_path / "curves.png")
     assert (tmp_path / "curves.png").stat().st_size > 0
 

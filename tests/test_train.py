@@ -492,3 +492,20 @@ def test_more_repetitions_resume_a_run_to_the_same_numbers(tmp_path, monkeypatch
     train(config(*small, "seeds.n_experiments=6", "resume=true"), tmp_path / "grown")
     train(config(*small, "seeds.n_experiments=6"), tmp_path / "whole")
     assert history(tmp_path / "grown") == history(tmp_path / "whole")
+
+
+def test_a_resumed_run_records_every_invocations_commit(tmp_path):
+    """provenance.json keeps the first invocation's commit and dirty flag, and each resumption
+    adds its own with the iteration it resumed at; codes() lists the distinct commits, so a run
+    whose iterations came from two versions of the code can be refused by a report."""
+    from pgn.trainer.provenance import code, codes
+
+    train(config("iterations=2"), tmp_path)
+    train(config("iterations=3", "resume=true"), tmp_path)
+    record = json.loads((tmp_path / "provenance.json").read_text())
+    assert [entry["iteration"] for entry in record["resumed"]] == [2]
+    assert record["resumed"][0]["commit"] == record["git_commit"] == code()["commit"]
+    assert codes(record)["commits"] == [code()["commit"]]
+    other = {**record, "resumed": [*record["resumed"], {"commit": "f" * 40, "dirty": True}]}
+    assert codes(other) == {"commit": code()["commit"], "dirty": True,
+                            "commits": [code()["commit"], "f" * 40]}  # fmt: skip

@@ -52,7 +52,6 @@ import re
 import shlex
 import subprocess
 import sys
-import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
@@ -66,6 +65,7 @@ from pgn.experiments import paired_family
 from pgn.experiments.compare_tables import report
 from pgn.experiments.evaluation import episode_returns
 from pgn.experiments.learning_at_budget import late_returns
+from pgn.experiments.peers import peer_run, trained_by
 from pgn.experiments.run_diagnostics import diagnostics
 from pgn.experiments.runs import copy_out
 from pgn.experiments.wall_clock import WallClock
@@ -178,58 +178,6 @@ def pgn_actor(run_dir: Path, seed: int):
     return lambda observation: policy.sample(params.to(torch.float64), observation, sampler)
 
 
-def _peers():
-    try:
-        from sb3_contrib import TRPO
-        from stable_baselines3 import PPO
-        from stable_baselines3.common.callbacks import BaseCallback
-    except ImportError:
-        raise SystemExit(
-            "compare: TRPO and PPO need stable-baselines3 and sb3-contrib: run `make compare`, "
-            "which installs them in .venv-compare, or pass --methods without them"
-        ) from None
-    return {"TRPO": TRPO, "PPO": PPO}, BaseCallback
-
-
-def peer_run(name: str, env_id: str, seed: int, budget: int, run_dir: Path):
-    """TRPO or PPO at its defaults, trained for `budget` steps (saved with its curve, so not
-    re-trained): (observations -> sampled actions, {steps, seconds, curve})."""
-    algorithms, callback = _peers()
-
-    class Episodes(callback):
-        """Each training episode's (environment steps so far, undiscounted return) as it ends."""
-
-        def __init__(self):
-            super().__init__()
-            self.curve = []
-
-        def _on_step(self) -> bool:
-            for info in self.locals["infos"]:
-                if "episode" in info:
-                    self.curve.append((self.num_timesteps, float(info["episode"]["r"])))
-            return True
-
-    saved, record = run_dir / "model.zip", run_dir / "run.json"
-    if saved.exists() and record.exists():
-        model = algorithms[name].load(saved, device="cpu")
-        facts = json.loads(record.read_text())
-    else:
-        run_dir.mkdir(parents=True, exist_ok=True)
-        model = algorithms[name]("MlpPolicy", env_id, seed=seed, device="cpu", verbose=0)
-        episodes, begun = Episodes(), time.perf_counter()
-        model.learn(total_timesteps=budget, callback=episodes)
-        facts = {"steps": int(model.num_timesteps), "seconds": time.perf_counter() - begun,
-                 "curve": episodes.curve}  # fmt: skip
-        model.save(saved)
-        record.write_text(json.dumps(facts))
-
-    def act(observation):
-        actions, _ = model.predict(observation.numpy().astype(np.float32), deterministic=False)
-        return torch.as_tensor(actions)
-
-    return act, facts
-
-
 def directory_name(method: str) -> str:
     """A method's label as a directory name: runs of letters, digits, '.' and '-' joined by '_'
     (Hydra's override grammar takes no '>' or '=' in hydra.run.dir)."""
@@ -251,7 +199,7 @@ def run_one(env_id: str, method: str, seed: int, budget: int, episodes: int, out
     values = episode_returns(act, env_id, evaluation, episodes)
     row = {"env": env_id, "method": method, "seed": seed, "steps": int(facts["steps"]),
            "seconds": float(facts["seconds"]), "return": mean_and_stderr(values)[0],
-           "stderr": mean_and_stderr(values)[1]}  # fmt: skip
+           "stderr": mean_and_stderr(values)[1], **trained_by(run_dir, facts)}  # fmt: skip
     row.update({key: value for key, fill in _fills(budget).items()
                 if (value := fill(row, run_dir)) is not None})  # fmt: skip
     return row

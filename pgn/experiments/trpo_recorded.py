@@ -3,10 +3,10 @@ pgn.experiments.trpo_parity).
 
 TRPO is built from a pgn config (TRPO_KEYS maps each pgn key to TRPO's argument) with its policy
 cast to double, a feature extractor that reads SB3's float32 observations as float64, a rollout
-buffer and the vector's rewards in float64, so that its own code runs in pgn's precision. A recording vector keeps
-each step's rewards before TRPO adds a truncation's bootstrap to them; a recording conjugate-
-gradient solver keeps TRPO's right-hand side, its damped products, its random start and its
-result. Needs stable-baselines3 and sb3-contrib (the compare and dev extras).
+buffer and the vector's rewards in float64, so that its own code runs in pgn's precision. A
+recording vector keeps each step's rewards before TRPO adds a truncation's bootstrap to them; a
+recording conjugate-gradient solver keeps TRPO's right-hand side, its damped products, its
+random start and its result. Needs stable-baselines3 and sb3-contrib (the compare and dev extras).
 """
 
 from __future__ import annotations

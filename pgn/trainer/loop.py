@@ -48,7 +48,7 @@ from pgn.trainer.callbacks import Callback, TensorBoard, hparams
 from pgn.trainer.checkpoint import load_checkpoint, save_checkpoint
 from pgn.trainer.config import ConfigError, RunError, typed, validate
 from pgn.trainer.interrupt import Interrupt
-from pgn.trainer.provenance import provenance
+from pgn.trainer.provenance import provenance, with_resumption
 from pgn.trainer.row import COMPACT, is_finite, record
 from pgn.trainer.run_dir import check_resumable, history_rows, hold, identity, restore_history
 
@@ -184,6 +184,9 @@ def _start(run: _Run) -> tuple[dict, bool]:
         if task.restore is not None and state.get("task") is not None:
             task.restore(state["task"])
         restore_history(run.history, state)
+        written = run.run_dir / "provenance.json"
+        record = with_resumption(json.loads(written.read_text()), state["iteration"])
+        written.write_text(json.dumps(record, indent=1))
         return state, True
     first_row = {
         "iteration": 0,

@@ -40,6 +40,30 @@ def provenance(resolved_config: dict) -> dict:
     return {"config": resolved_config, **_process(), "command": sys.argv}
 
 
+def code() -> dict:
+    """The code this process runs: {"commit": SHA or None, "dirty": bool or None (tracked
+    files changed since the commit)}, for a run's or a peer's record."""
+    return {"commit": _process()["git_commit"], "dirty": _process()["git_dirty"]}
+
+
+def with_resumption(record: dict, iteration: int) -> dict:
+    """The provenance record of a run resumed at `iteration` by this process: its "resumed" list
+    gains this process's commit and dirty flag, so a run whose iterations came from more than
+    one version of the code says so."""
+    entry = {"iteration": iteration, **code(), "command": sys.argv}
+    return {**record, "resumed": [*record.get("resumed", []), entry]}
+
+
+def codes(record: dict) -> dict:
+    """A run's code over all its invocations, from its provenance record: {"commit": the first
+    invocation's SHA, "dirty": any invocation dirty, "commits": the distinct SHAs in order}."""
+    invocations = [{"commit": record.get("git_commit"), "dirty": record.get("git_dirty")},
+                   *record.get("resumed", [])]  # fmt: skip
+    commits = list(dict.fromkeys(entry["commit"] for entry in invocations))
+    dirty = any(entry["dirty"] for entry in invocations) if invocations else None
+    return {"commit": commits[0], "dirty": dirty, "commits": commits}
+
+
 @functools.cache
 def _process() -> dict:
     """What is the same for every run of this process (a lanes job writes it once per lane)."""
