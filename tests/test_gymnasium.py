@@ -223,3 +223,23 @@ def test_orthogonal_initialisation_has_its_gains_and_its_seed():
 def test_a_bad_initialisation_is_named(tmp_path):
     with pytest.raises(ConfigError, match="policy.init='xavier' is invalid"):
         train(config(*GYM, "policy.init=xavier"), tmp_path)
+
+
+def test_episodes_last_the_environments_own_time_limit_unless_max_steps_is_given(tmp_path):
+    """env.max_steps=None keeps Pendulum-v1's 200 steps; max_steps=50 truncates episodes at 50
+    (every truncated step is an episode's 50th); an environment without a time limit of its
+    own needs the key."""
+    from pgn.estimators.step_batches import collect
+
+    own = GymnasiumVector("Pendulum-v1", 2, "sync")
+    cut = GymnasiumVector("Pendulum-v1", 2, "sync", max_steps=50)
+    assert (own.time_limit, cut.time_limit) == (200, 50)
+    policy = network_policy(cut, PolicyConfig(hidden=[4]), 0)
+    for vector in (own, cut):
+        batch, _ = collect(vector, policy, policy.initial(), 3, 230)
+        ages = batch.age[batch.truncated]
+        assert len(ages) >= 2 and (ages == vector.time_limit - 1).all()
+        vector.close()
+    gymnasium.register("UnlimitedPendulum-v0", "gymnasium.envs.classic_control:PendulumEnv")
+    with pytest.raises(ConfigError, match="env.max_steps=None is invalid: env.id='Unlimited"):
+        train(config("env=gymnasium", "env.id=UnlimitedPendulum-v0"), tmp_path)

@@ -1,7 +1,8 @@
 """Any registered Gymnasium environment, N copies side by side, in torch terms (issue 10).
 
-`GymnasiumVector(env_id, num_envs, vectorization)` runs `gymnasium.make_vec` (sync: the
-sub-environments one after another in this process; async: one process each).
+`GymnasiumVector(env_id, num_envs, vectorization, max_steps=None)` runs `gymnasium.make_vec`
+(sync: the sub-environments one after another in this process; async: one process each), its
+episodes truncated by the environment's own time limit, or after max_steps steps if given.
 `reset(seeds)` -> observations (N, *obs_shape) float64, each sub-environment reset with its own
 seed; `step(actions)` -> (observations, rewards (N,) float64, ended (N,) bool), ended being
 terminated or truncated. After its end a sub-environment resets itself at the next step
@@ -23,8 +24,18 @@ from pgn.envs import simulator_state
 VECTORIZATIONS = ("sync", "async")
 
 
+def time_limit(env_id: str) -> int | None:
+    """The steps after which env_id's own TimeLimit truncates an episode (its registration's
+    max_episode_steps), or None if it has none."""
+    import gymnasium
+
+    return gymnasium.spec(env_id).max_episode_steps
+
+
 class GymnasiumVector:
-    def __init__(self, env_id: str, num_envs: int, vectorization: str):
+    def __init__(
+        self, env_id: str, num_envs: int, vectorization: str, max_steps: int | None = None
+    ):
         import gymnasium
         from gymnasium import spaces
 
@@ -35,9 +46,10 @@ class GymnasiumVector:
             )
         if num_envs < 2:
             raise ValueError(f"GymnasiumVector: need num_envs >= 2, got {num_envs}")
+        limit = {} if max_steps is None else {"max_episode_steps": int(max_steps)}
         try:
             self.env = gymnasium.make_vec(
-                env_id, num_envs=num_envs, vectorization_mode=vectorization
+                env_id, num_envs=num_envs, vectorization_mode=vectorization, **limit
             )
         except gymnasium.error.Error as error:
             raise ValueError(f"env.id={env_id!r}: {error}") from None
@@ -58,6 +70,7 @@ class GymnasiumVector:
             )
         self.env_id, self.num_envs = env_id, num_envs
         self.obs_shape = tuple(observations.shape)
+        self.time_limit = max_steps if max_steps is not None else time_limit(env_id)
 
     def reset(self, seeds: list[int]) -> torch.Tensor:
         observation, _ = self.env.reset(seed=[int(s) for s in seeds])

@@ -13,7 +13,7 @@ import torch
 from pgn.core.errors import ConfigError
 from pgn.core.seeds import generator
 from pgn.core.standard_error import mean_and_stderr
-from pgn.envs.gymnasium_env import GymnasiumVector
+from pgn.envs.gymnasium_env import GymnasiumVector, time_limit
 from pgn.estimators.critic import Critic
 from pgn.estimators.episode_stream import EPISODES, EpisodeStream
 from pgn.estimators.episodes import EpisodeSampling
@@ -34,7 +34,9 @@ class GymnasiumEnvConfig:
     id: str = "CartPole-v1"  # a registered Gymnasium id: Box observations, Discrete or Box actions
     num_envs: int = 16  # episodes per direction estimate, one per sub-environment, side by side
     vectorization: str = "sync"  # gymnasium.vector: sync (this process) | async (a process each)
-    max_steps: int = 500  # steps per episode at most (episodes end earlier when they end)
+    # steps per episode at most, training and evaluation alike (a TimeLimit that truncates
+    # them); None: the environment's own time limit (its registration's max_episode_steps)
+    max_steps: int | None = None
     gamma: float = 0.99  # discount of the objective and of the reward-to-go weights
     baseline: str = "none"  # none | mean: reward-to-go minus its mean over the episodes at t
     reward_offset: float = 0.0  # added to every reward (non-negative weights; see the estimator)
@@ -80,7 +82,7 @@ def check(env: GymnasiumEnvConfig, cfg, checks) -> None:
     """env's ranges (`checks` names the key that fails)."""
     checks.require("env.num_envs", env.num_envs >= 2, "must be >= 2")
     checks.require("env.vectorization", env.vectorization in ("sync", "async"), "sync or async")
-    checks.require("env.max_steps", env.max_steps >= 1, "must be >= 1")
+    checks.require("env.max_steps", env.max_steps is None or env.max_steps >= 1, "must be >= 1")
     checks.require("env.gamma", 0 < env.gamma <= 1, "must lie in (0, 1]")
     checks.require("env.baseline", env.baseline in ("none", "mean"), "none or mean")
     for key in ("evaluation_episodes", "final_episodes"):
@@ -134,6 +136,9 @@ def check(env: GymnasiumEnvConfig, cfg, checks) -> None:
     problem = unknown_id(env.id)
     if problem:
         checks.fail("env.id", env.id, problem)
+    limited = env.max_steps is not None or time_limit(env.id) is not None
+    checks.require("env.max_steps", limited, f"env.id={env.id!r} has no time limit of its own: "
+                   "give env.max_steps, the steps an episode may last")  # fmt: skip
 
 
 MAX_REWARD_OFFSET = 1e6
@@ -170,12 +175,12 @@ def network_policy(vector: GymnasiumVector, policy_config, init_seed: int) -> To
 
 def task(env: GymnasiumEnvConfig, context: TaskContext) -> Task:
     try:
-        vector = GymnasiumVector(env.id, env.num_envs, env.vectorization)
+        vector = GymnasiumVector(env.id, env.num_envs, env.vectorization, env.max_steps)
     except ValueError as error:
         raise ConfigError(f"config: {error}") from None
     policy = network_policy(vector, context.policy, context.init_seed)
     sampling = EpisodeSampling(
-        vector, policy, env.max_steps, env.gamma, env.baseline, env.reward_offset
+        vector, policy, vector.time_limit, env.gamma, env.baseline, env.reward_offset
     )
     estimate, critic, stream = lambda params, seed: sampling(params, seed), None, None  # noqa: E731
     if env.rollout == "steps":
@@ -247,7 +252,7 @@ def _stream(env: GymnasiumEnvConfig, vector: GymnasiumVector) -> EpisodeStream:
     `continue` (evaluating would reset the running episodes)."""
     if env.episodes == "restart":
         return EpisodeStream(vector, "restart")
-    own = GymnasiumVector(env.id, env.num_envs, "sync")
+    own = GymnasiumVector(env.id, env.num_envs, "sync", env.max_steps)
     try:
         return EpisodeStream(own, "continue")
     except ValueError as error:
