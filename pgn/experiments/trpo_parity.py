@@ -1,8 +1,9 @@
 """pgn's natural gradient with its trust region against sb3-contrib's TRPO on the same batch,
 stage by stage.
 
-    python -m pgn.experiments.trpo_parity --env Hopper-v5 [--iterations 3] [--seed 0]
-        [pgn overrides ...]     e.g. env.n_steps=1024 step.damping=0 (the TRPO side follows them)
+    python -m pgn.experiments.trpo_parity --env Hopper-v5 [...] [--iterations 3] [--seed 0]
+        [--out REPORT.md] [pgn overrides ...]   e.g. env.n_steps=1024 (TRPO follows the mapped
+                                                keys, TRPO_KEYS; others, step.damping=0, not)
 
 sb3-contrib's TRPO is built from pgn's config (`env=gymnasium optimiser=natural_network
 step=trust_region` and the overrides: TRPO_KEYS maps each key to TRPO's argument), collects its
@@ -16,11 +17,16 @@ must be at most TOLERANCE:
     advantages    GAE(lambda) advantages, then normalised over the batch
     gradient      the surrogate's gradient (the right-hand side of TRPO's CG)
     fisher        the damped Fisher-vector product, along the gradient and along a random vector
-    direction     CG's direction at TRPO's iterations, from TRPO's start x_0 = 1e-4 N(0, I)
+    direction     CG's direction at TRPO's iterations (its residual rule stops it there), from
+                  TRPO's start x_0 = 1e-4 N(0, I)
     scale         the step to the KL radius, sqrt(2 max_kl / s^T (F + lambda I) s)
     step          the line search's accepted step (0 if it accepts none)
     critic        the value network after its update (TRPO's minibatch orders replayed)
-One row more, not a stage: how far pgn's own direction, CG from x_0 = 0, lies from TRPO's.
+Three rows more, not stages (INFORMATIVE): whether pgn's own stopping rule stops CG at TRPO's
+iteration (|r|^2 < 1e-10 is a threshold: a residual at it can fall either side by rounding), how
+far pgn's own direction, CG from x_0 = 0, lies from TRPO's, and CG's rounding floor on the batch
+(how far pgn's direction moves when each product is perturbed by 1e-15 relative noise): a
+direction stage cannot agree more closely than CG's own sensitivity to float64's rounding.
 Iterations after the first compare again on the next batch, TRPO's policy having taken its
 step and pgn's critic its own updates (its Adam state carried).
 
@@ -31,6 +37,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -96,7 +103,7 @@ def pgn_parts(model, cfg) -> tuple[TorchPolicy, _ReplayedCritic]:
 
 def relative(ours: torch.Tensor, theirs: torch.Tensor) -> float:
     """|ours - theirs| / |theirs| (Euclidean norms; 0 where both vanish)."""
-    ours, theirs = torch.as_tensor(ours, dtype=torch.float64), torch.as_tensor(theirs).double()
+    ours, theirs = (torch.as_tensor(x, dtype=torch.float64) for x in (ours, theirs))
     size = theirs.norm().item()
     gap = (ours - theirs).norm().item()
     return 0.0 if gap == 0 else gap / size if size > 0 else float("inf")
@@ -140,7 +147,18 @@ def pgn_stages(model, cfg, policy, critic, batch, orders, record, probe) -> dict
         "tolerance_scale": optimiser.cg_tolerance_scale,
     }
     start = record["start"] if optimiser.cg_damping_scale == "absolute" else None
-    ours["direction"], _ = conjugate_gradient(fisher, stats.gradient, start=start, **solve)
+    _, rule_says = conjugate_gradient(fisher, stats.gradient, start=start, **solve)
+    ours["cg_iterations"] = rule_says["cg_iterations"]
+    equal = {**solve, "max_iterations": record["cg_iterations"], "tolerance": 0.0}
+    equal["tolerance_scale"] = "absolute"  # |r|^2 < 0 never: exactly TRPO's iterations
+    ours["direction"], _ = conjugate_gradient(fisher, stats.gradient, start=start, **equal)
+    noise = torch.Generator().manual_seed(0)
+
+    def rounded(v):  # each product off by float64's rounding, 1e-15 relative
+        return fisher(v) * (1 + 1e-15 * torch.randn(v.shape, generator=noise, dtype=v.dtype))
+
+    perturbed, _ = conjugate_gradient(rounded, stats.gradient, start=start, **equal)
+    ours["floor"] = torch.tensor(relative(perturbed, ours["direction"]))
     ours["own_direction"], _ = conjugate_gradient(fisher, stats.gradient, **solve)
     rule: TrustRegion = step_cfg.build(1)
     direction = Direction(ours["direction"], 0.0, "natural_cg", {})
@@ -176,6 +194,8 @@ def theirs_of(record: dict, batch: StepBatch, normalize: bool) -> dict:
             )
         },
         "own_direction": record["direction"],
+        "cg_iterations": record["cg_iterations"],
+        "floor": torch.tensor(0.0),
     }
 
 
@@ -191,6 +211,14 @@ STAGES = (
     ("scale", "step scale"),
     ("step", "accepted step"),
     ("critic", "critic after its update"),
+)
+
+
+# not stages: rows that say how far pgn's own stopping rule and start take it from TRPO's
+INFORMATIVE = (
+    ("cg_iterations", "CG iterations, pgn's stopping rule from TRPO's x_0"),
+    ("own_direction", "pgn's own CG direction (x_0 = 0)"),
+    ("floor", "CG's rounding floor: its direction's change under products off by 1e-15"),
 )
 
 
@@ -228,21 +256,16 @@ def compare(env_id: str, overrides: list[str], iterations: int, seed: int) -> li
                     "size": size,
                 }
             )
-        gap = relative(ours["own_direction"], theirs["own_direction"])
-        rows.append(
-            {
-                "iteration": k + 1,
-                "stage": "pgn's own CG direction (x_0 = 0)",
-                "relative": gap,
-                "ok": None,
-                "size": int(theirs["direction"].numel()),
-            }
-        )
+        for key, label in INFORMATIVE:
+            gap = ours["floor"].item() if key == "floor" else relative(ours[key], theirs[key])
+            row = {"iteration": k + 1, "stage": label, "relative": gap, "ok": None, "size": 1}
+            rows.append(row)
     venv.close()
     return rows
 
 
 def table(rows: list[dict]) -> str:
+    """One iteration's stage a row: its relative difference and whether it is within TOLERANCE."""
     lines = [
         f"| iteration | stage | relative difference | within {TOLERANCE:g} |",
         "|---|---|---|---|",
@@ -253,24 +276,52 @@ def table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def report(results: dict[str, list[dict]], command: str) -> str:
+    """Each stage's largest relative difference over the iterations, an environment a column."""
+    envs = list(results)
+    lines = [
+        "# pgn's natural gradient and trust region against sb3-contrib's TRPO, stage by stage",
+        "",
+        f"Written by `{command}` (pgn.experiments.trpo_parity; docs/trpo-parity.md).",
+        "Each cell is the largest relative difference |pgn - TRPO| / |TRPO| over the iterations,",
+        f"on the same batches and weights; every stage must be within {TOLERANCE:g}. The last",
+        "three rows are informative: the CG iterations pgn's own stopping rule takes (relative to",
+        "TRPO's), pgn's own CG direction, started at 0 where TRPO starts at 1e-4 N(0, I), and",
+        "CG's rounding floor: how far its direction moves when every product is off by 1e-15.",
+        "",
+        "| stage | " + " | ".join(envs) + " |",
+        "|---|" + "---|" * len(envs),
+    ]
+    for stage in dict.fromkeys(row["stage"] for row in next(iter(results.values()))):
+        cells = [max(r["relative"] for r in results[e] if r["stage"] == stage) for e in envs]
+        lines.append(f"| {stage} | " + " | ".join(f"{c:.1e}" for c in cells) + " |")
+    checked = [row for rows in results.values() for row in rows if row["ok"] is not None]
+    beyond = sum(not row["ok"] for row in checked)
+    lines += ["", f"{beyond} of {len(checked)} stage comparisons beyond {TOLERANCE:g}.", ""]
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m pgn.experiments.trpo_parity", description=__doc__.split("\n\n")[0]
     )
-    parser.add_argument("--env", required=True, help="a Gymnasium id (Box observations)")
+    parser.add_argument("--env", nargs="+", required=True, help="Gymnasium ids (Box obs.)")
     parser.add_argument("--iterations", type=int, default=3)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", help="write the report (each stage's largest difference) here")
     parser.add_argument("overrides", nargs="*", help="pgn config overrides (key=value)")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
-    rows = compare(args.env, args.overrides, args.iterations, args.seed)
-    print(table(rows))
-    failed = [row for row in rows if row["ok"] is False]
-    print(
-        f"\n{len(failed)} of {sum(row['ok'] is not None for row in rows)} stage comparisons "
-        f"beyond {TOLERANCE:g}"
-    )
-    return 1 if failed else 0
+    results = {}
+    for env_id in args.env:
+        results[env_id] = compare(env_id, args.overrides, args.iterations, args.seed)
+        print(f"{env_id}\n{table(results[env_id])}\n")
+    command = " ".join(["python -m pgn.experiments.trpo_parity", *(argv or sys.argv[1:])])
+    text = report(results, command)
+    print(text.splitlines()[-1])
+    if args.out:
+        Path(args.out).write_text(text)
+    return 1 if any(row["ok"] is False for rows in results.values() for row in rows) else 0
 
 
 if __name__ == "__main__":

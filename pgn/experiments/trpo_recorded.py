@@ -6,7 +6,8 @@ cast to double, a feature extractor that reads SB3's float32 observations as flo
 buffer and the vector's rewards in float64, so that its own code runs in pgn's precision. A
 recording vector keeps each step's rewards before TRPO adds a truncation's bootstrap to them; a
 recording conjugate-gradient solver keeps TRPO's right-hand side, its damped products, its
-random start and its result. Needs stable-baselines3 and sb3-contrib (the compare and dev extras).
+random start, its iterations and its result. Needs stable-baselines3 and sb3-contrib (the
+compare and dev extras).
 """
 
 from __future__ import annotations
@@ -216,8 +217,15 @@ def _recording_cg(record: dict, probe: torch.Tensor):
             fisher_b=product(b).detach().clone(),
             fisher_probe=product(probe.to(b.dtype)).detach().clone(),
         )
+        calls = []
+
+        def counted(vector, **kwargs):
+            calls.append(1)
+            return product(vector, **kwargs)
+
         before = torch.get_rng_state()
-        direction = original(product, b, max_iter=max_iter, residual_tol=residual_tol)
+        direction = original(counted, b, max_iter=max_iter, residual_tol=residual_tol)
+        record["cg_iterations"] = len(calls) - 1  # the first product is b - A x_0's
         after = torch.get_rng_state()
         torch.set_rng_state(before)
         record["start"] = 1e-4 * torch.randn_like(b)  # the draw original made
