@@ -332,3 +332,23 @@ def test_the_kl_averaged_over_action_dimensions_halves_a_2d_gaussians():
     torch.testing.assert_close(mean.h2_product(v), total.h2_product(v), rtol=0, atol=0)
     assert 2 * mean.surrogate(w + 0.01 * v)[1] == pytest.approx(total.surrogate(w + 0.01 * v)[1])
     env.close()
+
+
+def test_h2_scaled_by_its_mean_weight_is_the_fisher_scaled_when_weights_are_constant():
+    """h2_scale=mean divides H2 (and its Gauss-Newton part) by the batch's mean |W_t|: the
+    products are the unscaled ones over that mean, read off the batch's own weights; so
+    constant weights would give -H2_GN = K exactly for a categorical head."""
+    import numpy as np
+
+    policy, plain, env = estimate(h2_scale="none")
+    _, scaled, _ = estimate(h2_scale="mean")
+    w = policy.initial()
+    batch_seed = int(np.random.SeedSequence(11).generate_state(2)[0])
+    sampling = StepSampling(EpisodeStream(env, "restart"), policy, None, 64)
+    weights = sampling.weights(sampling.stream.batch(policy, w, batch_seed, 64))
+    spread = (weights["h2"].abs().sum() / weights["fisher"].sum()).item()
+    v = torch.randn(len(w), generator=torch.Generator().manual_seed(4), dtype=f64)
+    for product in ("h2_product", "h2_gn_product"):
+        torch.testing.assert_close(getattr(scaled, product)(v) * spread, getattr(plain, product)(v))
+    assert spread > 1  # q_shift's weights are returns, far from 1 on CartPole
+    env.close()

@@ -17,7 +17,10 @@ episode's start), and A'_t the advantages normalised over the batch (optional):
     G v        (1/M) sum_t rho_t F(s_t) v,  the Fisher of the mean per-state KL when uniform
     K v        (1/M) sum_t F(s_t) v,  the mean per-state KL's Hessian whatever rho
 (G, K and the surrogate's KL divided by a Gaussian head's n_actions under action_kl=mean: the KL
-averaged over the action's dimensions, as sb3-contrib's TRPO takes it)
+averaged over the action's dimensions, as sb3-contrib's TRPO takes it; H2 divided by the
+rho-weighted mean |W_t| under h2_scale=mean, and by n_actions alike, so that constant weights
+give -H2_GN the Fisher's scale and a CG damping of absolute size means for approximate Newton
+what it means for natural gradient)
     surrogate  w' -> ((1/M) sum_t rho_t A'_t (pi_w'/pi_w - 1), mean_t KL(pi_w || pi_w'))
     objective  the mean undiscounted return of the episodes that ended in the batch (the return
                libraries report), or the mean of the sub-environments' reward sums if none did
@@ -54,6 +57,7 @@ from pgn.policies.torch_policy import TorchPolicy
 
 H2_WEIGHTS = ("q", "q_shift", "advantage", "reward_to_go")
 ACTION_KLS = ("sum", "mean")
+H2_SCALES = ("none", "mean")
 STATE_WEIGHTINGS = ("uniform", "discounted")
 
 
@@ -159,8 +163,11 @@ class StepSampling:
     h2_weights: str = "q_shift"
     normalize_advantage: bool = True
     action_kl: str = "sum"
+    h2_scale: str = "none"
 
     def __post_init__(self):
+        if self.h2_scale not in H2_SCALES:
+            raise ValueError(f"StepSampling: h2_scale must be one of {H2_SCALES}")
         if self.action_kl not in ACTION_KLS:
             raise ValueError(f"StepSampling: action_kl must be one of {ACTION_KLS}")
         if self.state_weighting not in STATE_WEIGHTINGS:
@@ -219,6 +226,9 @@ class StepSampling:
         c, h, f = flat(w["gradient"]), flat(w["h2"]), flat(w["fisher"])
         policy = self.policy
         per = self._kl_scale()
+        spread = (h.abs().sum() / f.sum()).item()  # the rho-weighted mean |W_t|
+        if self.h2_scale == "mean" and spread > 0:
+            h = h * (per / spread)
         f = f * per
         uniform = torch.full_like(f, per / len(f))  # the mean per-state KL's weights
 

@@ -17,7 +17,13 @@ from pgn.envs.gymnasium_env import GymnasiumVector, time_limit
 from pgn.estimators.critic import Critic
 from pgn.estimators.episode_stream import EPISODES, EpisodeStream
 from pgn.estimators.episodes import EpisodeSampling
-from pgn.estimators.step_batches import ACTION_KLS, H2_WEIGHTS, STATE_WEIGHTINGS, StepSampling
+from pgn.estimators.step_batches import (
+    ACTION_KLS,
+    H2_SCALES,
+    H2_WEIGHTS,
+    STATE_WEIGHTINGS,
+    StepSampling,
+)
 from pgn.policies.mlp import INITS, mlp
 from pgn.policies.torch_policy import TorchPolicy
 from pgn.steps.base import sampled
@@ -63,11 +69,16 @@ class GymnasiumEnvConfig:
     # rollout=steps: a Gaussian head's KL (the trust region's, and natural gradient's Fisher)
     # over its action dimensions: mean (sb3-contrib's TRPO) | sum (the joint distribution's)
     action_kl: str = "mean"
+    # rollout=steps: H2's scale: mean (divided by the weights' mean |W|, as action_kl divides K:
+    # constant weights give the Fisher's scale, so optimiser.cg_damping means what it means for
+    # natural gradient) | none
+    h2_scale: str = "mean"
 
     ADDED: ClassVar = ("rollout", "n_steps", "episodes", "state_weighting", "critic",
                        "critic_hidden", "critic_lr", "critic_epochs", "critic_minibatch",
                        "gae_lambda", "normalize_advantage", "h2_weights")  # fmt: skip
-    FORMER: ClassVar = {"action_kl": "sum"}  # runs written before the key took the sum
+    # runs written before these keys took the KL's sum and H2 unscaled
+    FORMER: ClassVar = {"action_kl": "sum", "h2_scale": "none"}
 
 
 CONFIG = GymnasiumEnvConfig
@@ -111,6 +122,7 @@ def check(env: GymnasiumEnvConfig, cfg, checks) -> None:
     checks.require("env.gae_lambda", 0 <= env.gae_lambda <= 1, "must lie in [0, 1]")
     checks.require("env.h2_weights", env.h2_weights in H2_WEIGHTS, f"one of {H2_WEIGHTS}")
     checks.require("env.action_kl", env.action_kl in ACTION_KLS, f"one of {ACTION_KLS}")
+    checks.require("env.h2_scale", env.h2_scale in H2_SCALES, f"one of {H2_SCALES}")
     checks.require("env.episodes", env.episodes in EPISODES, f"one of {EPISODES}")
     continuing = env.episodes != "continue" or env.vectorization == "sync"
     checks.require("env.episodes", continuing, "continue needs env.vectorization=sync (pgn "
@@ -118,6 +130,7 @@ def check(env: GymnasiumEnvConfig, cfg, checks) -> None:
     steps_only = (
         "episodes",
         "action_kl",
+        "h2_scale",
         "state_weighting",
         "critic",
         "gae_lambda",
@@ -242,7 +255,7 @@ def _step_estimator(env: GymnasiumEnvConfig, vector, policy, init_seed: int):
     stream = _stream(env, vector)
     estimate = StepSampling(
         stream, policy, critic, env.n_steps, env.gamma, env.gae_lambda,
-        env.state_weighting, env.h2_weights, env.normalize_advantage, env.action_kl,
+        env.state_weighting, env.h2_weights, env.normalize_advantage, env.action_kl, env.h2_scale,
     )  # fmt: skip
     return estimate, critic, stream
 
