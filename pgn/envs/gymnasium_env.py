@@ -84,14 +84,16 @@ class GymnasiumVector:
         """(observations, rewards, terminated, truncated), the last two (N,) bool apart: a
         truncated step's observation is the state the time limit cut the episode at (a value
         function bootstraps from it), a terminated one's is terminal. The step after either is
-        the sub-environment's reset (reward 0, its action ignored)."""
+        the sub-environment's reset (reward 0, its action ignored). `scores` keeps the rewards,
+        the environment's own (as pgn.envs.normalization.Normalised's are)."""
         sent = actions.numpy()
         if not self.discrete:
             sent = np.clip(sent, self._low, self._high).astype(self._low.dtype)
         observation, reward, terminated, truncated, _ = self.env.step(sent)
+        self.scores = torch.as_tensor(np.asarray(reward, dtype=np.float64))
         return (
             torch.as_tensor(np.asarray(observation, dtype=np.float64)),
-            torch.as_tensor(np.asarray(reward, dtype=np.float64)),
+            self.scores,
             torch.as_tensor(np.asarray(terminated)),
             torch.as_tensor(np.asarray(truncated)),
         )

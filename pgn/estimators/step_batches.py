@@ -66,7 +66,9 @@ class StepBatch:
     """N sub-environments' T steps: obs and next_obs (N, T, *obs_shape), actions (N, T, ...),
     rewards (N, T) float64, terminated, truncated and valid (N, T) bool, age (N, T) long (steps
     since the episode's first), before (N,) float64 (the undiscounted rewards each
-    sub-environment's episode had gathered before the batch: 0 after a reset)."""
+    sub-environment's episode had gathered before the batch, in scores: 0 after a reset), and
+    scores (N, T) float64: the environment's own rewards where `rewards` are normalised (None:
+    the rewards are its own)."""
 
     obs: torch.Tensor
     actions: torch.Tensor
@@ -77,12 +79,15 @@ class StepBatch:
     valid: torch.Tensor
     age: torch.Tensor
     before: torch.Tensor
+    scores: torch.Tensor | None = None
 
     def returns(self) -> torch.Tensor:
         """The undiscounted returns of the episodes that ended inside the batch, those begun
-        before it included: (E,)."""
+        before it included, in the environment's own rewards (`scores`, where rewards are
+        normalised): (E,)."""
         ends = (self.terminated | self.truncated) & self.valid
-        running = torch.cumsum(self.rewards, 1)
+        own = self.rewards if self.scores is None else self.scores
+        running = torch.cumsum(own, 1)
         totals = []
         for n, t in ends.nonzero().tolist():
             start = t - int(self.age[n, t])
@@ -122,7 +127,8 @@ def collect(
                       torch.zeros(env.num_envs, dtype=torch.long), zeros)  # fmt: skip
     observation, valid, age = carry.observation, carry.valid, carry.age
     before = sums = torch.where(valid, carry.sums, 0.0)
-    rows = {k: [] for k in ("obs", "actions", "rewards", "next_obs", "terminated", "truncated")}
+    rows = {k: [] for k in ("obs", "actions", "rewards", "next_obs", "terminated", "truncated",
+                            "scores")}  # fmt: skip
     rows.update(valid=[], age=[])
     for _ in range(n_steps):
         action = policy.sample(params, observation, sampler)
@@ -132,6 +138,7 @@ def collect(
             ("actions", action),
             ("rewards", reward),
             ("next_obs", following),
+            ("scores", env.scores),
             ("terminated", terminated & valid),
             ("truncated", truncated & valid),
             ("valid", valid),
@@ -139,12 +146,13 @@ def collect(
         ):
             rows[key].append(value)  # fmt: skip
         ended = (terminated | truncated) & valid
-        sums = torch.where(valid, sums + reward, 0.0)
+        sums = torch.where(valid, sums + env.scores, 0.0)
         age = torch.where(ended | ~valid, 0, age + 1)
         valid = ~ended  # the step after an end is the reset
         observation = following
     stacked = {key: torch.stack(value, 1) for key, value in rows.items()}
-    stacked["rewards"] = torch.where(stacked["valid"], stacked["rewards"], 0.0)
+    for key in ("rewards", "scores"):
+        stacked[key] = torch.where(stacked["valid"], stacked[key], 0.0)
     return StepBatch(**stacked, before=before), Carry(observation, valid, age, sums)
 
 
@@ -238,7 +246,8 @@ class StepSampling:
             info["return"] = returns.mean().item()
         if self.critic is not None:
             info.update(self.critic.fit(obs, flat(w["returns"]), critic_seed))
-        objective = returns.mean() if len(returns) else batch.rewards.sum(1).mean()
+        own = batch.rewards if batch.scores is None else batch.scores
+        objective = returns.mean() if len(returns) else own.sum(1).mean()
         return Statistics(
             objective=objective,
             gradient=gradient,

@@ -164,18 +164,21 @@ def pgn_run(env_id: str, method: str, seed: int, budget: int, run_dir: Path) -> 
 
 
 def pgn_actor(run_dir: Path, seed: int):
-    """The final policy of a pgn run as observations -> sampled actions."""
+    """The final policy of a pgn run as observations -> sampled actions, reading them through
+    the normalisation moments its checkpoint holds (frozen), if any."""
     from omegaconf import OmegaConf
 
-    from pgn.tasks.gymnasium import network_policy
+    from pgn.tasks.gymnasium import frozen_observations, network_policy
+    from pgn.trainer.checkpoint import load_checkpoint
 
     cfg = OmegaConf.load(run_dir / "config.yaml")
     vector = GymnasiumVector(cfg.env.id, 2, "sync")
     policy = network_policy(vector, cfg.policy, 0)
     vector.close()
     params = torch.tensor(json.loads((run_dir / "summary.json").read_text())["params"])
+    reads = frozen_observations(cfg.env, load_checkpoint(run_dir / "checkpoint.pt").get("task"))
     sampler = generator(seed)
-    return lambda observation: policy.sample(params.to(torch.float64), observation, sampler)
+    return lambda observation: policy.sample(params.to(torch.float64), reads(observation), sampler)
 
 
 def directory_name(method: str) -> str:

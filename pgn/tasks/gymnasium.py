@@ -14,6 +14,7 @@ from pgn.core.errors import ConfigError
 from pgn.core.seeds import generator
 from pgn.core.standard_error import mean_and_stderr
 from pgn.envs.gymnasium_env import GymnasiumVector, time_limit
+from pgn.envs.normalization import EPSILON, Normalised, RunningMoments
 from pgn.estimators.critic import Critic
 from pgn.estimators.episode_stream import EPISODES, EpisodeStream
 from pgn.estimators.episodes import EpisodeSampling
@@ -73,12 +74,20 @@ class GymnasiumEnvConfig:
     # constant weights give the Fisher's scale, so optimiser.cg_damping means what it means for
     # natural gradient) | none
     h2_scale: str = "mean"
+    # rollout=steps: VecNormalize's running normalisation (pgn.envs.normalization), its moments
+    # in the checkpoint and frozen in evaluation: of the observations, clipped to +-clip_obs,
+    # and of the rewards by the discounted return's spread, clipped to +-clip_reward
+    norm_obs: bool = True
+    norm_reward: bool = False
+    clip_obs: float = 10.0
+    clip_reward: float = 10.0
 
     ADDED: ClassVar = ("rollout", "n_steps", "episodes", "state_weighting", "critic",
                        "critic_hidden", "critic_lr", "critic_epochs", "critic_minibatch",
-                       "gae_lambda", "normalize_advantage", "h2_weights")  # fmt: skip
+                       "gae_lambda", "normalize_advantage", "h2_weights", "norm_reward",
+                       "clip_obs", "clip_reward")  # fmt: skip
     # runs written before these keys took the KL's sum and H2 unscaled
-    FORMER: ClassVar = {"action_kl": "sum", "h2_scale": "none"}
+    FORMER: ClassVar = {"action_kl": "sum", "h2_scale": "none", "norm_obs": False}
 
 
 CONFIG = GymnasiumEnvConfig
@@ -123,6 +132,8 @@ def check(env: GymnasiumEnvConfig, cfg, checks) -> None:
     checks.require("env.h2_weights", env.h2_weights in H2_WEIGHTS, f"one of {H2_WEIGHTS}")
     checks.require("env.action_kl", env.action_kl in ACTION_KLS, f"one of {ACTION_KLS}")
     checks.require("env.h2_scale", env.h2_scale in H2_SCALES, f"one of {H2_SCALES}")
+    for key in ("clip_obs", "clip_reward"):
+        checks.require(f"env.{key}", getattr(env, key) > 0, "must be > 0")
     checks.require("env.episodes", env.episodes in EPISODES, f"one of {EPISODES}")
     continuing = env.episodes != "continue" or env.vectorization == "sync"
     checks.require("env.episodes", continuing, "continue needs env.vectorization=sync (pgn "
@@ -131,6 +142,10 @@ def check(env: GymnasiumEnvConfig, cfg, checks) -> None:
         "episodes",
         "action_kl",
         "h2_scale",
+        "norm_obs",
+        "norm_reward",
+        "clip_obs",
+        "clip_reward",
         "state_weighting",
         "critic",
         "gae_lambda",
@@ -192,12 +207,15 @@ def task(env: GymnasiumEnvConfig, context: TaskContext) -> Task:
     except ValueError as error:
         raise ConfigError(f"config: {error}") from None
     policy = network_policy(vector, context.policy, context.init_seed)
+    moments = _moments(env, vector)
+    played = Normalised(vector, moments["observations"], None, False, env.gamma, env.clip_obs)
     sampling = EpisodeSampling(
-        vector, policy, vector.time_limit, env.gamma, env.baseline, env.reward_offset
-    )
+        played if any(moments.values()) else vector, policy, vector.time_limit, env.gamma,
+        env.baseline, env.reward_offset,
+    )  # fmt: skip
     estimate, critic, stream = lambda params, seed: sampling(params, seed), None, None  # noqa: E731
     if env.rollout == "steps":
-        estimate, critic, stream = _step_estimator(env, vector, policy, context.init_seed)
+        estimate, critic, stream = _step_estimator(env, vector, policy, context.init_seed, moments)
 
     def returns(params, seed, episodes):  # `episodes` fresh ones, num_envs at a time
         """(discounted, undiscounted) returns (episodes,) each, and the samples drawn."""
@@ -219,20 +237,25 @@ def task(env: GymnasiumEnvConfig, context: TaskContext) -> Task:
                 "undiscounted_return": plain.item(),
                 "undiscounted_return_stderr": plain_stderr.item()}  # fmt: skip
 
-    def state():  # the critic's keys, and the running episodes' under "episodes"
-        return {**(critic.state() if critic else {}), "episodes": stream.state()}
+    def state():  # the critic's keys, the running episodes' and the normalisations'
+        kept = {key: m.state() for key, m in moments.items() if m is not None}
+        return {**(critic.state() if critic else {}), "episodes": stream.state(),
+                "normalisation": kept}  # fmt: skip
 
     def restore(saved):
         if critic:
             critic.restore(saved)
-        stream.restore(saved.get("episodes"))
+        if stream is not None:
+            stream.restore(saved.get("episodes"))
+        for key, kept in saved.get("normalisation", {}).items():
+            moments[key].restore(kept)
 
     def close():
         vector.close()
         if stream is not None and stream.env is not vector:
             stream.env.close()
 
-    learns = critic is not None or env.episodes == "continue"
+    learns = critic is not None or env.episodes == "continue" or any(moments.values())
     return Task(
         initial=policy.initial(),
         estimate=estimate,
@@ -245,14 +268,38 @@ def task(env: GymnasiumEnvConfig, context: TaskContext) -> Task:
     )
 
 
-def _step_estimator(env: GymnasiumEnvConfig, vector, policy, init_seed: int):
+def _moments(env: GymnasiumEnvConfig, vector: GymnasiumVector) -> dict:
+    """{"observations", "rewards"}: the running moments env.norm_obs and env.norm_reward ask
+    for (pgn.envs.normalization), each None if not asked (and with rollout=episodes)."""
+    steps = env.rollout == "steps"
+    return {
+        "observations": RunningMoments(vector.obs_shape) if steps and env.norm_obs else None,
+        "rewards": RunningMoments() if steps and env.norm_reward else None,
+    }
+
+
+def frozen_observations(env: GymnasiumEnvConfig, saved_task: dict | None):
+    """observations (N, *obs_shape) -> what a run's policy reads: normalised by the moments in
+    its checkpoint's task state (`saved_task`) where env.norm_obs, else as they are."""
+    kept = (saved_task or {}).get("normalisation", {}).get("observations")
+    if kept is None:
+        return lambda observation: observation
+    moments = RunningMoments()
+    moments.restore(kept)
+    scale = (moments.var + EPSILON).sqrt()
+    return lambda observation: ((observation - moments.mean) / scale).clamp(
+        -env.clip_obs, env.clip_obs
+    )
+
+
+def _step_estimator(env: GymnasiumEnvConfig, vector, policy, init_seed: int, moments: dict):
     """rollout=steps: (StepSampling, its Critic or None, its EpisodeStream)."""
     critic = None
     if env.critic == "mlp":
         seed = int(np.random.SeedSequence([init_seed, 1]).generate_state(1)[0])
         critic = Critic(vector.obs_shape, list(env.critic_hidden), env.critic_lr,
                         env.critic_epochs, env.critic_minibatch, seed)  # fmt: skip
-    stream = _stream(env, vector)
+    stream = _stream(env, vector, moments)
     estimate = StepSampling(
         stream, policy, critic, env.n_steps, env.gamma, env.gae_lambda,
         env.state_weighting, env.h2_weights, env.normalize_advantage, env.action_kl, env.h2_scale,
@@ -260,14 +307,19 @@ def _step_estimator(env: GymnasiumEnvConfig, vector, policy, init_seed: int):
     return estimate, critic, stream
 
 
-def _stream(env: GymnasiumEnvConfig, vector: GymnasiumVector) -> EpisodeStream:
-    """The step estimator's sub-environments: the evaluation's with `restart`, their own with
-    `continue` (evaluating would reset the running episodes)."""
-    if env.episodes == "restart":
+def _stream(env: GymnasiumEnvConfig, vector: GymnasiumVector, moments: dict) -> EpisodeStream:
+    """The step estimator's sub-environments: the evaluation's with `restart` and nothing
+    normalised, else their own (evaluating would reset the running episodes, and must read the
+    normalisations' moments without updating them)."""
+    if env.episodes == "restart" and not any(moments.values()):
         return EpisodeStream(vector, "restart")
-    own = GymnasiumVector(env.id, env.num_envs, "sync", env.max_steps)
+    mode = "sync" if env.episodes == "continue" else env.vectorization
+    own = GymnasiumVector(env.id, env.num_envs, mode, env.max_steps)
+    if any(moments.values()):
+        own = Normalised(own, moments["observations"], moments["rewards"], True, env.gamma,
+                         env.clip_obs, env.clip_reward)  # fmt: skip
     try:
-        return EpisodeStream(own, "continue")
+        return EpisodeStream(own, env.episodes)
     except ValueError as error:
         own.close()
         raise ConfigError(f"config: {error}") from None

@@ -122,6 +122,11 @@ def evaluate(run_dir: Path, episodes: int | None = None, seed: int | None = None
             f"{len(task.initial)}: the saved files do not belong together"
         )
     result = {"run": str(run_dir), "parameters": which, "iteration": iteration}
+    checkpoint = run_dir / "checkpoint.pt"
+    if task.restore is not None and checkpoint.exists():  # its normalisations' moments, frozen
+        saved = load_checkpoint(checkpoint).get("task")
+        if saved is not None:
+            task.restore(saved)
     if task.final is not None:
         seed = int(plan.per_experiment("reevaluation")[rep]) if seed is None else seed
         samples = environment(env.name).FINAL_SAMPLES
