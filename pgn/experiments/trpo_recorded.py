@@ -37,6 +37,11 @@ TRPO_KEYS = {
     "step.shrink": ("line_search_shrinking_factor", float),
     "step.max_backtracks": ("line_search_max_iter", lambda n: int(n) + 1),  # trials
 }
+# sb3-contrib TRPO's own defaults of those arguments (its __init__'s; a test checks them)
+TRPO_DEFAULTS = {"n_envs": 1, "n_steps": 2048, "gamma": 0.99, "gae_lambda": 0.95,
+                 "normalize_advantage": True, "learning_rate": 1e-3, "n_critic_updates": 10,
+                 "batch_size": 128, "cg_max_steps": 15, "cg_damping": 0.1, "target_kl": 0.01,
+                 "line_search_shrinking_factor": 0.8, "line_search_max_iter": 10}  # fmt: skip
 
 
 def trpo_arguments(cfg) -> dict:

@@ -181,7 +181,9 @@ def _groups() -> dict[str, list[str]]:
     groups = {group: set(registry) for group, registry in REGISTRIES.items()}
     groups.update(env=set(ENVIRONMENTS), policy={"mlp"}, seeds={"default"})
     for group in (path for path in root.iterdir() if path.is_dir()):
-        groups.setdefault(group.name, set()).update(p.stem for p in group.glob("*.yaml"))
+        options = {p.stem for p in group.glob("*.yaml")}  # conf/zoo's .yml are no group's
+        if options:
+            groups.setdefault(group.name, set()).update(options)
     return {group: sorted(options) for group, options in sorted(groups.items())}
 
 
