@@ -82,3 +82,36 @@ def test_trpos_defaults_are_sb3_contribs():
     signature = inspect.signature(TRPO.__init__).parameters
     assert {k: v for k, v in TRPO_DEFAULTS.items() if k != "n_envs"} == {
         k: signature[k].default for k in TRPO_DEFAULTS if k != "n_envs"}  # fmt: skip
+
+
+def test_a_zoo_peer_trains_as_the_zoo_trains_it_and_acts_through_its_frozen_vecnormalize(
+    tmp_path,
+):
+    """TRPO (zoo) on Hopper-v5: 2 sub-environments, VecNormalize saved beside the model; the
+    actor reads observations through its moments, which acting leaves alone."""
+    pytest.importorskip("sb3_contrib")
+    import numpy as np
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from pgn.experiments.peers import peer_run
+
+    act, facts = peer_run("TRPO (zoo)", "Hopper-v5", 0, 2048, tmp_path)
+    assert facts["steps"] == 2048 and facts["commit"]
+    saved = VecNormalize.load(str(tmp_path / "vecnormalize.pkl"), make_vec_env("Hopper-v5"))
+    assert saved.norm_obs and saved.norm_reward and saved.obs_rms.count > 2048
+    observation = torch.zeros(3, 11, dtype=torch.float64)
+    first = act(observation)
+    again, _ = peer_run("TRPO (zoo)", "Hopper-v5", 0, 2048, tmp_path)  # loaded, not re-trained
+    assert first.shape == (3, 3) and again(observation).shape == (3, 3)
+    reloaded = VecNormalize.load(str(tmp_path / "vecnormalize.pkl"), make_vec_env("Hopper-v5"))
+    np.testing.assert_array_equal(reloaded.obs_rms.mean, saved.obs_rms.mean)
+
+
+def test_compares_zoo_methods_take_the_environments_trpo_preset():
+    from pgn.experiments import compare
+
+    overrides = compare.pgn_overrides("approximate_newton, zoo TRPO preset", "HalfCheetah-v5")
+    assert overrides[0] == "optimiser=approximate_newton_network" and "step.max_kl=0.04" in overrides
+    assert compare.pgn_overrides("natural, zoo TRPO preset") == ["optimiser=natural_network"]
+    assert {"TRPO (zoo)", "PPO (zoo)"} <= set(compare.PEERS)

@@ -61,11 +61,11 @@ import torch
 from pgn.core.seeds import SeedPlan, generator
 from pgn.core.standard_error import mean_and_stderr
 from pgn.envs.gymnasium_env import GymnasiumVector
-from pgn.experiments import paired_family
+from pgn.experiments import paired_family, zoo
 from pgn.experiments.compare_tables import report
 from pgn.experiments.evaluation import episode_returns
 from pgn.experiments.learning_at_budget import late_returns
-from pgn.experiments.peers import peer_run, trained_by
+from pgn.experiments.peers import peer_names, peer_run, trained_by
 from pgn.experiments.run_diagnostics import diagnostics
 from pgn.experiments.runs import copy_out
 from pgn.experiments.wall_clock import WallClock
@@ -119,10 +119,10 @@ PGN = {
     "natural, actor-critic": ["optimiser=natural_network"],
     "steepest, actor-critic": ["optimiser=steepest"],
 }  # fmt: skip
-PEERS = ("TRPO", "PPO")
+PEERS = peer_names()  # TRPO and PPO at their defaults, and at their zoo presets
 REFERENCE = "approximate_newton, actor-critic, Gauss-Newton"  # env=gymnasium's default
 # make compare's methods: the three directions on env=gymnasium's one estimate, and the peers
-DEFAULT = [REFERENCE, "natural, actor-critic", "steepest, actor-critic", *PEERS]
+DEFAULT = [REFERENCE, "natural, actor-critic", "steepest, actor-critic", "TRPO", "PPO"]
 SHIFTED = "approximate_newton_cg, rewards >= 0"  # its offset is the environment's FLOORS entry
 VARIANT = ", max_kl "  # "<method>, max_kl <value>": a pgn method with step.max_kl=<value>
 # env.final_episodes: the fewest, since a pgn run's own final evaluation is not the comparison's
@@ -131,10 +131,21 @@ COMMON = ["env=gymnasium", "env.final_episodes=2",
           "iterations=100000", "tensorboard=false", "progress=false", "threads=1"]  # fmt: skip
 
 
-def pgn_overrides(method: str) -> list[str] | None:
+# pgn's directions on the zoo's tuned TRPO preset of the environment (pgn.experiments.zoo)
+ZOO_PGN = {
+    "natural, zoo TRPO preset": ["optimiser=natural_network"],
+    "approximate_newton, zoo TRPO preset": ["optimiser=approximate_newton_network"],
+}
+
+
+def pgn_overrides(method: str, env_id: str | None = None) -> list[str] | None:
     """The pgn overrides of a method (its PGN entry, and step.max_kl for a "<method>, max_kl
-    <value>" variant), or None for a peer or an unknown name."""
+    <value>" variant; a ZOO_PGN method's with env_id's TRPO preset), or None for a peer or an
+    unknown name."""
     base, _, max_kl = method.partition(VARIANT)
+    if base in ZOO_PGN:
+        preset = [] if env_id is None else zoo.pgn_overrides(zoo.preset("trpo", env_id))
+        return [*ZOO_PGN[base], *preset]
     if base not in PGN:
         return None
     return [*PGN[base], *([f"step.max_kl={float(max_kl)!r}"] if max_kl else [])]
@@ -151,7 +162,7 @@ def pgn_run(env_id: str, method: str, seed: int, budget: int, run_dir: Path) -> 
     one point an iteration (the mean return of its episodes, at the steps drawn by its end)."""
     if not (run_dir / "summary.json").exists():
         offset = [f"env.reward_offset={FLOORS[env_id]!r}"] if method == SHIFTED else []
-        overrides = [*COMMON, *pgn_overrides(method), *offset, f"env.id={env_id}",
+        overrides = [*COMMON, *pgn_overrides(method, env_id), *offset, f"env.id={env_id}",
                      f"seeds.master={seed}", f"samples_budget={budget}", "resume=true",
                      f"hydra.run.dir={run_dir}"]  # fmt: skip
         done = subprocess.run([sys.executable, "-m", "pgn", *overrides])
