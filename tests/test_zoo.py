@@ -112,6 +112,7 @@ def test_compares_zoo_methods_take_the_environments_trpo_preset():
     from pgn.experiments import compare
 
     overrides = compare.pgn_overrides("approximate_newton, zoo TRPO preset", "HalfCheetah-v5")
-    assert overrides[0] == "optimiser=approximate_newton_network" and "step.max_kl=0.04" in overrides
+    assert overrides[0] == "optimiser=approximate_newton_network"
+    assert "step.max_kl=0.04" in overrides
     assert compare.pgn_overrides("natural, zoo TRPO preset") == ["optimiser=natural_network"]
     assert {"TRPO (zoo)", "PPO (zoo)"} <= set(compare.PEERS)
