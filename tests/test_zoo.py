@@ -2,6 +2,7 @@
 pgn's side takes the TRPO preset's settings back to TRPO's arguments."""
 
 import hashlib
+import json
 from pathlib import Path
 
 import pytest
@@ -116,3 +117,31 @@ def test_compares_zoo_methods_take_the_environments_trpo_preset():
     assert "step.max_kl=0.04" in overrides
     assert compare.pgn_overrides("natural, zoo TRPO preset") == ["optimiser=natural_network"]
     assert {"TRPO (zoo)", "PPO (zoo)"} <= set(compare.PEERS)
+
+
+def test_a_killed_peer_resumes_from_its_last_save(tmp_path, monkeypatch):
+    """Saved at a rollout's end every 2,048 steps and killed right after its first save, the run
+    goes on from that save to the budget, and says where it resumed."""
+    pytest.importorskip("sb3_contrib")
+    from pgn.experiments import peers
+
+    class Killed(Exception):
+        pass
+
+    original = peers._save
+
+    def dying(model, run_dir, stem, facts):
+        original(model, run_dir, stem, facts)
+        if stem == "partial":
+            raise Killed
+
+    monkeypatch.setattr(peers, "SAVE_EVERY", 2048)
+    monkeypatch.setattr(peers, "_save", dying)
+    with pytest.raises(Killed):
+        peers.peer_run("TRPO (zoo)", "Hopper-v5", 1, 4096, tmp_path)
+    monkeypatch.setattr(peers, "_save", original)
+    saved = json.loads((tmp_path / "partial.json").read_text())
+    assert saved["steps"] == 2048 and not (tmp_path / "model.zip").exists()
+    _, resumed = peers.peer_run("TRPO (zoo)", "Hopper-v5", 1, 4096, tmp_path)
+    assert resumed["steps"] == 4096 and resumed["resumed_at"] == [2048]
+    assert resumed["curve"][: len(saved["curve"])] == [list(p) for p in saved["curve"]]
