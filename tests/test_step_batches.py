@@ -7,6 +7,7 @@ import json
 import pytest
 import torch
 
+from pgn.estimators.critic import Critic
 from pgn.estimators.advantages import gae
 from pgn.estimators.episode_stream import EpisodeStream
 from pgn.estimators.episodes import Episodes, EpisodeSampling
@@ -352,3 +353,14 @@ def test_h2_scaled_by_its_mean_weight_is_the_fisher_scaled_when_weights_are_cons
         torch.testing.assert_close(getattr(scaled, product)(v) * spread, getattr(plain, product)(v))
     assert spread > 1  # q_shift's weights are returns, far from 1 on CartPole
     env.close()
+
+
+def test_an_orthogonal_critic_is_sb3s_value_network():
+    """critic_init=orthogonal: orthogonal weights of gain sqrt(2) in the hidden layers, 1 on
+    V's output (a 1 x 64 orthogonal row has norm 1), biases 0, as SB3's ortho_init."""
+    critic = Critic((3,), [64, 64], 1e-3, 1, 8, 0, "orthogonal")
+    layers = [m for m in critic.module.modules() if isinstance(m, torch.nn.Linear)]
+    first, _, head = layers
+    torch.testing.assert_close(first.weight.T @ first.weight, 2 * torch.eye(3, dtype=f64))
+    assert head.weight.norm().item() == pytest.approx(1.0, rel=1e-12)
+    assert all(not layer.bias.any() for layer in layers)

@@ -66,7 +66,9 @@ def test_pgn_takes_the_trpo_preset_back_to_trpos_own_arguments(env_id):
     assert trpo_arguments(cfg) == expected
     assert cfg.env.norm_obs and cfg.env.norm_reward and cfg.step.damping == trpo.arguments[
         "cg_damping"]  # fmt: skip
-    assert (cfg.env.episodes, cfg.policy.init) == ("continue", "orthogonal")
+    assert (cfg.env.episodes, cfg.policy.init, cfg.env.critic_init) == ("continue",) + (
+        "orthogonal",
+    ) * 2
 
 
 def test_a_preset_pgn_cannot_follow_is_refused_by_name():

@@ -1,6 +1,7 @@
 """A learned state-value function V(s) for the step estimator (pgn.estimators.step_batches).
 
-An MLP s -> V(s) (tanh hidden layers, float64, initial weights from its own seed), fitted each
+An MLP s -> V(s) (tanh hidden layers, float64, initial weights from its own seed: `init` as
+pgn.policies.mlp's, orthogonal with gain 1 on its output as SB3's value head), fitted each
 iteration to the batch's TD(lambda) returns R_t (pgn.estimators.advantages) by Adam (eps 1e-5)
 on the mean squared error: `epochs` passes over the batch in shuffled minibatches, the shuffles
 drawn from a torch.Generator seeded by the iteration's seed. The critic's weights and Adam's
@@ -27,13 +28,14 @@ class Critic:
         epochs: int,
         minibatch: int,
         init_seed: int,
+        init: str = "uniform",
     ):
         if not (lr > 0 and epochs >= 1 and minibatch >= 1):
             raise ValueError(
                 f"Critic: need lr > 0, epochs >= 1, minibatch >= 1; got {lr}, {epochs}, {minibatch}"
             )
         self.obs_shape, self.epochs, self.minibatch = tuple(obs_shape), epochs, minibatch
-        network = mlp([math.prod(obs_shape), *hidden, 1], "tanh", init_seed)
+        network = mlp([math.prod(obs_shape), *hidden, 1], "tanh", init_seed, init, head_gain=1.0)
         self.module = torch.nn.Sequential(torch.nn.Flatten(), network)
         # eps 1e-5, as Stable-Baselines3's actor-critic policies set Adam's
         self.optimiser = torch.optim.Adam(self.module.parameters(), lr=lr, eps=1e-5)

@@ -146,8 +146,8 @@ def pgn_overrides(trpo: Preset) -> list[str]:
         overrides.append(f"{key}={_text(value)}")
     overrides.append(f"step.damping={_text(settings['cg_damping'])}")  # TRPO's alpha_0's
     # what SB3's TRPO does whatever its preset: rollouts that go on across batches, and its
-    # MlpPolicy's orthogonal initialisation (ortho_init)
-    overrides += ["env.episodes=continue", "policy.init=orthogonal"]
+    # MlpPolicy's orthogonal initialisation (ortho_init) of the policy and the value network
+    overrides += ["env.episodes=continue", "policy.init=orthogonal", "env.critic_init=orthogonal"]
     normalize = trpo.normalize
     for key in ("norm_obs", "norm_reward"):
         overrides.append(f"env.{key}={_text(normalize is not None and normalize.get(key, True))}")

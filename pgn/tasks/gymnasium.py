@@ -64,6 +64,7 @@ class GymnasiumEnvConfig:
     critic_lr: float = 1e-3  # Adam's learning rate
     critic_epochs: int = 10  # passes over each batch
     critic_minibatch: int = 64
+    critic_init: str = "uniform"  # uniform | orthogonal (SB3's: gain sqrt 2, 1 on V's output)
     gae_lambda: float = 0.95  # rollout=steps: GAE's lambda (1: Monte Carlo with bootstrap)
     normalize_advantage: bool = True  # rollout=steps: the gradient's advantages, per batch
     h2_weights: str = "q_shift"  # rollout=steps: q | q_shift | advantage | reward_to_go
@@ -85,7 +86,7 @@ class GymnasiumEnvConfig:
     ADDED: ClassVar = ("rollout", "n_steps", "episodes", "state_weighting", "critic",
                        "critic_hidden", "critic_lr", "critic_epochs", "critic_minibatch",
                        "gae_lambda", "normalize_advantage", "h2_weights", "norm_reward",
-                       "clip_obs", "clip_reward")  # fmt: skip
+                       "critic_init", "clip_obs", "clip_reward")  # fmt: skip
     # runs written before these keys took the KL's sum and H2 unscaled
     FORMER: ClassVar = {"action_kl": "sum", "h2_scale": "none", "norm_obs": False}
 
@@ -128,6 +129,7 @@ def check(env: GymnasiumEnvConfig, cfg, checks) -> None:
     checks.require("env.critic_lr", env.critic_lr > 0, "must be > 0")
     checks.require("env.critic_epochs", env.critic_epochs >= 1, "must be >= 1")
     checks.require("env.critic_minibatch", env.critic_minibatch >= 1, "must be >= 1")
+    checks.require("env.critic_init", env.critic_init in INITS, f"one of {INITS}")
     checks.require("env.gae_lambda", 0 <= env.gae_lambda <= 1, "must lie in [0, 1]")
     checks.require("env.h2_weights", env.h2_weights in H2_WEIGHTS, f"one of {H2_WEIGHTS}")
     checks.require("env.action_kl", env.action_kl in ACTION_KLS, f"one of {ACTION_KLS}")
@@ -298,7 +300,7 @@ def _step_estimator(env: GymnasiumEnvConfig, vector, policy, init_seed: int, mom
     if env.critic == "mlp":
         seed = int(np.random.SeedSequence([init_seed, 1]).generate_state(1)[0])
         critic = Critic(vector.obs_shape, list(env.critic_hidden), env.critic_lr,
-                        env.critic_epochs, env.critic_minibatch, seed)  # fmt: skip
+                        env.critic_epochs, env.critic_minibatch, seed, env.critic_init)  # fmt: skip
     stream = _stream(env, vector, moments)
     estimate = StepSampling(
         stream, policy, critic, env.n_steps, env.gamma, env.gae_lambda,
