@@ -7,8 +7,8 @@ import json
 import pytest
 import torch
 
-from pgn.estimators.critic import Critic
 from pgn.estimators.advantages import gae
+from pgn.estimators.critic import Critic
 from pgn.estimators.episode_stream import EpisodeStream
 from pgn.estimators.episodes import Episodes, EpisodeSampling
 from pgn.estimators.step_batches import StepBatch, StepSampling, collect
