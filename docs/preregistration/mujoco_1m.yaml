@@ -55,6 +55,8 @@ primary:
     pgn's wall time per 1,000,000 steps at most TRPO's: on each environment the ratio of the
     median training seconds of approximate Newton's runs to TRPO (zoo)'s, every run on one
     core, two at a time on the same 2-core machine; met if the ratio is at most 1 on each.
+bootstrap: {reps: 2000, seed: 0, method: percentile}  # rliable.library.get_interval_estimates,
+  # as docs/preregistration/gymnasium.yaml's
 power: >-
   Not known beforehand at 1,000,000 steps. On Hopper-v5 earlier paired differences against TRPO
   had an s.d. of 470-680 (docs/results/gymnasium_hopper_trpo.md); at an s.d. of 600 the 95%
