@@ -1,8 +1,9 @@
 # Pre-registration (issue 37, items 4 and 6): approximate Newton against the RL zoo's tuned TRPO
 # and PPO on MuJoCo at 1,000,000 steps, and pgn's natural gradient against the same TRPO.
-# Committed before any of its runs. The runs are made by the commit that adds this file, from a
-# git worktree at that commit (docs/claims.md, "Frozen code"); every record names its commit,
-# and a record of another commit or with uncommitted changes is not this plan's.
+# Committed before any of its runs. The runs are made by the commit that last changed this
+# file before them, from a git worktree at that commit with a virtual environment of its own
+# (docs/claims.md, "Frozen code"); every record names its commit, and a record of another
+# commit or with uncommitted changes is not this plan's.
 #
 # What was seen before this file, all exploratory and on other seeds (100-102, 0-2): 100,000-
 # step runs on Hopper-v5, Walker2d-v5 and HalfCheetah-v5 of pgn's directions on TRPO-like
