@@ -1,13 +1,13 @@
 # pgn's primary config. Every key is typed and documented in pgn/trainer/config.py (Config).
 defaults:
   - base_config
-  # optimiser and step before env, so that an environment's preset may choose them
+  # optimiser, step and policy before env, so that an environment's preset may choose them
   # (conf/env/gymnasium.yaml); the command line still overrides it
   - optimiser: approximate_newton
   - step: line_search
+  - policy: mlp
   - env: tabular
   - seeds: default
-  - policy: mlp
   - _self_
   - experiment: null  # a preset of conf/experiment/, applied last
   # a run's record is pgn's own (config.yaml, provenance.json): Hydra writes no .hydra/ or log

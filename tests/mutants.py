@@ -417,7 +417,45 @@ def main(argv: list[str] | None = None) -> int:
     against = (
         " by their own tests" if args.own_tests_only
         else " (a mutant its own tests miss meets the whole fast suite: `pytest tests`)"
-    )  # fmt: skip
+        Mutant("CG damped relatively where the absolute damping is asked for", "pgn/core/linalg.py",
+           "lam = 0.0 if relative else damping", "lam = 0.0",
+           ("tests/test_conjugate_gradient.py", "tests/test_trpo_parity.py")),
+    Mutant("CG's absolute residual rule read as the relative one", "pgn/core/linalg.py",
+           "else (lambda rr: rr < tolerance)", "else (lambda rr: rr**0.5 <= tolerance * scale)",
+           ("tests/test_conjugate_gradient.py",)),
+    Mutant("the trust region's first trial sized without the damping", "pgn/steps/kl_radius.py",
+           "+ self.damping * (p @ p).item()", "+ 0.0 * (p @ p).item()",
+           ("tests/test_step_batches.py", "tests/test_trpo_parity.py")),
+    Mutant("a trial whose KL equals max_kl accepted (TRPO's test is strict)",
+           "pgn/steps/trust_region.py", "if kl < self.max_kl and gain > 0:",
+           "if kl <= self.max_kl and gain > 0:", ("tests/test_step_batches.py",)),
+    Mutant("the KL taken as KL(old || new) whatever the order asked", "pgn/policies/torch_policy.py",
+           'pair = (params, other) if order == "old_new" else (other, params)',
+           "pair = (params, other)", ("tests/test_trpo_parity.py",)),
+    Mutant("a Gaussian's KL summed over its action dimensions under action_kl=mean",
+           "pgn/estimators/step_batches.py",
+           'return 1.0 / self.policy.n_actions if gaussian and self.action_kl == "mean" else 1.0',
+           "return 1.0", ("tests/test_step_batches.py", "tests/test_trpo_parity.py")),
+    Mutant("H2 not divided by its mean weight under h2_scale=mean", "pgn/estimators/step_batches.py",
+           "h = h * (per / spread)", "h = h * per", ("tests/test_step_batches.py",)),
+    Mutant("advantages centred but not scaled by their spread", "pgn/estimators/step_batches.py",
+           "normalised = mask * (A - mean) / (spread.sqrt() + 1e-8)",
+           "normalised = mask * (A - mean)", ("tests/test_trpo_parity.py",)),
+    Mutant("the running variance without its between-batch term", "pgn/envs/normalization.py",
+           "delta**2 * self.count * n / total", "delta**2 * n / total",
+           ("tests/test_normalization.py",)),
+    Mutant("evaluation updating the normalisation's moments", "pgn/envs/normalization.py",
+           "        if self.training:\n", "        if True:\n", ("tests/test_normalization.py",)),
+    Mutant("an ended episode's last observation taken into the moments",
+           "pgn/envs/normalization.py", "return self._observe(observation, ~ended)",
+           "return self._observe(observation, ended | ~ended)", ("tests/test_normalization.py",)),
+    Mutant("TOST on the 95% interval, not the 90% one", "pgn/experiments/margins.py",
+           "t = paired_t(differences, 1 - 2 * alpha)", "t = paired_t(differences, 1 - alpha)",
+           ("tests/test_margins.py",)),
+    Mutant("the zoo's line-search iterations taken as backtracks", "pgn/experiments/zoo.py",
+           'value = settings[name] - 1 if name == "line_search_max_iter" else settings[name]',
+           "value = settings[name]", ("tests/test_zoo.py",)),
+)  # fmt: skip
     table = "\n".join(
         ["| mutant | file | tests run | outcome | time |", "|---|---|---|---|---|", *rows]
     )

@@ -93,8 +93,8 @@ def test_an_environment_of_unknown_family_is_refused_by_name(tmp_path):
 def test_continue_needs_sync_and_the_step_estimator(tmp_path):
     with pytest.raises(ConfigError, match="env.episodes='continue' is invalid: continue needs"):
         train(config(*STEPS, "env.episodes=continue", "env.vectorization=async"), tmp_path / "a")
-    with pytest.raises(ConfigError, match="env.episodes='continue' is invalid: rollout=steps"):
-        train(config(*STEPS, "env.rollout=episodes", "env.episodes=continue"), tmp_path / "b")
+    with pytest.raises(ConfigError, match="env.episodes='restart' is invalid: rollout=steps"):
+        train(config(*STEPS, "env.rollout=episodes", "env.episodes=restart"), tmp_path / "b")
 
 
 def test_an_episode_spanning_batches_returns_its_hand_summed_rewards():
@@ -129,7 +129,7 @@ def test_a_run_resumed_mid_episode_is_bitwise_the_uninterrupted_one(tmp_path):
     assert (carry["valid"] & (carry["age"] > 0)).any()  # the cut falls inside an episode
     train(config(*CONTINUE, "iterations=4", "resume=true"), tmp_path / "cut")
     assert rows(tmp_path / "whole") == rows(tmp_path / "cut")
-    train(config(*STEPS, "iterations=4"), tmp_path / "restarted")
+    train(config(*STEPS, "env.episodes=restart", "iterations=4"), tmp_path / "restarted")
     assert rows(tmp_path / "restarted")[1:] != rows(tmp_path / "whole")[1:]
 
 

@@ -228,7 +228,11 @@ def test_env_gymnasium_defaults_to_the_competitive_configuration(tmp_path):
     failed before (optimiser=approximate_newton_cg took a line search) runs."""
     cfg = config("env=gymnasium")
     assert (cfg.env.rollout, cfg.env.critic, cfg.step.name) == ("steps", "mlp", "trust_region")
-    assert (cfg.optimiser.name, cfg.optimiser.cg_iterations) == ("approximate_newton_cg", 10)
+    assert (cfg.optimiser.name, cfg.optimiser.cg_iterations) == ("approximate_newton_cg", 15)
+    # sb3-contrib TRPO's settings where pgn has them (docs/trpo-parity.md)
+    assert (cfg.step.max_kl, cfg.env.episodes, cfg.env.critic_minibatch) == (0.01, "continue", 128)
+    assert (cfg.policy.init, cfg.env.norm_obs, cfg.optimiser.cg_damping_scale) == (
+        "orthogonal", True, "absolute")  # fmt: skip
     small = ["env.n_steps=16", "policy.hidden=[4]", "env.critic_hidden=[4]", "iterations=2",
              "env.evaluation_episodes=4", "env.final_episodes=4", "env.max_steps=40",
              "tensorboard=false"]  # fmt: skip

@@ -57,13 +57,13 @@ class GymnasiumEnvConfig:
     # rollout=steps: restart (every batch resets its sub-environments) | continue (episodes go on
     # across batches, as in SB3; the checkpoint holds the simulators: sync, classic control and
     # MuJoCo; pgn.estimators.episode_stream)
-    episodes: str = "restart"
+    episodes: str = "continue"
     state_weighting: str = "uniform"  # rollout=steps: uniform (TRPO, PPO) | discounted (eq. 4)
     critic: str = "none"  # rollout=steps: none (V = 0) | mlp (pgn.estimators.critic)
     critic_hidden: list[int] = field(default_factory=lambda: [64, 64])
     critic_lr: float = 1e-3  # Adam's learning rate
     critic_epochs: int = 10  # passes over each batch
-    critic_minibatch: int = 64
+    critic_minibatch: int = 128  # TRPO's batch_size
     critic_init: str = "uniform"  # uniform | orthogonal (SB3's: gain sqrt 2, 1 on V's output)
     gae_lambda: float = 0.95  # rollout=steps: GAE's lambda (1: Monte Carlo with bootstrap)
     normalize_advantage: bool = True  # rollout=steps: the gradient's advantages, per batch
@@ -83,12 +83,14 @@ class GymnasiumEnvConfig:
     clip_obs: float = 10.0
     clip_reward: float = 10.0
 
-    ADDED: ClassVar = ("rollout", "n_steps", "episodes", "state_weighting", "critic",
-                       "critic_hidden", "critic_lr", "critic_epochs", "critic_minibatch",
+    ADDED: ClassVar = ("rollout", "n_steps", "state_weighting", "critic",
+                       "critic_hidden", "critic_lr", "critic_epochs",
                        "gae_lambda", "normalize_advantage", "h2_weights", "norm_reward",
                        "critic_init", "clip_obs", "clip_reward")  # fmt: skip
-    # runs written before these keys took the KL's sum and H2 unscaled
-    FORMER: ClassVar = {"action_kl": "sum", "h2_scale": "none", "norm_obs": False}
+    # runs written before these keys (or their present defaults) took the KL's sum, H2
+    # unscaled, raw observations, episodes restarted every batch and minibatches of 64
+    FORMER: ClassVar = {"action_kl": "sum", "h2_scale": "none", "norm_obs": False,
+                        "episodes": "restart", "critic_minibatch": 64}  # fmt: skip
 
 
 CONFIG = GymnasiumEnvConfig
@@ -137,7 +139,7 @@ def check(env: GymnasiumEnvConfig, cfg, checks) -> None:
     for key in ("clip_obs", "clip_reward"):
         checks.require(f"env.{key}", getattr(env, key) > 0, "must be > 0")
     checks.require("env.episodes", env.episodes in EPISODES, f"one of {EPISODES}")
-    continuing = env.episodes != "continue" or env.vectorization == "sync"
+    continuing = env.rollout != "steps" or env.episodes != "continue" or env.vectorization == "sync"
     checks.require("env.episodes", continuing, "continue needs env.vectorization=sync (pgn "
                    "saves the simulators' state from this process)")  # fmt: skip
     steps_only = (
@@ -241,8 +243,8 @@ def task(env: GymnasiumEnvConfig, context: TaskContext) -> Task:
 
     def state():  # the critic's keys, the running episodes' and the normalisations'
         kept = {key: m.state() for key, m in moments.items() if m is not None}
-        return {**(critic.state() if critic else {}), "episodes": stream.state(),
-                "normalisation": kept}  # fmt: skip
+        return {**(critic.state() if critic else {}),
+                "episodes": stream.state() if stream else None, "normalisation": kept}  # fmt: skip
 
     def restore(saved):
         if critic:
@@ -257,7 +259,8 @@ def task(env: GymnasiumEnvConfig, context: TaskContext) -> Task:
         if stream is not None and stream.env is not vector:
             stream.env.close()
 
-    learns = critic is not None or env.episodes == "continue" or any(moments.values())
+    carries = stream is not None and env.episodes == "continue"
+    learns = critic is not None or carries or any(moments.values())
     return Task(
         initial=policy.initial(),
         estimate=estimate,
