@@ -100,7 +100,9 @@ def test_a_zoo_peer_trains_as_the_zoo_trains_it_and_acts_through_its_frozen_vecn
     from pgn.experiments.peers import peer_run
 
     act, facts = peer_run("TRPO (zoo)", "Hopper-v5", 0, 2048, tmp_path)
-    assert facts["steps"] == 2048 and facts["commit"]
+    from pgn.trainer.provenance import code
+
+    assert facts["steps"] == 2048 and facts["commit"] == code()["commit"]  # None outside git
     saved = VecNormalize.load(str(tmp_path / "vecnormalize.pkl"), make_vec_env("Hopper-v5"))
     assert saved.norm_obs and saved.norm_reward and saved.obs_rms.count > 2048
     observation = torch.zeros(3, 11, dtype=torch.float64)
