@@ -359,7 +359,7 @@ MUTANTS = (
     Mutant("the KL taken as KL(old || new) whatever the order asked",
            "pgn/policies/torch_policy.py",
            'pair = (params, other) if order == "old_new" else (other, params)',
-           "pair = (params, other)", ("tests/test_trpo_parity.py",)),
+           "pair = (params, other)", ("tests/test_step_batches.py",)),
     Mutant("a Gaussian's KL summed over its action dimensions under action_kl=mean",
            "pgn/estimators/step_batches.py",
            'return 1.0 / self.policy.n_actions if gaussian and self.action_kl == "mean" else 1.0',

@@ -368,3 +368,27 @@ def test_an_orthogonal_critic_is_sb3s_value_network():
     torch.testing.assert_close(first.weight.T @ first.weight, 2 * torch.eye(3, dtype=f64))
     assert head.weight.norm().item() == pytest.approx(1.0, rel=1e-12)
     assert all(not layer.bias.any() for layer in layers)
+
+
+def test_the_surrogate_takes_the_kl_in_the_order_asked():
+    """order="new_old" is KL(pi_w' || pi_w), sb3-contrib TRPO's, and "old_new" KL(pi_w ||
+    pi_w'): for a Gaussian whose spread moves they differ at third order."""
+    import numpy as np
+
+    from pgn.envs.gymnasium_env import GymnasiumVector
+    from pgn.policies.mlp import mlp
+    from pgn.policies.torch_policy import TorchPolicy
+
+    env = GymnasiumVector("Reacher-v5", 2, "sync")
+    policy = TorchPolicy(mlp([10, 8, 2], "tanh", 0), "gaussian", 2)
+    w = policy.initial()
+    stats = StepSampling(EpisodeStream(env, "restart"), policy, None, 16)(w, 3)
+    batch_seed = int(np.random.SeedSequence(3).generate_state(2)[0])
+    obs = EpisodeStream(env, "restart").batch(policy, w, batch_seed, 16).obs.reshape(-1, 10)
+    moved = w.clone()
+    moved[-2:] += 0.5  # both log-stds
+    forward, backward = stats.surrogate(moved, "old_new")[1], stats.surrogate(moved, "new_old")[1]
+    assert forward == pytest.approx(policy.kl(w, moved, obs).mean().item(), rel=1e-12)
+    assert backward == pytest.approx(policy.kl(moved, w, obs).mean().item(), rel=1e-12)
+    assert abs(forward - backward) > 0.1 * forward
+    env.close()
