@@ -384,6 +384,11 @@ MUTANTS = (
     Mutant("the zoo's line-search iterations taken as backtracks", "pgn/experiments/zoo.py",
            'value = settings[name] - 1 if name == "line_search_max_iter" else settings[name]',
            "value = settings[name]", ("tests/test_zoo.py",)),
+    Mutant("ApproximateNewton's conjugate gradient handed TRPO's own product",
+           "pgn/sb3/approximate_newton.py",
+           "direction = original(counted, b, max_iter=max_iter, residual_tol=residual_tol)",
+           "direction = original(kl_product, b, max_iter=max_iter, residual_tol=residual_tol)",
+           ("tests/test_sb3.py",)),
 )  # fmt: skip
 
 

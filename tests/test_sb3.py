@@ -1,0 +1,95 @@
+"""pgn.sb3.ApproximateNewton: sb3-contrib's TRPO with approximate Newton's curvature, told apart
+from TRPO, and TRPO itself when the weights are constant."""
+
+import copy
+
+import numpy as np
+import pytest
+import torch
+
+pytest.importorskip("sb3_contrib", reason="pgn[sb3] installs sb3-contrib (the dev extra too)")
+
+from sb3_contrib import TRPO  # noqa: E402
+
+from pgn.sb3 import ApproximateNewton  # noqa: E402
+
+SMALL = {"n_steps": 256, "batch_size": 64, "seed": 3, "device": "cpu", "verbose": 0}
+
+
+def actor(model) -> torch.Tensor:
+    return torch.cat([p.detach().reshape(-1) for n, p in model.policy.named_parameters()])
+
+
+def test_constant_weights_are_trpo_bit_for_bit():
+    trpo = TRPO("MlpPolicy", "Pendulum-v1", **SMALL).learn(768)
+    same = ApproximateNewton("MlpPolicy", "Pendulum-v1", h2_weights="ones", **SMALL).learn(768)
+    assert torch.equal(actor(trpo), actor(same))
+
+
+def test_q_shifted_weights_move_the_policy_elsewhere_and_log_their_solve():
+    trpo = TRPO("MlpPolicy", "Pendulum-v1", **SMALL).learn(512)
+    model = ApproximateNewton("MlpPolicy", "Pendulum-v1", log_cosine=True, **SMALL).learn(512)
+    assert not torch.equal(actor(trpo), actor(model))
+    logged = model.logger.name_to_value
+    assert 0 < logged["train/cg_iterations"] <= model.cg_max_steps
+    assert -1 <= logged["train/curvature_cosine"] < 1 and logged["train/cg_residual"] >= 0
+
+
+def _batch(model):
+    """A collected, flattened rollout buffer (as train() sees it)."""
+    from stable_baselines3.common.callbacks import CallbackList
+
+    _, callback = model._setup_learn(model.n_steps, CallbackList([]))
+    model.collect_rollouts(model.env, callback, model.rollout_buffer, model.n_steps)
+    next(model.rollout_buffer.get(batch_size=None))  # flattens it, as train() does
+
+
+def test_the_weighted_product_with_constant_weights_is_trpos_and_is_positive_semidefinite():
+    model = ApproximateNewton("MlpPolicy", "CartPole-v1", **SMALL)
+    _batch(model)
+    generator = torch.Generator().manual_seed(0)
+    d = sum(p.numel() for n, p in model.policy.named_parameters() if "value" not in n)
+    probes = [torch.randn(d, generator=generator) for _ in range(5)]
+    weighted = model.curvature_product()
+    for v in probes:  # q_shift >= 0: v^T (-H2_GN) v >= 0, plus the damping
+        assert float(v @ weighted(v)) >= model.cg_damping * float(v @ v) * (1 - 1e-4)
+    model.h2_weights = "ones"
+    ones = model.curvature_product()
+    data = model.rollout_buffer
+    obs = data.to_torch(data.observations.reshape(-1, *data.obs_shape))
+    from stable_baselines3.common.distributions import kl_divergence
+
+    with torch.no_grad():
+        old = copy.copy(model.policy.get_distribution(obs))
+    kl = kl_divergence(model.policy.get_distribution(obs), old).mean()
+    params, _, grad_kl, _ = model._compute_actor_grad(kl, kl)
+    damped = model.cg_damping
+    for v in probes:  # TRPO's own product on the same batch, each without its damping
+        theirs = model.hessian_vector_product(params, grad_kl, v) - damped * v
+        ours, shifted = ones(v) - damped * v, weighted(v) - damped * v
+        np.testing.assert_allclose(ours.numpy(), theirs.numpy(), rtol=1e-4, atol=1e-9)
+        assert (shifted - theirs).norm() > 0.05 * theirs.norm()
+
+
+def test_save_load_keeps_the_curvature_and_bad_weights_are_named(tmp_path):
+    model = ApproximateNewton("MlpPolicy", "CartPole-v1", h2_weights="q", **SMALL)
+    model.save(tmp_path / "an")
+    loaded = ApproximateNewton.load(tmp_path / "an", device="cpu")
+    assert (loaded.h2_weights, loaded.log_cosine) == ("q", False)
+    with pytest.raises(ValueError, match="h2_weights must be one of .* got 'advantage'"):
+        ApproximateNewton("MlpPolicy", "CartPole-v1", h2_weights="advantage")
+
+
+def test_it_trains_inside_vecnormalize_with_callbacks_and_tensorboard(tmp_path):
+    from stable_baselines3.common.callbacks import EvalCallback
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    env = VecNormalize(make_vec_env("Pendulum-v1", n_envs=2, seed=0))
+    evaluation = VecNormalize(make_vec_env("Pendulum-v1", n_envs=1, seed=1), training=False,
+                              norm_reward=False)  # fmt: skip
+    callback = EvalCallback(evaluation, eval_freq=256, n_eval_episodes=1, verbose=0)
+    small = {**SMALL, "n_steps": 128, "tensorboard_log": str(tmp_path)}
+    model = ApproximateNewton("MlpPolicy", env, **small).learn(512, callback=callback)
+    assert model.num_timesteps == 512 and callback.n_calls > 0
+    assert env.obs_rms.count > 512 and list(tmp_path.rglob("events.out.tfevents.*"))
