@@ -93,3 +93,24 @@ def test_it_trains_inside_vecnormalize_with_callbacks_and_tensorboard(tmp_path):
     model = ApproximateNewton("MlpPolicy", env, **small).learn(512, callback=callback)
     assert model.num_timesteps == 512 and callback.n_calls > 0
     assert env.obs_rms.count > 512 and list(tmp_path.rglob("events.out.tfevents.*"))
+
+
+def test_a_zoo_format_file_trains_approximate_newton_from_the_command_line(tmp_path):
+    """conf/zoo/an.yml: the zoo's TRPO entry for Hopper-v5 plus h2_weights and curvature, read
+    as the zoo reads it (2 sub-environments, VecNormalize saved beside the model)."""
+    from pathlib import Path
+
+    from pgn.sb3 import train
+
+    shipped = Path(__file__).resolve().parent.parent / "conf" / "zoo" / "an.yml"
+    args = ["--algo", "an", "--env", "Hopper-v5", "--hyperparams", str(shipped),
+            "--n-timesteps", "2048", "--out", str(tmp_path)]  # fmt: skip
+    assert train.main(args) == 0
+    saved = tmp_path / "an-Hopper-v5-0"
+    model = ApproximateNewton.load(saved / "model.zip", device="cpu")
+    assert (model.h2_weights, model.n_envs, model.cg_max_steps) == ("q_shift", 2, 25)
+    assert (saved / "vecnormalize.pkl").exists()
+    bad = tmp_path / "bad.yml"
+    bad.write_text("Hopper-v5: {curvature: full}\n")
+    with pytest.raises(SystemExit, match="bad.yml, Hopper-v5: .*got 'full'"):
+        train.main([*args[:4], "--hyperparams", str(bad), "--n-timesteps", "64"])

@@ -52,9 +52,10 @@ def entries(algorithm: str) -> dict:
     return yaml.safe_load((PRESETS / f"{algorithm}.yml").read_text())
 
 
-def preset(algorithm: str, env_id: str) -> Preset:
-    """The zoo's tuned entry of `algorithm` for env_id (ValueError naming the ids it has)."""
-    table = entries(algorithm)
+def preset(algorithm: str, env_id: str, table: dict | None = None) -> Preset:
+    """The zoo's tuned entry of `algorithm` for env_id (ValueError naming the ids it has), from
+    its preset file or from `table`, a hyperparameter file in the zoo's format, read."""
+    table = entries(algorithm) if table is None else table
     if env_id not in table or env_id == "source":
         known = sorted(k for k in table if k != "source")
         raise ValueError(f"zoo: no {algorithm} preset for {env_id!r}; presets: {known}")
@@ -70,7 +71,7 @@ def preset(algorithm: str, env_id: str) -> Preset:
         int(own.get("n_timesteps", 1_000_000)),
         own.get("policy", "MlpPolicy"),
         own.get("policy_kwargs"),
-        {**table["source"], "entry": own.get("entry")},
+        {**table.get("source", {}), "entry": own.get("entry")},
     )
 
 

@@ -39,17 +39,22 @@ class ApproximateNewton(TRPO):
 
     :param h2_weights: the curvature weights W: "q_shift" (Q-hat shifted to >= 0), "q" or
         "ones" (TRPO itself)
+    :param curvature: "gauss_newton", H2's Gauss-Newton part (the only one SB3's graph gives)
     :param log_cosine: also solve TRPO's system and log the cosine of the two directions in the
         KL's metric (``train/curvature_cosine``); it costs a second conjugate gradient
     :param kwargs: every argument of :class:`sb3_contrib.TRPO`, with its meaning there
     """
 
-    def __init__(self, *args, h2_weights: str = "q_shift", log_cosine: bool = False,
-                 **kwargs: Any):  # fmt: skip
+    def __init__(self, *args, h2_weights: str = "q_shift", curvature: str = "gauss_newton",
+                 log_cosine: bool = False, **kwargs: Any):  # fmt: skip
         if h2_weights not in H2_WEIGHTS:
             raise ValueError(f"ApproximateNewton: h2_weights must be one of {H2_WEIGHTS}, "
                              f"got {h2_weights!r}")  # fmt: skip
-        self.h2_weights, self.log_cosine = h2_weights, log_cosine
+        if curvature != "gauss_newton":  # H2's network term is pgn's alone (curvature=full)
+            raise ValueError(
+                f"ApproximateNewton: curvature must be 'gauss_newton', got {curvature!r}"
+            )
+        self.h2_weights, self.curvature, self.log_cosine = h2_weights, curvature, log_cosine
         super().__init__(*args, **kwargs)
 
     def curvature_weights(self) -> th.Tensor:
