@@ -114,3 +114,27 @@ def test_a_zoo_format_file_trains_approximate_newton_from_the_command_line(tmp_p
     bad.write_text("Hopper-v5: {curvature: full}\n")
     with pytest.raises(SystemExit, match="bad.yml, Hopper-v5: .*got 'full'"):
         train.main([*args[:4], "--hyperparams", str(bad), "--n-timesteps", "64"])
+
+
+def test_its_product_is_pgns_gauss_newton_product_on_the_same_batch_and_weights():
+    """In float64 (the parity tool's TRPO), for a categorical head: ApproximateNewton's weighted
+    Fisher product is minus pgn's H2_GN product with the weights w_t / M, to 1e-8."""
+    from pgn.experiments.trpo_recorded import _sb3, flat, named, pgn_order
+    from pgn.policies.mlp import mlp
+    from pgn.policies.torch_policy import TorchPolicy
+
+    features, buffer, _ = _sb3()
+    model = ApproximateNewton("MlpPolicy", "CartPole-v1", rollout_buffer_class=buffer,
+                              policy_kwargs={"features_extractor_class": features}, **SMALL)  # fmt: skip
+    model.policy.double()
+    _batch(model)
+    data, order = model.rollout_buffer, pgn_order(model)
+    obs = torch.as_tensor(data.observations.reshape(-1, 4).astype("float32"), dtype=torch.float64)
+    actions = torch.as_tensor(data.actions.reshape(-1)).long()
+    w = model.curvature_weights().double()
+    policy = TorchPolicy(mlp([4, 64, 64, 2], "tanh", 0), "categorical", 2)
+    params = flat(named(model, False))[order]
+    v = torch.randn(len(params), generator=torch.Generator().manual_seed(1), dtype=torch.float64)
+    theirs = model.curvature_product()(v[torch.argsort(order)])[order] - model.cg_damping * v
+    ours = -policy.likelihood_gn_product(params, obs, actions, w / len(w), v)
+    torch.testing.assert_close(ours, theirs, rtol=1e-8, atol=1e-12)
