@@ -124,8 +124,11 @@ def test_its_product_is_pgns_gauss_newton_product_on_the_same_batch_and_weights(
     from pgn.policies.torch_policy import TorchPolicy
 
     features, buffer, _ = _sb3()
-    model = ApproximateNewton("MlpPolicy", "CartPole-v1", rollout_buffer_class=buffer,
-                              policy_kwargs={"features_extractor_class": features}, **SMALL)  # fmt: skip
+    float64 = {
+        "rollout_buffer_class": buffer,
+        "policy_kwargs": {"features_extractor_class": features},
+    }
+    model = ApproximateNewton("MlpPolicy", "CartPole-v1", **float64, **SMALL)
     model.policy.double()
     _batch(model)
     data, order = model.rollout_buffer, pgn_order(model)
