@@ -152,6 +152,7 @@ def check(env: GymnasiumEnvConfig, cfg, checks) -> None:
         "clip_reward",
         "state_weighting",
         "critic",
+        "critic_init",
         "gae_lambda",
         "normalize_advantage",
         "h2_weights",
