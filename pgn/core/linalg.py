@@ -107,32 +107,20 @@ def conjugate_gradient(
     before the first product), r_0 = b - (A + lambda I) x_0, as sb3-contrib's solver starts from
     1e-4 N(0, I). Diagnostics: cg_iterations, cg_residual (|r| / |b|, of the damped system),
     negative_curvature, safeguarded, damping_lambda."""
-    if not torch.isfinite(b).all():
-        raise NonFiniteCurvature("conjugate_gradient: the right-hand side is not finite")
-    for name, value in (("damping_scale", damping_scale), ("tolerance_scale", tolerance_scale)):
-        if value not in SCALES:
-            raise ValueError(f"conjugate_gradient: {name} must be one of {SCALES}, got {value!r}")
-    if start is not None and damping_scale != "absolute":
-        raise ValueError("conjugate_gradient: a start needs damping_scale='absolute'")
+    _check_solve(b, damping_scale, tolerance_scale, start)
     limit = len(b) if max_iterations is None else max_iterations
     relative = damping_scale == "relative"
     lam = 0.0 if relative else damping
-    x, r = torch.zeros_like(b), b.clone()
-    if start is not None:
-        x = start.clone()
-        r = b - _finite(product(x)) - lam * x
+    x = torch.zeros_like(b) if start is None else start.clone()
+    r = b.clone() if start is None else b - _finite(product(x)) - lam * x
     p, squared = r.clone(), (r @ r).item()
     scale = (b @ b).item() ** 0.5
     report = {"cg_iterations": 0, "cg_residual": 0.0, "negative_curvature": False}
     if scale == 0:
         return x, {**report, "safeguarded": False, "damping_lambda": lam}
-    converged = (
-        (lambda rr: rr**0.5 <= tolerance * scale)
-        if tolerance_scale == "relative"
-        else (lambda rr: rr < tolerance)
-    )
+    relative_stop = tolerance_scale == "relative"
     for iteration in range(limit):
-        if converged(squared):
+        if (squared**0.5 <= tolerance * scale) if relative_stop else (squared < tolerance):
             break
         Ap = _finite(product(p))
         if iteration == 0 and relative:  # p = b: A's curvature along b sets the damping
@@ -154,6 +142,16 @@ def conjugate_gradient(
 
 
 SCALES = ("relative", "absolute")  # of the damping and of the tolerance
+
+
+def _check_solve(b, damping_scale: str, tolerance_scale: str, start) -> None:
+    if not torch.isfinite(b).all():
+        raise NonFiniteCurvature("conjugate_gradient: the right-hand side is not finite")
+    for name, value in (("damping_scale", damping_scale), ("tolerance_scale", tolerance_scale)):
+        if value not in SCALES:
+            raise ValueError(f"conjugate_gradient: {name} must be one of {SCALES}, got {value!r}")
+    if start is not None and damping_scale != "absolute":
+        raise ValueError("conjugate_gradient: a start needs damping_scale='absolute'")
 
 
 def _finite(product: torch.Tensor) -> torch.Tensor:

@@ -51,9 +51,16 @@ class RunningMoments:
 class Normalised:
     """A GymnasiumVector whose observations (and rewards) are normalised (module docstring)."""
 
-    def __init__(self, vector, observations: RunningMoments | None,
-                 rewards: RunningMoments | None, training: bool, gamma: float = 0.99,
-                 clip_obs: float = 10.0, clip_reward: float = 10.0):  # fmt: skip
+    def __init__(
+        self,
+        vector,
+        observations: RunningMoments | None,
+        rewards: RunningMoments | None,
+        training: bool,
+        gamma: float = 0.99,
+        clip_obs: float = 10.0,
+        clip_reward: float = 10.0,
+    ):
         if rewards is not None and not training:
             raise ValueError("Normalised: rewards are normalised only while training")
         self.vector, self.observations, self.rewards = vector, observations, rewards
@@ -102,8 +109,11 @@ class Normalised:
     def state(self) -> dict:
         """The simulators' state (GymnasiumVector.state), each running discounted return and
         which sub-environments reset at their next step."""
-        return {"vector": self.vector.state(), "returns": self.returns.clone(),
-                "resetting": self.resetting.clone()}  # fmt: skip
+        return {
+            "vector": self.vector.state(),
+            "returns": self.returns.clone(),
+            "resetting": self.resetting.clone(),
+        }
 
     def restore(self, state: dict) -> None:
         self.vector.restore(state["vector"])

@@ -63,8 +63,15 @@ def _model(name: str, env_id: str, seed: int, algorithms: dict):
     if preset.normalize is not None:
         env = VecNormalize(env, **preset.normalize)
     keywords = zoo.policy_keywords(preset.policy_kwargs) or None
-    return algorithm(preset.policy, env, seed=seed, device="cpu", verbose=0,
-                     policy_kwargs=keywords, **zoo.schedules(preset.arguments))  # fmt: skip
+    return algorithm(
+        preset.policy,
+        env,
+        seed=seed,
+        device="cpu",
+        verbose=0,
+        policy_kwargs=keywords,
+        **zoo.schedules(preset.arguments),
+    )
 
 
 def _resumed(name: str, env_id: str, seed: int, run_dir: Path, algorithms: dict):
@@ -94,8 +101,9 @@ def _save(model, run_dir: Path, stem: str, facts: dict) -> None:
     json exists is whole."""
     normalize = model.get_vec_normalize_env()
     if normalize is not None:
-        normalize.save(str(run_dir / ("vecnormalize.pkl" if stem == "model" else
-                                      f"{stem}-vecnormalize.pkl")))  # fmt: skip
+        normalize.save(
+            str(run_dir / ("vecnormalize.pkl" if stem == "model" else f"{stem}-vecnormalize.pkl"))
+        )
     model.save(run_dir / f"{stem}.zip")
     record = run_dir / ("run.json" if stem == "model" else f"{stem}.json")
     temporary = record.with_name(record.name + ".tmp")
@@ -165,8 +173,11 @@ def peer_run(name: str, env_id: str, seed: int, budget: int, run_dir: Path):
         else:
             model = _model(name, env_id, seed, algorithms)
         episodes = Episodes(facts)
-        model.learn(total_timesteps=budget - facts["steps"], callback=episodes,
-                    reset_num_timesteps=not facts["steps"])  # fmt: skip
+        model.learn(
+            total_timesteps=budget - facts["steps"],
+            callback=episodes,
+            reset_num_timesteps=not facts["steps"],
+        )
         facts = {**episodes.progress(), **code()}
         _save(model, run_dir, "model", facts)
     reads = _reads(model, env_id, run_dir)

@@ -38,15 +38,30 @@ TRPO_KEYS = {
     "step.max_backtracks": ("line_search_max_iter", lambda n: int(n) + 1),  # trials
 }
 # sb3-contrib TRPO's own defaults of those arguments (its __init__'s; a test checks them)
-TRPO_DEFAULTS = {"n_envs": 1, "n_steps": 2048, "gamma": 0.99, "gae_lambda": 0.95,
-                 "normalize_advantage": True, "learning_rate": 1e-3, "n_critic_updates": 10,
-                 "batch_size": 128, "cg_max_steps": 15, "cg_damping": 0.1, "target_kl": 0.01,
-                 "line_search_shrinking_factor": 0.8, "line_search_max_iter": 10}  # fmt: skip
+TRPO_DEFAULTS = {
+    "n_envs": 1,
+    "n_steps": 2048,
+    "gamma": 0.99,
+    "gae_lambda": 0.95,
+    "normalize_advantage": True,
+    "learning_rate": 1e-3,
+    "n_critic_updates": 10,
+    "batch_size": 128,
+    "cg_max_steps": 15,
+    "cg_damping": 0.1,
+    "target_kl": 0.01,
+    "line_search_shrinking_factor": 0.8,
+    "line_search_max_iter": 10,
+}
 
 
 def trpo_arguments(cfg) -> dict:
     """TRPO's keyword arguments (and n_envs) from pgn's config, by TRPO_KEYS."""
     return {name: cast(OmegaConf.select(cfg, key)) for key, (name, cast) in TRPO_KEYS.items()}
+
+
+# the rollout buffer's arrays kept in float64 (SB3 keeps them in float32)
+FLOAT64 = ("actions", "rewards", "returns", "episode_starts", "values", "log_probs", "advantages")
 
 
 def _sb3():
@@ -78,15 +93,7 @@ def _sb3():
 
         def reset(self) -> None:
             super().reset()
-            for key in (
-                "actions",
-                "rewards",
-                "returns",
-                "episode_starts",
-                "values",
-                "log_probs",
-                "advantages",
-            ):
+            for key in FLOAT64:
                 setattr(self, key, getattr(self, key).astype(np.float64))
 
         def _get_samples(self, batch_inds, env=None):

@@ -79,8 +79,9 @@ def normalisation(value, gamma: float | None) -> dict | None:
     """VecNormalize's keyword arguments for a zoo `normalize` value, or None for false."""
     if value is False:
         return None
-    kwargs = {} if value is True else dict(ast.literal_eval(value) if isinstance(value, str)
-                                           else value)  # fmt: skip
+    kwargs = (
+        {} if value is True else dict(ast.literal_eval(value) if isinstance(value, str) else value)
+    )
     return {**kwargs, **({"gamma": gamma} if gamma is not None else {})}
 
 
@@ -90,9 +91,12 @@ def schedules(arguments: dict) -> dict:
     def linear(start: float):
         return lambda progress_remaining: progress_remaining * start
 
-    return {key: linear(float(value.split("_", 1)[1]))
-            if key in SCHEDULED and isinstance(value, str) and value.startswith("lin_")
-            else value for key, value in arguments.items()}  # fmt: skip
+    return {
+        key: linear(float(value.split("_", 1)[1]))
+        if key in SCHEDULED and isinstance(value, str) and value.startswith("lin_")
+        else value
+        for key, value in arguments.items()
+    }
 
 
 def policy_keywords(text: str | None) -> dict:
@@ -108,8 +112,12 @@ def policy_keywords(text: str | None) -> dict:
             and node.func.id == "dict"
         ):
             return {keyword.arg: value(keyword.value) for keyword in node.keywords}
-        if (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name)
-                and node.value.id == "nn" and hasattr(torch.nn, node.attr)):  # fmt: skip
+        if (
+            isinstance(node, ast.Attribute)
+            and isinstance(node.value, ast.Name)
+            and node.value.id == "nn"
+            and hasattr(torch.nn, node.attr)
+        ):
             return getattr(torch.nn, node.attr)
         if isinstance(node, ast.List):
             return [value(item) for item in node.elts]

@@ -77,22 +77,15 @@ def stratified_iqm(by_env: list[np.ndarray], reps: int, seed: int) -> tuple[floa
     return iqm(np.concatenate(by_env)), *map(float, np.percentile(boot, [2.5, 97.5]))
 
 
-def report(plan: dict, rows: list[dict], commit: str, published: dict) -> str:
-    found, problems = planned(plan, rows, commit)
-    envs = complete(plan, found)
-    methods, alpha = plan["methods"], plan["alpha"]
+def means_table(plan: dict, found: dict) -> list[str]:
+    """Every method's final return on each environment (mean ± s.e. over its seeds so far) and
+    its median seconds per 100,000 steps."""
     lines = [
-        "# MuJoCo at 1,000,000 steps: approximate Newton against the zoo's TRPO and PPO",
-        "",
-        f"Pre-registered in `{PLAN}`; the plan's commit `{commit}`. Written by "
-        "`python -m pgn.experiments.zoo_comparison` from the records in "
-        f"`{ROWS}`. Final return: 32 fresh episodes of the stochastic policy.",
-        "",
         "| environment | method | seeds | final return (mean ± s.e.) | seconds / 100k (median) |",
         "|---|---|---|---|---|",
     ]
     for env in plan["environments"]:
-        for role, name in methods.items():
+        for role, name in plan["methods"].items():
             got = [found[k] for k in found if k[0] == env and k[1] == role]
             if not got:
                 lines.append(f"| {env} | {name} | 0 | not run | - |")
@@ -101,68 +94,90 @@ def report(plan: dict, rows: list[dict], commit: str, published: dict) -> str:
             se = r.std(ddof=1) / len(r) ** 0.5 if len(r) > 1 else float("nan")
             pace = np.median([1e5 * g["seconds"] / g["steps"] for g in got])
             lines.append(f"| {env} | {name} | {len(r)} | {r.mean():.1f} ± {se:.1f} | {pace:.0f} |")
-    lines += [
-        "",
-        "**Parity** (natural gradient - TRPO (zoo), TOST within 10% of TRPO's mean, "
-        f"the {100 * (1 - 2 * alpha):.0f}% paired t interval):",
-        "",
-        "| environment | mean [interval] | margin | verdict |",
-        "|---|---|---|---|",
-    ]
+    return lines
+
+
+def margin_table(plan: dict, found: dict, envs: list[str], role: str) -> list[str]:
+    """`role` - TRPO (zoo) on each complete environment: natural gradient's TOST within 10%
+    of TRPO's mean, approximate Newton's lower end against -5% of it."""
+    lines = ["| environment | mean [interval] | margin | verdict |", "|---|---|---|---|"]
     for env in envs:
         trpo = finals(plan, found, env, "trpo")
-        t = equivalence(finals(plan, found, env, "natural") - trpo, 0.10 * trpo.mean(), alpha)
+        d = finals(plan, found, env, role) - trpo
+        if role == "natural":
+            t = equivalence(d, 0.10 * trpo.mean(), plan["alpha"])
+        else:
+            t = non_inferiority(d, 0.05 * trpo.mean())
         lines.append(
             f"| {env} | {t.mean:+.1f} [{t.low:+.1f}, {t.high:+.1f}] | ±{t.margin:.1f} "
             f"| {t.verdict} |"
         )
-    lines += [
-        "",
-        "**Approximate Newton - TRPO (zoo)** (the 95% paired t interval's lower end "
-        "above -5% of TRPO's mean):",
-        "",
-        "| environment | mean [95% interval] | -5% of TRPO | target |",
-        "|---|---|---|---|",
-    ]
-    for env in envs:
-        trpo = finals(plan, found, env, "trpo")
-        t = non_inferiority(
-            finals(plan, found, env, "approximate_newton") - trpo, 0.05 * trpo.mean()
-        )
-        lines.append(
-            f"| {env} | {t.mean:+.1f} [{t.low:+.1f}, {t.high:+.1f}] | {-t.margin:.1f} "
-            f"| {t.verdict} |"
-        )
-    if envs == list(plan["environments"]):
-        boot = plan["bootstrap"]
-        lines += [
-            "",
-            "IQM of scores normalised by TRPO (zoo)'s mean on each environment, over "
-            "all runs, with the stratified-bootstrap 95% interval:",
-            "",
-            "| method | IQM [95% interval] |",
-            "|---|---|",
+    return lines
+
+
+def iqm_table(plan: dict, found: dict, envs: list[str]) -> list[str]:
+    """Each method's IQM of TRPO-normalised scores over all its runs, stratified bootstrap."""
+    boot, lines = plan["bootstrap"], ["| method | IQM [95% interval] |", "|---|---|"]
+    for role, name in plan["methods"].items():
+        scaled = [
+            finals(plan, found, e, role) / finals(plan, found, e, "trpo").mean() for e in envs
         ]
-        for role, name in methods.items():
-            scaled = [
-                finals(plan, found, e, role) / finals(plan, found, e, "trpo").mean() for e in envs
-            ]
-            iqm, low, high = stratified_iqm(scaled, int(boot["reps"]), int(boot["seed"]))
-            lines.append(f"| {name} | {iqm:.3f} [{low:.3f}, {high:.3f}] |")
-    lines += [
-        "",
-        "Published scores at 1M steps, each with its protocol "
-        f"(`{PUBLISHED}`): not on v5, not on this machine, not tests.",
-        "",
-        "| algorithm | environment | source | mean ± s.d. |",
-        "|---|---|---|---|",
-    ]
+        iqm, low, high = stratified_iqm(scaled, int(boot["reps"]), int(boot["seed"]))
+        lines.append(f"| {name} | {iqm:.3f} [{low:.3f}, {high:.3f}] |")
+    return lines
+
+
+def published_table(published: dict) -> list[str]:
+    lines = ["| algorithm | environment | source | mean ± s.d. |", "|---|---|---|---|"]
     for algorithm, table in published["scores"].items():
         for env, sources in table.items():
             for source, (mean, sd) in sources.items():
                 spread = "" if sd is None else f" ± {sd}"
                 lines.append(f"| {algorithm} | {env} | {source} | {mean}{spread} |")
-    lines += ["", "Not run or set aside:" if problems else "Every planned run is the plan's.", ""]
+    return lines
+
+
+def report(plan: dict, rows: list[dict], commit: str, published: dict) -> str:
+    found, problems = planned(plan, rows, commit)
+    envs = complete(plan, found)
+    level = 100 * (1 - 2 * plan["alpha"])
+    lines = [
+        "# MuJoCo at 1,000,000 steps: approximate Newton against the zoo's TRPO and PPO",
+        "",
+        f"Pre-registered in `{PLAN}`; the plan's commit `{commit}`. Written by "
+        f"`python -m pgn.experiments.zoo_comparison` from the records in `{ROWS}`. Final "
+        "return: 32 fresh episodes of the stochastic policy.",
+        "",
+        *means_table(plan, found),
+        "",
+        f"**Parity** (natural gradient - TRPO (zoo), TOST within 10% of TRPO's mean, the "
+        f"{level:.0f}% paired t interval):",
+        "",
+        *margin_table(plan, found, envs, "natural"),
+        "",
+        "**Approximate Newton - TRPO (zoo)** (the 95% paired t interval's lower end above -5% "
+        "of TRPO's mean; its margin is that 5%):",
+        "",
+        *margin_table(plan, found, envs, "approximate_newton"),
+    ]
+    if envs == list(plan["environments"]):
+        lines += [
+            "",
+            "IQM of scores normalised by TRPO (zoo)'s mean on each environment, over "
+            "all runs, with the stratified-bootstrap 95% interval:",
+            "",
+            *iqm_table(plan, found, envs),
+        ]
+    lines += [
+        "",
+        f"Published scores at 1M steps, each with its protocol (`{PUBLISHED}`): not on "
+        "v5, not on this machine, not tests.",
+        "",
+        *published_table(published),
+        "",
+        "Not run or set aside:" if problems else "Every planned run is the plan's.",
+        "",
+    ]
     lines += [f"- {problem}" for problem in problems[:50]]
     if len(problems) > 50:
         lines.append(f"- ... and {len(problems) - 50} more")

@@ -45,11 +45,18 @@ class ApproximateNewton(TRPO):
     :param kwargs: every argument of :class:`sb3_contrib.TRPO`, with its meaning there
     """
 
-    def __init__(self, *args, h2_weights: str = "q_shift", curvature: str = "gauss_newton",
-                 log_cosine: bool = False, **kwargs: Any):  # fmt: skip
+    def __init__(
+        self,
+        *args,
+        h2_weights: str = "q_shift",
+        curvature: str = "gauss_newton",
+        log_cosine: bool = False,
+        **kwargs: Any,
+    ):
         if h2_weights not in H2_WEIGHTS:
-            raise ValueError(f"ApproximateNewton: h2_weights must be one of {H2_WEIGHTS}, "
-                             f"got {h2_weights!r}")  # fmt: skip
+            raise ValueError(
+                f"ApproximateNewton: h2_weights must be one of {H2_WEIGHTS}, got {h2_weights!r}"
+            )
         if curvature != "gauss_newton":  # H2's network term is pgn's alone (curvature=full)
             raise ValueError(
                 f"ApproximateNewton: curvature must be 'gauss_newton', got {curvature!r}"
@@ -60,8 +67,9 @@ class ApproximateNewton(TRPO):
     def curvature_weights(self) -> th.Tensor:
         """w (n,): W / mean W over the whole rollout buffer, in its flattened order."""
         returns = th.as_tensor(self.rollout_buffer.returns.reshape(-1), device=self.device)
-        weights = {"q_shift": returns - returns.min(), "q": returns,
-                   "ones": th.ones_like(returns)}[self.h2_weights]  # fmt: skip
+        weights = {"q_shift": returns - returns.min(), "q": returns, "ones": th.ones_like(returns)}[
+            self.h2_weights
+        ]
         scale = weights.abs().mean()
         return weights / scale if scale > 0 else th.ones_like(weights)
 
@@ -116,8 +124,9 @@ class ApproximateNewton(TRPO):
             if self.log_cosine:
                 trpo = original(kl_product, b, max_iter=max_iter, residual_tol=residual_tol)
                 inner = lambda x, y: float(x @ kl_product(y))  # noqa: E731
-                cosine = inner(direction, trpo) / np.sqrt(inner(direction, direction) *
-                                                          inner(trpo, trpo))  # fmt: skip
+                cosine = inner(direction, trpo) / np.sqrt(
+                    inner(direction, direction) * inner(trpo, trpo)
+                )
                 logged["curvature_cosine"] = cosine
             return direction
 

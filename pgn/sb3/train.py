@@ -35,8 +35,9 @@ def algorithm(name: str):
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m pgn.sb3.train", description=__doc__.split(
-        "\n\n")[0])  # fmt: skip
+    parser = argparse.ArgumentParser(
+        prog="python -m pgn.sb3.train", description=__doc__.split("\n\n")[0]
+    )
     parser.add_argument("--algo", choices=ALGORITHMS, required=True)
     parser.add_argument("--env", required=True)
     parser.add_argument("--hyperparams", type=Path, required=True, help="a zoo-format file")
@@ -58,9 +59,15 @@ def main(argv: list[str] | None = None) -> int:
     if entry.normalize is not None:
         env = VecNormalize(env, **entry.normalize)
     try:
-        model = algorithm(args.algo)(entry.policy, env, seed=args.seed, device="cpu", verbose=0,
-                                     policy_kwargs=zoo.policy_keywords(entry.policy_kwargs) or None,
-                                     **zoo.schedules(entry.arguments))  # fmt: skip
+        model = algorithm(args.algo)(
+            entry.policy,
+            env,
+            seed=args.seed,
+            device="cpu",
+            verbose=0,
+            policy_kwargs=zoo.policy_keywords(entry.policy_kwargs) or None,
+            **zoo.schedules(entry.arguments),
+        )
     except (TypeError, ValueError) as error:  # a key the algorithm does not take, or its value
         raise SystemExit(f"pgn.sb3.train: {args.hyperparams}, {args.env}: {error}") from None
     model.learn(args.n_timesteps or entry.n_timesteps)

@@ -37,8 +37,9 @@ class TrustRegion(KLRadius):
     def __post_init__(self):
         super().__post_init__()
         if self.kl_order not in KL_ORDERS:
-            raise ValueError(f"TrustRegion: kl_order must be one of {KL_ORDERS}, got "
-                             f"{self.kl_order!r}")  # fmt: skip
+            raise ValueError(
+                f"TrustRegion: kl_order must be one of {KL_ORDERS}, got {self.kl_order!r}"
+            )
         if not 0 < self.shrink < 1:
             raise ValueError(f"TrustRegion: shrink must lie in (0, 1), got {self.shrink}")
         if self.max_backtracks < 0:
@@ -54,8 +55,7 @@ class TrustRegion(KLRadius):
         for backtracks in range(self.max_backtracks + 1):
             alpha = first.size * self.shrink**backtracks
             gain, kl = stats.surrogate(params + alpha * direction.vector, self.kl_order)
-            info = {**first.info, "kl": kl, "surrogate_gain": gain,
-                    "backtracks": float(backtracks)}  # fmt: skip
+            info = {**first.info, "kl": kl, "surrogate_gain": gain, "backtracks": float(backtracks)}
             if kl < self.max_kl and gain > 0:
                 return Step(alpha, info=info, reason="accepted")
         return Step(0.0, info=info, reason="no_improvement")

@@ -83,14 +83,31 @@ class GymnasiumEnvConfig:
     clip_obs: float = 10.0
     clip_reward: float = 10.0
 
-    ADDED: ClassVar = ("rollout", "n_steps", "state_weighting", "critic",
-                       "critic_hidden", "critic_lr", "critic_epochs",
-                       "gae_lambda", "normalize_advantage", "h2_weights", "norm_reward",
-                       "critic_init", "clip_obs", "clip_reward")  # fmt: skip
+    ADDED: ClassVar = (
+        "rollout",
+        "n_steps",
+        "state_weighting",
+        "critic",
+        "critic_hidden",
+        "critic_lr",
+        "critic_epochs",
+        "gae_lambda",
+        "normalize_advantage",
+        "h2_weights",
+        "norm_reward",
+        "critic_init",
+        "clip_obs",
+        "clip_reward",
+    )
     # runs written before these keys (or their present defaults) took the KL's sum, H2
     # unscaled, raw observations, episodes restarted every batch and minibatches of 64
-    FORMER: ClassVar = {"action_kl": "sum", "h2_scale": "none", "norm_obs": False,
-                        "episodes": "restart", "critic_minibatch": 64}  # fmt: skip
+    FORMER: ClassVar = {
+        "action_kl": "sum",
+        "h2_scale": "none",
+        "norm_obs": False,
+        "episodes": "restart",
+        "critic_minibatch": 64,
+    }
 
 
 CONFIG = GymnasiumEnvConfig
@@ -122,10 +139,26 @@ def check(env: GymnasiumEnvConfig, cfg, checks) -> None:
         "state_independent or learned",
     )
     checks.sampled("Gymnasium", "a schedule, step=step_set, kl_radius or trust_region")
+    _check_steps(env, checks)
+    _check_id(env, checks)
+
+
+# the keys only the step estimator reads: refused at a value other than the default with
+# rollout=episodes
+STEPS_ONLY = (
+    *("episodes", "action_kl", "h2_scale", "norm_obs", "norm_reward", "clip_obs"),
+    *("clip_reward", "state_weighting", "critic", "critic_init", "gae_lambda"),
+    *("normalize_advantage", "h2_weights"),
+)
+
+
+def _check_steps(env: GymnasiumEnvConfig, checks) -> None:
+    """The step estimator's keys (env.rollout=steps), and their refusal with the episodic one."""
     checks.require("env.rollout", env.rollout in ("episodes", "steps"), "episodes or steps")
     checks.require("env.n_steps", env.n_steps >= 2, "must be >= 2")
-    checks.require("env.state_weighting", env.state_weighting in STATE_WEIGHTINGS,
-                   f"one of {STATE_WEIGHTINGS}")  # fmt: skip
+    checks.require(
+        "env.state_weighting", env.state_weighting in STATE_WEIGHTINGS, f"one of {STATE_WEIGHTINGS}"
+    )
     checks.require("env.critic", env.critic in ("none", "mlp"), "none or mlp")
     checks.require("env.critic_hidden", all(h >= 1 for h in env.critic_hidden), "widths >= 1")
     checks.require("env.critic_lr", env.critic_lr > 0, "must be > 0")
@@ -140,38 +173,41 @@ def check(env: GymnasiumEnvConfig, cfg, checks) -> None:
         checks.require(f"env.{key}", getattr(env, key) > 0, "must be > 0")
     checks.require("env.episodes", env.episodes in EPISODES, f"one of {EPISODES}")
     continuing = env.rollout != "steps" or env.episodes != "continue" or env.vectorization == "sync"
-    checks.require("env.episodes", continuing, "continue needs env.vectorization=sync (pgn "
-                   "saves the simulators' state from this process)")  # fmt: skip
-    steps_only = (
-        "episodes",
-        "action_kl",
-        "h2_scale",
-        "norm_obs",
-        "norm_reward",
-        "clip_obs",
-        "clip_reward",
-        "state_weighting",
-        "critic",
-        "critic_init",
-        "gae_lambda",
-        "normalize_advantage",
-        "h2_weights",
+    checks.require(
+        "env.episodes",
+        continuing,
+        "continue needs env.vectorization=sync (pgn saves the simulators' state from this process)",
     )
     if env.rollout == "episodes":
-        for key in steps_only:  # the episodic estimator reads none of them
+        for key in STEPS_ONLY:  # the episodic estimator reads none of them
             default = getattr(GymnasiumEnvConfig, key)
-            checks.require(f"env.{key}", getattr(env, key) == default,
-                           "rollout=steps only (env.rollout=episodes)")  # fmt: skip
+            checks.require(
+                f"env.{key}",
+                getattr(env, key) == default,
+                "rollout=steps only (env.rollout=episodes)",
+            )
+
+
+def _check_id(env: GymnasiumEnvConfig, checks) -> None:
+    """The reward offset's bound, and env.id: one Gymnasium can make, with a time limit."""
     bound = MAX_REWARD_OFFSET
     ok = abs(env.reward_offset) <= bound
-    checks.require("env.reward_offset", ok, f"must lie in [-{bound:g}, {bound:g}] (curvature "
-                   "weights of the order offset x max_steps overflow beyond)")  # fmt: skip
+    checks.require(
+        "env.reward_offset",
+        ok,
+        f"must lie in [-{bound:g}, {bound:g}] (curvature "
+        "weights of the order offset x max_steps overflow beyond)",
+    )
     problem = unknown_id(env.id)
     if problem:
         checks.fail("env.id", env.id, problem)
     limited = env.max_steps is not None or time_limit(env.id) is not None
-    checks.require("env.max_steps", limited, f"env.id={env.id!r} has no time limit of its own: "
-                   "give env.max_steps, the steps an episode may last")  # fmt: skip
+    checks.require(
+        "env.max_steps",
+        limited,
+        f"env.id={env.id!r} has no time limit of its own: "
+        "give env.max_steps, the steps an episode may last",
+    )
 
 
 MAX_REWARD_OFFSET = 1e6
@@ -214,10 +250,9 @@ def task(env: GymnasiumEnvConfig, context: TaskContext) -> Task:
     policy = network_policy(vector, context.policy, context.init_seed)
     moments = _moments(env, vector)
     played = Normalised(vector, moments["observations"], None, False, env.gamma, env.clip_obs)
-    sampling = EpisodeSampling(
-        played if any(moments.values()) else vector, policy, vector.time_limit, env.gamma,
-        env.baseline, env.reward_offset,
-    )  # fmt: skip
+    evaluated = played if any(moments.values()) else vector  # frozen moments, if any
+    offsets = (env.gamma, env.baseline, env.reward_offset)
+    sampling = EpisodeSampling(evaluated, policy, vector.time_limit, *offsets)
     estimate, critic, stream = lambda params, seed: sampling(params, seed), None, None  # noqa: E731
     if env.rollout == "steps":
         estimate, critic, stream = _step_estimator(env, vector, policy, context.init_seed, moments)
@@ -238,22 +273,12 @@ def task(env: GymnasiumEnvConfig, context: TaskContext) -> Task:
     def final(params, seed):
         discounted, undiscounted, _ = returns(params, seed, env.final_episodes)
         (mean, stderr), (plain, plain_stderr) = map(mean_and_stderr, (discounted, undiscounted))
-        return {"objective": mean.item(), "objective_stderr": stderr.item(),
-                "undiscounted_return": plain.item(),
-                "undiscounted_return_stderr": plain_stderr.item()}  # fmt: skip
-
-    def state():  # the critic's keys, the running episodes' and the normalisations'
-        kept = {key: m.state() for key, m in moments.items() if m is not None}
-        return {**(critic.state() if critic else {}),
-                "episodes": stream.state() if stream else None, "normalisation": kept}  # fmt: skip
-
-    def restore(saved):
-        if critic:
-            critic.restore(saved)
-        if stream is not None:
-            stream.restore(saved.get("episodes"))
-        for key, kept in saved.get("normalisation", {}).items():
-            moments[key].restore(kept)
+        return {
+            "objective": mean.item(),
+            "objective_stderr": stderr.item(),
+            "undiscounted_return": plain.item(),
+            "undiscounted_return_stderr": plain_stderr.item(),
+        }
 
     def close():
         vector.close()
@@ -262,6 +287,7 @@ def task(env: GymnasiumEnvConfig, context: TaskContext) -> Task:
 
     carries = stream is not None and env.episodes == "continue"
     learns = critic is not None or carries or any(moments.values())
+    state, restore = _learned(critic, stream, moments)
     return Task(
         initial=policy.initial(),
         estimate=estimate,
@@ -272,6 +298,30 @@ def task(env: GymnasiumEnvConfig, context: TaskContext) -> Task:
         state=state if learns else None,
         restore=restore if learns else None,
     )
+
+
+def _learned(critic: Critic | None, stream: EpisodeStream | None, moments: dict):
+    """(state, restore) of what a run learns as it goes, for its checkpoint: the critic's keys
+    at the top level, the running episodes under "episodes", the normalisations' moments under
+    "normalisation"."""
+
+    def state() -> dict:
+        kept = {key: m.state() for key, m in moments.items() if m is not None}
+        return {
+            **(critic.state() if critic else {}),
+            "episodes": stream.state() if stream else None,
+            "normalisation": kept,
+        }
+
+    def restore(saved: dict) -> None:
+        if critic:
+            critic.restore(saved)
+        if stream is not None:
+            stream.restore(saved.get("episodes"))
+        for key, kept in saved.get("normalisation", {}).items():
+            moments[key].restore(kept)
+
+    return state, restore
 
 
 def _moments(env: GymnasiumEnvConfig, vector: GymnasiumVector) -> dict:
@@ -303,13 +353,29 @@ def _step_estimator(env: GymnasiumEnvConfig, vector, policy, init_seed: int, mom
     critic = None
     if env.critic == "mlp":
         seed = int(np.random.SeedSequence([init_seed, 1]).generate_state(1)[0])
-        critic = Critic(vector.obs_shape, list(env.critic_hidden), env.critic_lr,
-                        env.critic_epochs, env.critic_minibatch, seed, env.critic_init)  # fmt: skip
+        critic = Critic(
+            vector.obs_shape,
+            list(env.critic_hidden),
+            env.critic_lr,
+            env.critic_epochs,
+            env.critic_minibatch,
+            seed,
+            env.critic_init,
+        )
     stream = _stream(env, vector, moments)
     estimate = StepSampling(
-        stream, policy, critic, env.n_steps, env.gamma, env.gae_lambda,
-        env.state_weighting, env.h2_weights, env.normalize_advantage, env.action_kl, env.h2_scale,
-    )  # fmt: skip
+        stream,
+        policy,
+        critic,
+        env.n_steps,
+        env.gamma,
+        env.gae_lambda,
+        env.state_weighting,
+        env.h2_weights,
+        env.normalize_advantage,
+        env.action_kl,
+        env.h2_scale,
+    )
     return estimate, critic, stream
 
 
@@ -322,8 +388,15 @@ def _stream(env: GymnasiumEnvConfig, vector: GymnasiumVector, moments: dict) -> 
     mode = "sync" if env.episodes == "continue" else env.vectorization
     own = GymnasiumVector(env.id, env.num_envs, mode, env.max_steps)
     if any(moments.values()):
-        own = Normalised(own, moments["observations"], moments["rewards"], True, env.gamma,
-                         env.clip_obs, env.clip_reward)  # fmt: skip
+        own = Normalised(
+            own,
+            moments["observations"],
+            moments["rewards"],
+            True,
+            env.gamma,
+            env.clip_obs,
+            env.clip_reward,
+        )
     try:
         return EpisodeStream(own, env.episodes)
     except ValueError as error:
