@@ -1,6 +1,8 @@
 """The peers pgn is measured against (pgn.experiments.compare): sb3-contrib's TRPO and
-Stable-Baselines3's PPO, trained with their library defaults and saved with their learning
-curve and the code that trained them, so that a killed comparison never trains one twice.
+Stable-Baselines3's PPO, at their library defaults ("TRPO", "PPO") or at the RL zoo's tuned
+preset of the environment ("TRPO (zoo)", "PPO (zoo)", pgn.experiments.zoo), saved with their
+learning curve and the code that trained them, so that a killed comparison never trains one
+twice, and saved while they train, so that a killed one resumes.
 """
 
 from __future__ import annotations
