@@ -133,12 +133,14 @@ def collect(
     for _ in range(n_steps):
         action = policy.sample(params, observation, sampler)
         following, reward, terminated, truncated = env.transition(action)
+        own = getattr(env, "scores", None)  # its own rewards where `reward` is normalised
+        own = reward if own is None else own
         for key, value in (
             ("obs", observation),
             ("actions", action),
             ("rewards", reward),
             ("next_obs", following),
-            ("scores", env.scores),
+            ("scores", own),
             ("terminated", terminated & valid),
             ("truncated", truncated & valid),
             ("valid", valid),
@@ -146,7 +148,7 @@ def collect(
         ):
             rows[key].append(value)  # fmt: skip
         ended = (terminated | truncated) & valid
-        sums = torch.where(valid, sums + env.scores, 0.0)
+        sums = torch.where(valid, sums + own, 0.0)
         age = torch.where(ended | ~valid, 0, age + 1)
         valid = ~ended  # the step after an end is the reset
         observation = following
