@@ -392,3 +392,22 @@ def test_the_surrogate_takes_the_kl_in_the_order_asked():
     assert backward == pytest.approx(policy.kl(moved, w, obs).mean().item(), rel=1e-12)
     assert abs(forward - backward) > 0.1 * forward
     env.close()
+
+
+class Bare:
+    """A vector of one's own without `scores`: 2 sub-environments, reward 1 a step, no end."""
+
+    num_envs = 2
+
+    def reset(self, seeds):
+        return torch.zeros(2, 4, dtype=f64)
+
+    def transition(self, actions):
+        never = torch.zeros(2, dtype=torch.bool)
+        return torch.zeros(2, 4, dtype=f64), torch.ones(2, dtype=f64), never, never
+
+
+def test_a_vector_without_scores_reports_its_rewards_as_its_own():
+    policy = small_policy(0, n_obs=4)
+    batch, carry = collect(Bare(), policy, policy.initial(), 5, 3)
+    assert torch.equal(batch.scores, batch.rewards) and carry.sums.tolist() == [3.0, 3.0]
