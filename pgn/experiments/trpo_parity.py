@@ -45,7 +45,7 @@ import torch
 from pgn.core.linalg import conjugate_gradient
 from pgn.core.statistics import Direction
 from pgn.estimators.critic import Critic
-from pgn.estimators.step_batches import StepBatch, StepSampling
+from pgn.estimators.step_batches import StepBatch
 from pgn.experiments.trpo_recorded import (
     batch_of,
     flat,
@@ -56,6 +56,7 @@ from pgn.experiments.trpo_recorded import (
 from pgn.policies.mlp import mlp
 from pgn.policies.torch_policy import TorchPolicy
 from pgn.steps.trust_region import TrustRegion
+from pgn.tasks.gymnasium import step_sampling
 from pgn.trainer.config import typed
 
 TOLERANCE = 1e-6
@@ -113,18 +114,7 @@ def pgn_stages(model, cfg, policy, critic, batch, orders, record, probe) -> dict
     """Every stage from pgn's own code on the batch, TRPO's policy weights and pgn's critic."""
     env, optimiser, step_cfg = cfg.env, typed(cfg, "optimiser"), typed(cfg, "step")
     params = record["actor"]  # the weights the batch was drawn by, in pgn's order
-    sampling = StepSampling(
-        _Replay(batch),
-        policy,
-        critic,
-        batch.rewards.shape[1],
-        env.gamma,
-        env.gae_lambda,
-        env.state_weighting,
-        env.h2_weights,
-        env.normalize_advantage,
-        env.action_kl,
-    )
+    sampling = step_sampling(env, _Replay(batch), policy, critic)  # env=gymnasium's own
     values = critic.values(batch.obs)
     weights = sampling.weights(batch)
     following = critic.values(batch.next_obs)

@@ -363,7 +363,12 @@ def _step_estimator(env: GymnasiumEnvConfig, vector, policy, init_seed: int, mom
             env.critic_init,
         )
     stream = _stream(env, vector, moments)
-    estimate = StepSampling(
+    return step_sampling(env, stream, policy, critic), critic, stream
+
+
+def step_sampling(env: GymnasiumEnvConfig, stream, policy, critic) -> StepSampling:
+    """The step estimator env's keys configure, on `stream`'s batches."""
+    return StepSampling(
         stream,
         policy,
         critic,
@@ -376,7 +381,6 @@ def _step_estimator(env: GymnasiumEnvConfig, vector, policy, init_seed: int, mom
         env.action_kl,
         env.h2_scale,
     )
-    return estimate, critic, stream
 
 
 def _stream(env: GymnasiumEnvConfig, vector: GymnasiumVector, moments: dict) -> EpisodeStream:
